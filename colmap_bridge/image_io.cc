@@ -1,0 +1,139 @@
+#include "colmap_bridge/image_io.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "colmap_bridge/errors.h"
+#include "colmap_bridge/file_utils.h"
+
+namespace wtmvs::bridge {
+
+namespace {
+
+RgbImage FromMat(const cv::Mat& rgb32f) {
+  RgbImage image;
+  image.width = rgb32f.cols;
+  image.height = rgb32f.rows;
+  image.data.resize(static_cast<size_t>(3) * image.width * image.height);
+  std::vector<cv::Mat> planes(3);
+  for (int c = 0; c < 3; ++c) {
+    planes[c] = cv::Mat(image.height, image.width, CV_32F,
+                        image.data.data() + static_cast<size_t>(c) * image.width * image.height);
+  }
+  cv::split(rgb32f, planes);
+  return image;
+}
+
+cv::Mat ToMat(const RgbImage& image) {
+  std::vector<cv::Mat> planes(3);
+  for (int c = 0; c < 3; ++c) {
+    planes[c] = cv::Mat(image.height, image.width, CV_32F,
+                        const_cast<float*>(image.data.data()) +
+                            static_cast<size_t>(c) * image.width * image.height);
+  }
+  cv::Mat rgb;
+  cv::merge(planes, rgb);
+  return rgb;
+}
+
+}  // namespace
+
+RgbImage ReadRgbImage(const std::string& path) {
+  if (!FileExists(path)) ThrowInputError(path, "image file does not exist");
+  cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
+  if (raw.empty()) ThrowInputError(path, "image file cannot be decoded (corrupt or unsupported)");
+  double scale = 1.0;
+  switch (raw.depth()) {
+    case CV_8U: scale = 1.0 / 255.0; break;
+    case CV_16U: scale = 1.0 / 65535.0; break;
+    case CV_32F: scale = 1.0; break;
+    default: ThrowInputError(path, "unsupported pixel type (need 8 or 16 bit, or float)");
+  }
+  cv::Mat bgr;
+  switch (raw.channels()) {
+    case 1: cv::cvtColor(raw, bgr, cv::COLOR_GRAY2BGR); break;
+    case 3: bgr = raw; break;
+    case 4: cv::cvtColor(raw, bgr, cv::COLOR_BGRA2BGR); break;
+    default: ThrowInputError(path, Str("unsupported channel count ", raw.channels()));
+  }
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  rgb.convertTo(rgb, CV_32FC3, scale);
+  return FromMat(rgb);
+}
+
+void WriteRgbImage(const std::string& path, const RgbImage& image) {
+  cv::Mat bgr, out;
+  cv::cvtColor(ToMat(image), bgr, cv::COLOR_RGB2BGR);
+  bgr.convertTo(out, CV_8UC3, 255.0);
+  std::vector<uchar> bytes;
+  const std::string ext = path.substr(path.find_last_of('.') == std::string::npos ? path.size()
+                                                                                 : path.find_last_of('.'));
+  if (!cv::imencode(ext.empty() ? ".png" : ext, out, bytes)) {
+    ThrowInputError(path, "cannot encode image (unknown extension?)");
+  }
+  WriteFileAtomically(path, [&](std::ostream& stream) {
+    stream.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  });
+}
+
+RgbImage ResizeRgbImage(const RgbImage& image, int new_width, int new_height) {
+  if (new_width == image.width && new_height == image.height) return image;
+  const bool shrink = new_width <= image.width && new_height <= image.height;
+  cv::Mat resized;
+  cv::resize(ToMat(image), resized, cv::Size(new_width, new_height), 0, 0,
+             shrink ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return FromMat(resized);
+}
+
+void NetworkSizeOptions::Check() const {
+  if (size_multiple < 1) {
+    throw std::invalid_argument(Str("size_multiple must be >= 1, got ", size_multiple));
+  }
+  if (max_image_size > 0 && max_image_size < size_multiple) {
+    throw std::invalid_argument(Str("max_image_size (", max_image_size,
+                                    ") must be at least size_multiple (", size_multiple, ")"));
+  }
+}
+
+void ComputeNetworkSize(int width, int height, const NetworkSizeOptions& options,
+                        int* new_width, int* new_height) {
+  options.Check();
+  double scale = 1.0;
+  if (options.max_image_size > 0 && std::max(width, height) > options.max_image_size) {
+    scale = static_cast<double>(options.max_image_size) / std::max(width, height);
+  }
+  auto round_to = [&](double v, int limit) {
+    const int m = options.size_multiple;
+    int r = static_cast<int>(std::lround(v / m)) * m;
+    // Never exceed the scaled size limit when a cap is given.
+    if (options.max_image_size > 0 && r > limit) r -= m;
+    return std::max(m, r);
+  };
+  const int limit = options.max_image_size > 0 ? options.max_image_size : 1 << 30;
+  *new_width = round_to(width * scale, limit);
+  *new_height = round_to(height * scale, limit);
+}
+
+NetworkInput LoadNetworkInput(const std::string& path, const MvsCamera& camera,
+                              const NetworkSizeOptions& options) {
+  RgbImage image = ReadRgbImage(path);
+  if (image.width != camera.width || image.height != camera.height) {
+    ThrowInputError(path, Str("image is ", image.width, "x", image.height,
+                              " but its camera in the sparse model is ", camera.width, "x",
+                              camera.height));
+  }
+  int w = 0, h = 0;
+  ComputeNetworkSize(image.width, image.height, options, &w, &h);
+  NetworkInput input;
+  input.image = ResizeRgbImage(image, w, h);
+  input.camera = camera.Rescaled(w, h);
+  return input;
+}
+
+}  // namespace wtmvs::bridge

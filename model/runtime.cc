@@ -1,0 +1,51 @@
+#include "model/runtime.h"
+
+#include <malloc.h>
+
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include <ATen/Parallel.h>
+#include <torch/cuda.h>
+#include <torch/version.h>
+
+namespace wtmvs::model {
+
+void RuntimeOptions::Check() const {
+  if (device != "cpu" && device.rfind("cuda", 0) != 0) {
+    throw std::invalid_argument("device must be cpu, cuda or cuda:N, got '" + device + "'");
+  }
+}
+
+torch::Device ConfigureRuntime(const RuntimeOptions& options) {
+  options.Check();
+  const int threads = options.num_threads > 0
+                          ? options.num_threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  at::set_num_threads(threads);
+  if (options.keep_freed_memory) {
+    mallopt(M_MMAP_MAX, 0);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  }
+  const torch::Device device(options.device);
+  if (device.is_cuda() && !torch::cuda::is_available()) {
+    throw std::invalid_argument("device '" + options.device +
+                                "' requested but this LibTorch has no usable CUDA device");
+  }
+  if (device.is_cuda() && device.has_index() &&
+      device.index() >= static_cast<int>(torch::cuda::device_count())) {
+    throw std::invalid_argument("device '" + options.device + "' does not exist");
+  }
+  return device;
+}
+
+std::string DescribeRuntime() {
+  std::ostringstream s;
+  s << "LibTorch " << TORCH_VERSION_MAJOR << "." << TORCH_VERSION_MINOR << "."
+    << TORCH_VERSION_PATCH << ", " << at::get_num_threads() << " threads, CUDA "
+    << (torch::cuda::is_available() ? "available" : "not available");
+  return s.str();
+}
+
+}  // namespace wtmvs::model

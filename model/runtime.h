@@ -1,0 +1,31 @@
+// Process-wide LibTorch settings shared by every command that runs the network:
+// intra-op threads, the glibc allocator policy and the compute device.
+#pragma once
+
+#include <string>
+
+#include <torch/types.h>
+
+namespace wtmvs::model {
+
+struct RuntimeOptions {
+  // Intra-op threads; <= 0 uses every hardware thread. LibTorch's own default
+  // is 1 on some VMs, which halves throughput.
+  int num_threads = -1;
+  // Keep freed tensor memory in the process (mallopt M_MMAP_MAX = 0,
+  // M_TRIM_THRESHOLD = 1 GiB): 1.5-2x faster CPU inference for ~1.5x peak RSS.
+  bool keep_freed_memory = true;
+  // "cpu", "cuda" or "cuda:N".
+  std::string device = "cpu";
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+// Applies the options; returns the device to run on. Throws
+// std::invalid_argument if a CUDA device is asked for but unavailable.
+torch::Device ConfigureRuntime(const RuntimeOptions& options);
+
+// One line: LibTorch version, threads, CUDA availability.
+std::string DescribeRuntime();
+
+}  // namespace wtmvs::model

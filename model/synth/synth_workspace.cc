@@ -1,0 +1,186 @@
+#include "model/synth/synth_workspace.h"
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include <glog/logging.h>
+
+#include "colmap_bridge/errors.h"
+#include "colmap_bridge/file_utils.h"
+#include "colmap_bridge/mat_io.h"
+#include "colmap_bridge/workspace.h"
+#include "model/synth/renderer.h"
+
+namespace wtmvs::synth {
+
+using bridge::Str;
+
+void SynthOptions::Check() const {
+  auto require = [](bool ok, const std::string& message) {
+    if (!ok) throw std::invalid_argument(message);
+  };
+  require(num_images >= 2, Str("num_images must be >= 2, got ", num_images));
+  require(width >= 16 && height >= 16, Str("image size must be at least 16x16, got ", width, "x", height));
+  require(focal_factor > 0, "focal_factor must be > 0");
+  require(radius > 0, "radius must be > 0");
+  require(elevation_deg > 0 && elevation_deg < 90, "elevation_deg must be in (0, 90)");
+  require(arc_deg > 0 && arc_deg <= 360, "arc_deg must be in (0, 360]");
+  require(num_points >= 0, "num_points must be >= 0");
+  require(noise_sigma >= 0, "noise_sigma must be >= 0");
+}
+
+std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options) {
+  std::vector<bridge::MvsCamera> cameras;
+  const Eigen::Vector3d target(0, 0, 0.3);
+  const double elevation = options.elevation_deg * M_PI / 180.0;
+  const double arc = options.arc_deg * M_PI / 180.0;
+  for (int i = 0; i < options.num_images; ++i) {
+    const double frac = options.arc_deg >= 360 ? static_cast<double>(i) / options.num_images
+                                               : static_cast<double>(i) / (options.num_images - 1);
+    const double azimuth = -arc / 2 + frac * arc - M_PI / 2;
+    const Eigen::Vector3d center =
+        target + options.radius * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                                  std::cos(elevation) * std::sin(azimuth),
+                                                  std::sin(elevation));
+    const Eigen::Vector3d z = (target - center).normalized();
+    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+    const Eigen::Vector3d y = z.cross(x);
+    bridge::MvsCamera camera;
+    camera.width = options.width;
+    camera.height = options.height;
+    const double f = options.focal_factor * options.width;
+    camera.K << f, 0, options.width / 2.0, 0, f, options.height / 2.0, 0, 0, 1;
+    camera.R.row(0) = x;
+    camera.R.row(1) = y;
+    camera.R.row(2) = z;
+    camera.t = -camera.R * center;
+    cameras.push_back(camera);
+  }
+  return cameras;
+}
+
+namespace {
+
+// True if X is the first surface seen from the camera through its projection.
+bool IsVisible(const Scene& scene, const bridge::MvsCamera& camera, const Eigen::Vector3d& X,
+               Eigen::Vector3d* projection) {
+  *projection = camera.Project(X);
+  const Eigen::Vector3d& p = *projection;
+  if (p.z() <= 0 || p.x() < 0 || p.y() < 0 || p.x() > camera.width - 1 || p.y() > camera.height - 1) {
+    return false;
+  }
+  const Eigen::Vector3d origin = camera.Center();
+  const double dist = (X - origin).norm();
+  const auto hit = scene.Intersect(origin, (X - origin) / dist);
+  return hit && std::abs(hit->t - dist) < 1e-6 * dist;
+}
+
+void AddSparsePoints(const SynthResult& result, const std::vector<RenderedView>& views,
+                     const SynthOptions& options, bridge::SparseModel* model) {
+  std::mt19937 rng(options.seed * 7919u + 1u);
+  std::uniform_int_distribution<int> pick_view(0, options.num_images - 1);
+  std::uniform_int_distribution<int> pick_col(0, options.width - 1);
+  std::uniform_int_distribution<int> pick_row(0, options.height - 1);
+  bridge::point3D_t next_id = 1;
+  for (int s = 0; s < options.num_points; ++s) {
+    const int v = pick_view(rng);
+    const int col = pick_col(rng), row = pick_row(rng);
+    const float depth = views[v].depth.At(row, col);
+    if (depth <= 0) continue;
+    const Eigen::Vector3d X = result.cameras[v].Unproject(col, row, depth);
+    bridge::Point3D point;
+    point.xyz = X;
+    point.error = 0;
+    std::vector<std::pair<int, Eigen::Vector3d>> seen;
+    for (int j = 0; j < options.num_images; ++j) {
+      Eigen::Vector3d p;
+      if (IsVisible(result.scene, result.cameras[j], X, &p)) seen.emplace_back(j, p);
+    }
+    if (seen.size() < 2) continue;
+    point.point3D_id = next_id++;
+    const float* rgb = views[v].image.data.data();
+    const size_t plane = static_cast<size_t>(options.width) * options.height;
+    const size_t idx = static_cast<size_t>(row) * options.width + col;
+    for (int c = 0; c < 3; ++c) point.color[c] = static_cast<uint8_t>(std::lround(255 * rgb[c * plane + idx]));
+    for (const auto& [j, p] : seen) {
+      bridge::Image& image = model->images.at(static_cast<bridge::image_t>(j + 1));
+      bridge::Point2D point2D;
+      point2D.x = p.x() + 0.5;  // SfM convention: pixel centres at +0.5
+      point2D.y = p.y() + 0.5;
+      point2D.point3D_id = point.point3D_id;
+      point.track.push_back({image.image_id, static_cast<bridge::point2D_t>(image.points2D.size())});
+      image.points2D.push_back(point2D);
+    }
+    model->points3D.emplace(point.point3D_id, std::move(point));
+  }
+}
+
+}  // namespace
+
+SynthResult SynthesizeWorkspace(const std::string& dir, const SynthOptions& options) {
+  options.Check();
+  SynthResult result;
+  result.scene = MakeObjectScene(options.seed);
+  result.cameras = MakeArcCameras(options);
+
+  std::vector<RenderedView> views;
+  for (int i = 0; i < options.num_images; ++i) {
+    RenderOptions render;
+    render.exposure = 1.0 + 0.08 * std::sin(1.7 * i + options.seed);
+    render.noise_sigma = options.noise_sigma;
+    render.noise_seed = options.seed * 1000u + static_cast<uint32_t>(i);
+    views.push_back(Render(result.scene, result.cameras[i], render));
+    result.names.push_back(Str("view_", i < 10 ? "00" : (i < 100 ? "0" : ""), i, ".png"));
+  }
+
+  bridge::Camera camera;
+  camera.camera_id = 1;
+  camera.model_id = 1;  // PINHOLE
+  camera.width = options.width;
+  camera.height = options.height;
+  const Eigen::Matrix3d& K = result.cameras[0].K;
+  camera.params = {K(0, 0), K(1, 1), K(0, 2), K(1, 2)};
+  result.model.cameras.emplace(1, camera);
+  for (int i = 0; i < options.num_images; ++i) {
+    bridge::Image image;
+    image.image_id = static_cast<bridge::image_t>(i + 1);
+    image.camera_id = 1;
+    image.name = result.names[i];
+    image.qvec = bridge::RotationMatrixToQuaternion(result.cameras[i].R);
+    image.tvec = result.cameras[i].t;
+    result.model.images.emplace(image.image_id, image);
+  }
+  AddSparsePoints(result, views, options, &result.model);
+
+  bridge::CreateDirs(dir);
+  for (int i = 0; i < options.num_images; ++i) {
+    bridge::WriteRgbImage(bridge::JoinPaths(dir, "images/" + result.names[i]), views[i].image);
+  }
+  bridge::WriteSparseModelBinary(bridge::JoinPaths(dir, "sparse"), result.model);
+  const bridge::Workspace workspace(dir);
+  workspace.CreateStereoDirs();
+  std::vector<bridge::PatchMatchProblemSpec> problems;
+  for (const auto& name : result.names) problems.push_back({name, bridge::PatchMatchProblemSpec::Sources::kAuto, 20, {}});
+  bridge::WritePatchMatchConfig(workspace.PatchMatchConfigPath(), problems);
+  bridge::WriteFusionConfig(workspace.FusionConfigPath(), result.names);
+  for (int i = 0; i < options.num_images; ++i) {
+    const std::string& name = result.names[i];
+    bridge::WriteMat(bridge::JoinPaths(dir, "gt/depth_maps/" + name + ".bin"), views[i].depth,
+                     bridge::MapKind::kDepth);
+    bridge::WriteMat(bridge::JoinPaths(dir, "gt/normal_maps/" + name + ".bin"), views[i].normal,
+                     bridge::MapKind::kNormal);
+    if (options.write_gt_as_stereo) {
+      bridge::WriteMat(workspace.DepthMapPath(name, bridge::InputType::kGeometric), views[i].depth,
+                       bridge::MapKind::kDepth);
+      bridge::WriteMat(workspace.NormalMapPath(name, bridge::InputType::kGeometric),
+                       views[i].normal, bridge::MapKind::kNormal);
+    }
+  }
+  LOG(INFO) << "Synthesized " << options.num_images << " views of " << options.width << "x"
+            << options.height << " and " << result.model.points3D.size() << " sparse points in "
+            << dir;
+  return result;
+}
+
+}  // namespace wtmvs::synth

@@ -1,0 +1,10 @@
+# plugin/: the colmap-wtmvs CLI, a thin layer over the libraries.
+wtmvs_add_library(
+  NAME wtmvs_plugin
+  SRCS option_manager.cc command_util.cc commands.cc synth_command.cc model_converter_command.cc
+       view_selection_command.cc
+  PUBLIC_LINK wtmvs_colmap_bridge wtmvs_synth wtmvs_model wtmvs_fusion Boost::program_options)
+
+add_executable(colmap-wtmvs main.cc)
+target_link_libraries(colmap-wtmvs PRIVATE wtmvs_plugin)
+install(TARGETS colmap-wtmvs RUNTIME DESTINATION bin)

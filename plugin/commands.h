@@ -1,0 +1,44 @@
+// The colmap-wtmvs commands. Each RunX(argc, argv) parses options and calls
+// RunXImpl, which tests call directly. Exit codes: 0 ok, 1 error, 2 bad usage.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "colmap_bridge/view_selection.h"
+#include "model/synth/synth_workspace.h"
+
+namespace wtmvs::plugin {
+
+struct Command {
+  const char* name;
+  int (*run)(int argc, char** argv);
+  const char* summary;
+};
+const std::vector<Command>& Commands();
+
+int RunHelp(int argc, char** argv);
+int RunVersion(int argc, char** argv);
+
+// synth: writes a synthetic workspace with ground truth.
+int RunSynth(int argc, char** argv);
+void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options);
+
+// model_converter: sparse model BIN <-> TXT, like `colmap model_converter`.
+int RunModelConverter(int argc, char** argv);
+void RunModelConverterImpl(const std::string& input_path, const std::string& output_path,
+                           const std::string& output_type);
+
+// view_selection: validates a workspace and prints (and optionally writes as
+// pair.txt) the source views and depth range of every image.
+struct ViewSelectionCommandOptions {
+  std::string workspace_path;
+  bridge::ViewSelectionOptions views;
+  bridge::DepthRangeOptions depth;
+  bool use_patch_match_cfg = true;
+  std::string output_path;  // pair.txt, optional
+};
+int RunViewSelection(int argc, char** argv);
+std::vector<bridge::SourceViews> RunViewSelectionImpl(const ViewSelectionCommandOptions& options);
+
+}  // namespace wtmvs::plugin

@@ -1,0 +1,37 @@
+add_library(wtmvs_test_main STATIC test_main.cc testing/testing.cc)
+target_link_libraries(wtmvs_test_main PUBLIC GTest::gtest wtmvs_colmap_bridge glog::glog)
+target_include_directories(wtmvs_test_main PUBLIC ${PROJECT_SOURCE_DIR})
+
+set(BRIDGE_TESTS camera_models sparse_model sparse_model_colmap mat_io workspace mvs_camera
+                 view_selection image_io file_utils)
+foreach(name ${BRIDGE_TESTS})
+  wtmvs_add_test(FOLDER colmap_bridge NAME ${name} SRCS colmap_bridge/${name}_test.cc
+                 LINK wtmvs_colmap_bridge)
+endforeach()
+
+foreach(name scene renderer synth_workspace)
+  wtmvs_add_test(FOLDER model/synth NAME ${name} SRCS model/synth/${name}_test.cc LINK wtmvs_synth)
+endforeach()
+foreach(name runtime image_tensor)
+  wtmvs_add_test(FOLDER model NAME ${name} SRCS model/${name}_test.cc LINK wtmvs_model)
+endforeach()
+
+wtmvs_add_test(FOLDER fusion NAME normals SRCS fusion/normals_test.cc LINK wtmvs_fusion wtmvs_synth)
+
+foreach(name option_manager commands)
+  wtmvs_add_test(FOLDER plugin NAME ${name} SRCS plugin/${name}_test.cc LINK wtmvs_plugin)
+endforeach()
+
+wtmvs_add_test(FOLDER e2e NAME stereo_fusion_gt SRCS e2e/stereo_fusion_gt_test.cc
+               LINK wtmvs_synth wtmvs_fusion LABELS colmap)
+wtmvs_add_test(FOLDER e2e NAME colmap_mapper SRCS e2e/colmap_mapper_test.cc
+               LINK wtmvs_synth LABELS colmap)
+wtmvs_add_test(FOLDER e2e NAME cli SRCS e2e/cli_test.cc LINK wtmvs_synth LABELS colmap)
+target_compile_definitions(wtmvs_e2e_cli PRIVATE
+                           WTMVS_CLI_PATH="$<TARGET_FILE:colmap-wtmvs>")
+add_dependencies(wtmvs_e2e_cli colmap-wtmvs)
+
+add_subdirectory(fuzz)
+if(WTMVS_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,2 @@
+add_executable(wtmvs_libtorch_backend_bench libtorch_backend_bench.cc)
+target_link_libraries(wtmvs_libtorch_backend_bench PRIVATE wtmvs_model)

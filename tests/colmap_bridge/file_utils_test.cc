@@ -1,0 +1,58 @@
+#include "colmap_bridge/file_utils.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "colmap_bridge/errors.h"
+#include "tests/testing/testing.h"
+
+namespace wtmvs::bridge {
+namespace {
+
+TEST(WriteFileAtomically, FailureKeepsTheOldFileAndLeavesNoTemporary) {
+  const std::string dir = testing::CreateTestDir();
+  const std::string path = dir + "/out.txt";
+  WriteFileAtomically(path, [](std::ostream& out) { out << "old"; });
+  EXPECT_THROW(WriteFileAtomically(path,
+                                   [](std::ostream& out) {
+                                     out << "partial";
+                                     throw std::runtime_error("crash while writing");
+                                   }),
+               std::runtime_error);
+  std::ifstream file(path);
+  std::string content((std::istreambuf_iterator<char>(file)), {});
+  EXPECT_EQ(content, "old");
+  int entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) entries += e.exists();
+  EXPECT_EQ(entries, 1);
+}
+
+TEST(WriteFileAtomically, CreatesParentFolders) {
+  const std::string dir = testing::CreateTestDir();
+  WriteFileAtomically(dir + "/a/b/c.bin", [](std::ostream& out) { out << "x"; });
+  EXPECT_TRUE(FileExists(dir + "/a/b/c.bin"));
+}
+
+TEST(ReadFileBytes, MissingFileNamesThePath) {
+  try {
+    ReadFileBytes("/nonexistent/file.bin");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.path(), "/nonexistent/file.bin");
+    EXPECT_NE(std::string(e.what()).find("does not exist"), std::string::npos);
+  }
+}
+
+TEST(Strings, TrimAndSplit) {
+  EXPECT_EQ(Trim("  a b \t\r"), "a b");
+  EXPECT_EQ(Trim("   "), "");
+  EXPECT_EQ(Split("a,,b", ','), std::vector<std::string>({"a", "", "b"}));
+  EXPECT_EQ(SplitWhitespace("  a \t b  c "), std::vector<std::string>({"a", "b", "c"}));
+  EXPECT_EQ(JoinPaths("a/", "b"), "a/b");
+  EXPECT_EQ(JoinPaths("a", "b"), "a/b");
+}
+
+}  // namespace
+}  // namespace wtmvs::bridge

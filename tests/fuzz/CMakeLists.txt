@@ -1,0 +1,15 @@
+# One target per parser. With WTMVS_BUILD_FUZZERS (clang) they are libFuzzer
+# binaries; otherwise a replay driver runs them over mutated seeds in CTest.
+set(FUZZ_TARGETS sparse_model mat cfg)
+foreach(name ${FUZZ_TARGETS})
+  if(WTMVS_BUILD_FUZZERS)
+    add_executable(wtmvs_${name}_fuzzer ${name}_fuzzer.cc)
+    target_compile_options(wtmvs_${name}_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(wtmvs_${name}_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(wtmvs_${name}_fuzzer PRIVATE wtmvs_colmap_bridge)
+  else()
+    add_executable(wtmvs_${name}_fuzz_replay ${name}_fuzzer.cc fuzz_replay_main.cc)
+    target_link_libraries(wtmvs_${name}_fuzz_replay PRIVATE wtmvs_colmap_bridge)
+    add_test(NAME fuzz/${name}_replay COMMAND wtmvs_${name}_fuzz_replay)
+  endif()
+endforeach()

@@ -1,0 +1,83 @@
+#include "model/synth/synth_workspace.h"
+
+#include <gtest/gtest.h>
+
+#include "colmap_bridge/image_io.h"
+#include "colmap_bridge/mat_io.h"
+#include "colmap_bridge/mvs_camera.h"
+#include "colmap_bridge/workspace.h"
+#include "tests/testing/testing.h"
+
+namespace wtmvs::synth {
+namespace {
+
+TEST(SynthWorkspace, WritesAConsistentUndistortedWorkspace) {
+  const std::string dir = testing::CreateTestDir();
+  SynthOptions options;
+  options.num_images = 4;
+  options.width = 96;
+  options.height = 72;
+  options.num_points = 400;
+  options.write_gt_as_stereo = true;
+  const SynthResult result = SynthesizeWorkspace(dir, options);
+
+  const bridge::Workspace ws(dir);
+  const bridge::SparseModel& model = ws.Model();
+  ASSERT_EQ(model.images.size(), 4u);
+  EXPECT_GT(model.points3D.size(), 100u);
+  ws.CheckImagesExist();
+  EXPECT_EQ(ws.ReadCheckedFusionConfig().size(), 4u);
+  EXPECT_EQ(bridge::ReadPatchMatchConfig(ws.PatchMatchConfigPath()).size(), 4u);
+
+  // Every sparse point lies on the surface and reprojects (SfM +0.5
+  // convention) onto its points2D in every track view.
+  for (const auto& [id, point] : model.points3D) {
+    EXPECT_LT(result.scene.Distance(point.xyz), 1e-6);
+    for (const auto& el : point.track) {
+      const bridge::Image& image = model.images.at(el.image_id);
+      const bridge::MvsCamera camera = bridge::MakeMvsCamera(model.cameras.at(1), image, dir);
+      const Eigen::Vector3d p = camera.Project(point.xyz);
+      EXPECT_NEAR(p.x() + 0.5, image.points2D[el.point2D_idx].x, 1e-6);
+      EXPECT_NEAR(p.y() + 0.5, image.points2D[el.point2D_idx].y, 1e-6);
+    }
+  }
+  // GT depth back-projects onto the surface.
+  const std::string name = result.names[1];
+  const bridge::Mat depth = bridge::ReadMat(dir + "/gt/depth_maps/" + name + ".bin", bridge::MapKind::kDepth);
+  const bridge::MvsCamera camera =
+      bridge::MakeMvsCamera(model.cameras.at(1), model.images.at(2), dir);
+  int valid = 0;
+  for (int r = 0; r < depth.height; r += 3) {
+    for (int c = 0; c < depth.width; c += 3) {
+      if (depth.At(r, c) <= 0) continue;
+      ++valid;
+      EXPECT_LT(result.scene.Distance(camera.Unproject(c, r, depth.At(r, c))), 1e-5);
+    }
+  }
+  EXPECT_GT(valid, 300);  // of 768 samples; the rest is sky
+  EXPECT_NO_THROW(bridge::ReadDepthAndNormal(ws.DepthMapPath(name, bridge::InputType::kGeometric),
+                                             ws.NormalMapPath(name, bridge::InputType::kGeometric)));
+  EXPECT_EQ(bridge::ReadRgbImage(ws.ImagePath(name)).width, 96);
+}
+
+TEST(SynthWorkspace, DeterministicFromSeed) {
+  SynthOptions options;
+  options.num_images = 3;
+  options.width = 48;
+  options.height = 32;
+  options.num_points = 100;
+  const std::string a = testing::CreateTestDir(), b = testing::CreateTestDir();
+  SynthesizeWorkspace(a, options);
+  SynthesizeWorkspace(b, options);
+  EXPECT_EQ(testing::ReadBytes(a + "/sparse/points3D.bin"), testing::ReadBytes(b + "/sparse/points3D.bin"));
+  EXPECT_EQ(testing::ReadBytes(a + "/images/view_001.png"), testing::ReadBytes(b + "/images/view_001.png"));
+}
+
+TEST(SynthWorkspace, OptionsAreChecked) {
+  SynthOptions options;
+  options.num_images = 1;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace wtmvs::synth

@@ -1,0 +1,47 @@
+// Test helpers: scratch folders, the real `colmap` binary, shell commands,
+// small hand-built sparse models and a reader for COLMAP's fused PLY.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "colmap_bridge/sparse_model.h"
+
+namespace wtmvs::testing {
+
+// A new empty folder under $TMPDIR (or /tmp), unique per call.
+std::string CreateTestDir();
+
+// Path of the `colmap` binary, or "" if absent. When WTMVS_REQUIRE_COLMAP=1
+// (set by the README's test command and CI) an absent binary fails the test
+// instead of skipping it.
+std::string ColmapBinary();
+bool ColmapRequired();
+
+// Runs a shell command, capturing stdout and stderr into *output.
+int RunCommand(const std::string& command, std::string* output = nullptr);
+
+// Reads the whole file as bytes / writes bytes.
+std::vector<uint8_t> ReadBytes(const std::string& path);
+void WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes);
+
+// A small model: cameras of several models, `num_images` images on a line
+// looking at a grid of points with full tracks.
+bridge::SparseModel MakeGridModel(int num_images = 4, int num_points = 50);
+
+// Points of a binary little-endian PLY with float x, y, z first (as written by
+// `colmap stereo_fusion`).
+std::vector<Eigen::Vector3d> ReadPlyPoints(const std::string& path);
+
+}  // namespace wtmvs::testing
+
+// Skips (or, when the colmap binary is required, fails) a test without colmap.
+#define WTMVS_REQUIRE_COLMAP_OR_SKIP()                                              \
+  do {                                                                              \
+    if (::wtmvs::testing::ColmapBinary().empty()) {                                 \
+      if (::wtmvs::testing::ColmapRequired()) FAIL() << "colmap binary not found";  \
+      GTEST_SKIP() << "colmap binary not found";                                    \
+    }                                                                               \
+  } while (0)
