@@ -118,6 +118,14 @@ TEST(SparseModel, TextLayoutMatchesColmap) {
   EXPECT_EQ(points[3], "1 -0.40000000000000002 -0.80000000000000004 5 0 100 200 0.25 ");
 }
 
+TEST(SparseModel, RigsAndFramesOfNewColmapAreIgnored) {
+  const std::string dir = testing::CreateTestDir();
+  WriteSparseModelBinary(dir, testing::MakeGridModel());
+  testing::WriteBytes(dir + "/rigs.bin", {1, 2, 3});
+  testing::WriteBytes(dir + "/frames.bin", {4, 5});
+  EXPECT_EQ(ReadSparseModel(dir).images.size(), 4u);
+}
+
 TEST(SparseModel, MissingFilesAreNamed) {
   const std::string dir = testing::CreateTestDir();
   WriteSparseModelBinary(dir, testing::MakeGridModel());
