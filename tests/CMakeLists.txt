@@ -12,9 +12,14 @@ endforeach()
 foreach(name scene renderer synth_workspace)
   wtmvs_add_test(FOLDER model/synth NAME ${name} SRCS model/synth/${name}_test.cc LINK wtmvs_synth)
 endforeach()
-foreach(name runtime image_tensor)
-  wtmvs_add_test(FOLDER model NAME ${name} SRCS model/${name}_test.cc LINK wtmvs_model)
+add_library(wtmvs_model_testing STATIC model/model_testing.cc)
+target_link_libraries(wtmvs_model_testing PUBLIC wtmvs_model wtmvs_synth)
+foreach(name runtime image_tensor window_attention epipolar_attention cost_volume cost_transformer
+             wtmvsnet losses checkpoint overfit)
+  wtmvs_add_test(FOLDER model NAME ${name} SRCS model/${name}_test.cc LINK wtmvs_model_testing)
 endforeach()
+wtmvs_add_test(FOLDER model/functional NAME warping SRCS model/functional/warping_test.cc
+               LINK wtmvs_model_testing)
 
 wtmvs_add_test(FOLDER fusion NAME normals SRCS fusion/normals_test.cc LINK wtmvs_fusion wtmvs_synth)
 

@@ -1,0 +1,72 @@
+#include "model/cost_transformer.h"
+
+namespace wtmvs::model {
+
+namespace F = torch::nn::functional;
+
+namespace {
+constexpr int64_t kPatch[3] = {2, 4, 4};
+}
+
+CostTransformerImpl::CostTransformerImpl(const CostTransformerOptions& options_) : options(options_) { reset(); }
+
+void CostTransformerImpl::reset() {
+  const int64_t G = options.in_channels(), C = options.embed_dim();
+  patch_embed = register_module(
+      "patch_embed", torch::nn::Conv3d(torch::nn::Conv3dOptions(G, C, {kPatch[0], kPatch[1], kPatch[2]})
+                                           .stride({kPatch[0], kPatch[1], kPatch[2]})));
+  embed_norm = register_module("embed_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({C})));
+  blocks = register_module("blocks", torch::nn::ModuleList());
+  merges = register_module("merges", torch::nn::ModuleList());
+  ups = register_module("ups", torch::nn::ModuleList());
+  fuses = register_module("fuses", torch::nn::ModuleList());
+  for (int64_t l = 0; l < options.num_blocks(); ++l) {
+    const int64_t dim = C << l, heads = options.num_heads() << l;
+    for (bool shifted : {false, true}) {
+      blocks->push_back(SwinBlock(SwinBlockOptions(dim, heads, options.window())
+                                      .shifted(shifted)
+                                      .mlp_ratio(options.mlp_ratio())
+                                      .chunk(options.chunk())));
+    }
+    merges->push_back(PatchMerging(dim));
+    ups->push_back(torch::nn::ConvTranspose3d(
+        torch::nn::ConvTranspose3dOptions(2 * dim, dim, {1, 2, 2}).stride({1, 2, 2})));
+    fuses->push_back(torch::nn::Linear(2 * dim, dim));
+  }
+  expand = register_module("expand", torch::nn::Linear(C, kPatch[0] * kPatch[1] * kPatch[2] * G));
+  prob = register_module("prob", torch::nn::Conv3d(torch::nn::Conv3dOptions(G, 1, 1)));
+}
+
+torch::Tensor CostTransformerImpl::forward(const torch::Tensor& volume) {
+  TORCH_CHECK(volume.dim() == 5 && volume.size(1) == options.in_channels(), "CostTransformer expects [B, ",
+              options.in_channels(), ", D, H, W], got ", volume.sizes());
+  const int64_t B = volume.size(0), G = volume.size(1), D = volume.size(2), H = volume.size(3), W = volume.size(4);
+  const int64_t pd = (kPatch[0] - D % kPatch[0]) % kPatch[0], ph = (kPatch[1] - H % kPatch[1]) % kPatch[1],
+                pw = (kPatch[2] - W % kPatch[2]) % kPatch[2];
+  const torch::Tensor padded = F::pad(volume, F::PadFuncOptions({0, pw, 0, ph, 0, pd}));
+  // [B, C', D', H', W'] -> [B, D', H', W', C']
+  torch::Tensor x = embed_norm(patch_embed(padded).permute({0, 2, 3, 4, 1}));
+  std::vector<torch::Tensor> skips;
+  for (int64_t l = 0; l < options.num_blocks(); ++l) {
+    x = blocks[2 * l]->as<SwinBlock>()->forward(x);
+    x = blocks[2 * l + 1]->as<SwinBlock>()->forward(x);
+    skips.push_back(x);
+    x = merges[l]->as<PatchMerging>()->forward(x);  // [B, D', H/2, W/2, 2C]
+  }
+  for (int64_t l = options.num_blocks() - 1; l >= 0; --l) {
+    const torch::Tensor& skip = skips[l];
+    torch::Tensor up = ups[l]->as<torch::nn::ConvTranspose3d>()->forward(x.permute({0, 4, 1, 2, 3}));
+    up = up.slice(3, 0, skip.size(2)).slice(4, 0, skip.size(3)).permute({0, 2, 3, 4, 1});
+    x = fuses[l]->as<torch::nn::Linear>()->forward(torch::cat({up, skip}, -1));  // [B, D', H', W', C]
+  }
+  // Patch expansion: [B, D', H', W', 2*4*4*G] -> [B, G, 2D', 4H', 4W'].
+  const int64_t Dp = x.size(1), Hp = x.size(2), Wp = x.size(3);
+  torch::Tensor y = expand(x)
+                        .view({B, Dp, Hp, Wp, kPatch[0], kPatch[1], kPatch[2], G})
+                        .permute({0, 7, 1, 4, 2, 5, 3, 6})
+                        .reshape({B, G, Dp * kPatch[0], Hp * kPatch[1], Wp * kPatch[2]});
+  y = y.slice(2, 0, D).slice(3, 0, H).slice(4, 0, W);
+  return prob(y).squeeze(1);  // [B, D, H, W]
+}
+
+}  // namespace wtmvs::model

@@ -1,0 +1,58 @@
+// Cost volume (paper Sec. 3.1): differentiable homography warping of the
+// source features, group-wise correlation with the reference, and per-view
+// pixel-wise visibility weights (PatchmatchNet/TransMVSNet PixelwiseNet),
+// averaged over the sources. Projections behind a source camera or outside
+// its image are masked out of the average.
+#pragma once
+
+#include <vector>
+
+#include <torch/torch.h>
+
+namespace wtmvs::model {
+
+// ref [B, C, H, W], warped [B, C, D, H, W] -> [B, G, D, H, W]: the mean over
+// each group of C / G channels of ref * warped.
+torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor& warped, int64_t groups);
+
+// Per-view visibility weight from a correlation volume:
+//   [B, G, D, H, W] -> [B, 1, H, W] in (0, 1) (1x1x1 convs G -> 16 -> 8 -> 1,
+//   sigmoid, max over D).
+class PixelwiseNetImpl : public torch::nn::Module {
+ public:
+  explicit PixelwiseNetImpl(int64_t groups);
+  torch::Tensor forward(const torch::Tensor& correlation);
+
+ private:
+  torch::nn::Conv3d conv0{nullptr}, conv1{nullptr}, conv2{nullptr};
+  torch::nn::BatchNorm3d bn0{nullptr}, bn1{nullptr};
+};
+TORCH_MODULE(PixelwiseNet);
+
+struct CostVolumeOptions {
+  explicit CostVolumeOptions(int64_t groups) : groups_(groups) {}
+  TORCH_ARG(int64_t, groups);
+  TORCH_ARG(bool, use_view_weights) = true;
+};
+
+// Shape:
+//   ref: [B, C, H, W]; srcs: V-1 x [B, C, H, W]; ref_proj: [B, 4, 4];
+//   src_projs: V-1 x [B, 4, 4]; hypotheses: [B, D, H, W]
+//   view_weights: V-1 x [B, 1, H, W], computed here when empty (stage 1) and
+//   reused, upsampled, by later stages
+//   -> [B, G, D, H, W]
+class CostVolumeImpl : public torch::nn::Module {
+ public:
+  explicit CostVolumeImpl(const CostVolumeOptions& options);
+  torch::Tensor forward(const torch::Tensor& ref, const std::vector<torch::Tensor>& srcs,
+                        const torch::Tensor& ref_proj, const std::vector<torch::Tensor>& src_projs,
+                        const torch::Tensor& hypotheses, std::vector<torch::Tensor>* view_weights);
+
+  CostVolumeOptions options;
+
+ private:
+  PixelwiseNet pixelwise{nullptr};
+};
+TORCH_MODULE(CostVolume);
+
+}  // namespace wtmvs::model

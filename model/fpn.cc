@@ -1,0 +1,52 @@
+#include "model/fpn.h"
+
+namespace wtmvs::model {
+
+namespace F = torch::nn::functional;
+
+ConvBnReLU2dImpl::ConvBnReLU2dImpl(int64_t in, int64_t out, int64_t kernel, int64_t stride) {
+  conv = register_module(
+      "conv", torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, kernel).stride(stride).padding(kernel / 2).bias(false)));
+  bn = register_module("bn", torch::nn::BatchNorm2d(out));
+}
+
+torch::Tensor ConvBnReLU2dImpl::forward(const torch::Tensor& x) { return torch::relu(bn(conv(x))); }
+
+FeatureNetImpl::FeatureNetImpl(const FeatureNetOptions& options_) : options(options_) { reset(); }
+
+void FeatureNetImpl::reset() {
+  const int64_t b = options.base_channels();
+  conv0 = register_module("conv0", torch::nn::Sequential(ConvBnReLU2d(3, b), ConvBnReLU2d(b, b)));
+  conv1 = register_module("conv1", torch::nn::Sequential(ConvBnReLU2d(b, 2 * b, 5, 2), ConvBnReLU2d(2 * b, 2 * b),
+                                                         ConvBnReLU2d(2 * b, 2 * b)));
+  conv2 = register_module("conv2", torch::nn::Sequential(ConvBnReLU2d(2 * b, 4 * b, 5, 2),
+                                                         ConvBnReLU2d(4 * b, 4 * b), ConvBnReLU2d(4 * b, 4 * b)));
+  auto conv = [](int64_t in, int64_t out, int64_t k) {
+    return torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, k).padding(k / 2).bias(k == 1));
+  };
+  out1 = register_module("out1", conv(4 * b, 4 * b, 1));
+  inner1 = register_module("inner1", conv(2 * b, 4 * b, 1));
+  inner2 = register_module("inner2", conv(b, 4 * b, 1));
+  out2 = register_module("out2", conv(4 * b, 2 * b, 3));
+  out3 = register_module("out3", conv(4 * b, b, 3));
+}
+
+std::vector<torch::Tensor> FeatureNetImpl::forward(const torch::Tensor& images) {
+  TORCH_CHECK(images.dim() == 4 && images.size(1) == 3, "FeatureNet expects [B, 3, H, W], got ", images.sizes());
+  TORCH_CHECK(images.size(2) % 4 == 0 && images.size(3) % 4 == 0, "FeatureNet needs H, W multiples of 4");
+  const torch::Tensor c0 = conv0->forward(images);  // [B, b, H, W]
+  const torch::Tensor c1 = conv1->forward(c0);      // [B, 2b, H/2, W/2]
+  const torch::Tensor c2 = conv2->forward(c1);      // [B, 4b, H/4, W/4]
+  auto up = [](const torch::Tensor& x) {
+    return F::interpolate(x, F::InterpolateFuncOptions().scale_factor(std::vector<double>{2, 2}).mode(torch::kNearest));
+  };
+  torch::Tensor intra = c2;
+  const torch::Tensor f1 = out1(intra);             // [B, 4b, H/4, W/4]
+  intra = up(intra) + inner1(c1);
+  const torch::Tensor f2 = out2(intra);             // [B, 2b, H/2, W/2]
+  intra = up(intra) + inner2(c0);
+  const torch::Tensor f3 = out3(intra);             // [B, b, H, W]
+  return {f1, f2, f3};
+}
+
+}  // namespace wtmvs::model

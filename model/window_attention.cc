@@ -1,0 +1,241 @@
+#include "model/window_attention.h"
+
+#include <ATen/Parallel.h>
+
+namespace wtmvs::model {
+
+namespace F = torch::nn::functional;
+using torch::indexing::None;
+using torch::indexing::Slice;
+
+torch::Tensor WindowPartition(const torch::Tensor& x, const Window3& win) {
+  const int64_t B = x.size(0), D = x.size(1), H = x.size(2), W = x.size(3), C = x.size(4);
+  TORCH_CHECK(D % win[0] == 0 && H % win[1] == 0 && W % win[2] == 0, "WindowPartition: ", x.sizes(),
+              " is not a multiple of the window");
+  // [B, D/wd, wd, H/wh, wh, W/ww, ww, C] -> [B, D/wd, H/wh, W/ww, wd, wh, ww, C]
+  return x.view({B, D / win[0], win[0], H / win[1], win[1], W / win[2], win[2], C})
+      .permute({0, 1, 3, 5, 2, 4, 6, 7})
+      .reshape({-1, win[0] * win[1] * win[2], C});
+}
+
+torch::Tensor WindowReverse(const torch::Tensor& windows, const Window3& win, int64_t B, int64_t D,
+                            int64_t H, int64_t W) {
+  const int64_t C = windows.size(-1);
+  return windows.view({B, D / win[0], H / win[1], W / win[2], win[0], win[1], win[2], C})
+      .permute({0, 1, 4, 2, 5, 3, 6, 7})
+      .reshape({B, D, H, W, C});
+}
+
+torch::Tensor RelativePositionIndex(const Window3& win, const Window3& table) {
+  const int64_t N = win[0] * win[1] * win[2];
+  torch::Tensor index = torch::empty({N, N}, torch::kInt64);
+  auto a = index.accessor<int64_t, 2>();
+  for (int64_t i = 0; i < N; ++i) {
+    const int64_t di = i / (win[1] * win[2]), hi = (i / win[2]) % win[1], wi = i % win[2];
+    for (int64_t j = 0; j < N; ++j) {
+      const int64_t dj = j / (win[1] * win[2]), hj = (j / win[2]) % win[1], wj = j % win[2];
+      a[i][j] = (di - dj + table[0] - 1) * (2 * table[1] - 1) * (2 * table[2] - 1) +
+                (hi - hj + table[1] - 1) * (2 * table[2] - 1) + (wi - wj + table[2] - 1);
+    }
+  }
+  return index;
+}
+
+torch::Tensor ShiftedWindowMask(int64_t D, int64_t H, int64_t W, const Window3& win, const Window3& shift,
+                                const torch::TensorOptions& options) {
+  torch::Tensor labels = torch::zeros({1, D, H, W, 1}, torch::kFloat32);
+  const int64_t sizes[3] = {D, H, W};
+  // Region boundaries per axis: [0, S-win), [S-win, S-shift), [S-shift, S).
+  auto ranges = [&](int axis) {
+    std::vector<std::pair<int64_t, int64_t>> r;
+    if (shift[axis] == 0) {
+      r.emplace_back(0, sizes[axis]);
+    } else {
+      r.emplace_back(0, sizes[axis] - win[axis]);
+      r.emplace_back(sizes[axis] - win[axis], sizes[axis] - shift[axis]);
+      r.emplace_back(sizes[axis] - shift[axis], sizes[axis]);
+    }
+    return r;
+  };
+  float count = 0;
+  for (const auto& [d0, d1] : ranges(0)) {
+    for (const auto& [h0, h1] : ranges(1)) {
+      for (const auto& [w0, w1] : ranges(2)) {
+        labels.index_put_({Slice(), Slice(d0, d1), Slice(h0, h1), Slice(w0, w1), Slice()}, count);
+        count += 1;
+      }
+    }
+  }
+  const torch::Tensor windows = WindowPartition(labels, win).squeeze(-1);  // [nW, N]
+  const torch::Tensor diff = windows.unsqueeze(1) - windows.unsqueeze(2);   // [nW, N, N]
+  return torch::where(diff != 0, torch::full_like(diff, -100.f), torch::zeros_like(diff)).to(options);
+}
+
+void EffectiveWindow(const std::array<int64_t, 3>& size, const Window3& window, const Window3& shift,
+                     Window3* eff_window, Window3* eff_shift) {
+  for (int i = 0; i < 3; ++i) {
+    if (size[i] <= window[i]) {
+      (*eff_window)[i] = size[i];
+      (*eff_shift)[i] = 0;
+    } else {
+      (*eff_window)[i] = window[i];
+      (*eff_shift)[i] = shift[i];
+    }
+  }
+}
+
+namespace {
+
+torch::Tensor AttendOnce(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                         const torch::Tensor& bias, const torch::Tensor& mask) {
+  const double scale = 1.0 / std::sqrt(static_cast<double>(q.size(-1)));
+  torch::Tensor attn = torch::matmul(q * scale, k.transpose(-2, -1));  // [B_, h, N, N]
+  if (bias.defined()) attn = attn + bias.unsqueeze(0);
+  if (mask.defined()) {
+    const int64_t nW = mask.size(0);
+    attn = (attn.view({-1, nW, attn.size(1), attn.size(2), attn.size(3)}) + mask.unsqueeze(1).unsqueeze(0))
+               .view_as(attn);
+  }
+  return torch::matmul(torch::softmax(attn, -1), v);  // [B_, h, N, d]
+}
+
+}  // namespace
+
+torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                                  const torch::Tensor& bias, const torch::Tensor& mask, int64_t chunk) {
+  const int64_t num = q.size(0);
+  if (torch::GradMode::is_enabled() || chunk <= 0 || chunk >= num || !q.device().is_cpu()) {
+    return AttendOnce(q, k, v, bias, mask);
+  }
+  const int64_t nW = mask.defined() ? mask.size(0) : 1;
+  // Chunks must not straddle a mask period: use a chunk size dividing nW.
+  int64_t c = std::min(chunk, nW > 1 ? nW : chunk);
+  while (mask.defined() && nW % c != 0) --c;
+  torch::Tensor out = torch::empty_like(q);
+  at::parallel_for(0, (num + c - 1) / c, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const int64_t s = i * c, e = std::min(num, s + c);
+      const torch::Tensor m = mask.defined() ? mask.slice(0, s % nW, s % nW + (e - s)) : torch::Tensor();
+      out.slice(0, s, e).copy_(AttendOnce(q.slice(0, s, e), k.slice(0, s, e), v.slice(0, s, e), bias, m));
+    }
+  });
+  return out;
+}
+
+void TruncNormal(torch::Tensor& t, double std) {
+  torch::NoGradGuard no_grad;
+  t.normal_(0, std).clamp_(-2 * std, 2 * std);
+}
+
+// ---- WindowAttention ---------------------------------------------------------
+
+WindowAttentionImpl::WindowAttentionImpl(const WindowAttentionOptions& options_) : options(options_) {
+  reset();
+}
+
+void WindowAttentionImpl::reset() {
+  const int64_t C = options.dim();
+  TORCH_CHECK(C % options.num_heads() == 0, "WindowAttention: heads must divide dim");
+  const Window3& w = options.window();
+  qkv = register_module("qkv", torch::nn::Linear(C, 3 * C));
+  proj = register_module("proj", torch::nn::Linear(C, C));
+  relative_position_bias_table = register_parameter(
+      "relative_position_bias_table",
+      torch::zeros({(2 * w[0] - 1) * (2 * w[1] - 1) * (2 * w[2] - 1), options.num_heads()}));
+  reset_parameters();
+}
+
+void WindowAttentionImpl::reset_parameters() { TruncNormal(relative_position_bias_table, 0.02); }
+
+torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3& window, const torch::Tensor& mask,
+                                           const torch::Tensor& context) {
+  const int64_t B_ = x.size(0), N = x.size(1), C = x.size(2), h = options.num_heads();
+  TORCH_CHECK(N == window[0] * window[1] * window[2], "WindowAttention: ", N, " tokens for the window");
+  torch::Tensor q, k, v;
+  if (context.defined()) {
+    const torch::Tensor& Wt = qkv->weight;
+    const torch::Tensor& b = qkv->bias;
+    q = F::linear(x, Wt.slice(0, 0, C), b.slice(0, 0, C));
+    const torch::Tensor kv = F::linear(context, Wt.slice(0, C, 3 * C), b.slice(0, C, 3 * C));
+    k = kv.slice(-1, 0, C);
+    v = kv.slice(-1, C, 2 * C);
+  } else {
+    const torch::Tensor all = qkv(x);  // [B_, N, 3C]
+    q = all.slice(-1, 0, C);
+    k = all.slice(-1, C, 2 * C);
+    v = all.slice(-1, 2 * C, 3 * C);
+  }
+  auto heads = [&](const torch::Tensor& t) { return t.reshape({B_, N, h, C / h}).permute({0, 2, 1, 3}); };
+  // [h, N, N] bias gathered for the (possibly clipped) window.
+  const torch::Tensor index = RelativePositionIndex(window, options.window()).to(x.device());
+  const torch::Tensor bias =
+      relative_position_bias_table.index_select(0, index.view(-1)).view({N, N, h}).permute({2, 0, 1});
+  const torch::Tensor out =
+      WindowAttentionCore(heads(q), heads(k), heads(v), bias, mask, options.chunk());  // [B_, h, N, d]
+  return proj(out.permute({0, 2, 1, 3}).reshape({B_, N, C}));
+}
+
+// ---- SwinBlock ---------------------------------------------------------------
+
+torch::Tensor Mlp(const torch::Tensor& x, torch::nn::Linear& fc1, torch::nn::Linear& fc2) {
+  return fc2(F::gelu(fc1(x)));
+}
+
+SwinBlockImpl::SwinBlockImpl(const SwinBlockOptions& options_) : options(options_) { reset(); }
+
+void SwinBlockImpl::reset() {
+  const int64_t C = options.dim();
+  norm1 = register_module("norm1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({C})));
+  attn = register_module("attn", WindowAttention(WindowAttentionOptions(C, options.num_heads(), options.window())
+                                                      .chunk(options.chunk())));
+  norm2 = register_module("norm2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({C})));
+  const int64_t hidden = static_cast<int64_t>(C * options.mlp_ratio());
+  fc1 = register_module("fc1", torch::nn::Linear(C, hidden));
+  fc2 = register_module("fc2", torch::nn::Linear(hidden, C));
+}
+
+torch::Tensor SwinBlockImpl::forward(const torch::Tensor& x) {
+  TORCH_CHECK(x.dim() == 5, "SwinBlock expects [B, D, H, W, C], got ", x.sizes());
+  const int64_t B = x.size(0), D = x.size(1), H = x.size(2), W = x.size(3);
+  const Window3& w = options.window();
+  const Window3 shift = options.shifted() ? Window3{w[0] / 2, w[1] / 2, w[2] / 2} : Window3{0, 0, 0};
+  Window3 win, sh;
+  EffectiveWindow({D, H, W}, w, shift, &win, &sh);
+  torch::Tensor y = norm1(x);
+  const int64_t pd = (win[0] - D % win[0]) % win[0], ph = (win[1] - H % win[1]) % win[1],
+                pw = (win[2] - W % win[2]) % win[2];
+  if (pd || ph || pw) y = F::pad(y, F::PadFuncOptions({0, 0, 0, pw, 0, ph, 0, pd}));
+  const int64_t Dp = D + pd, Hp = H + ph, Wp = W + pw;
+  const bool shifted = sh[0] || sh[1] || sh[2];
+  torch::Tensor mask;
+  if (shifted) {
+    y = torch::roll(y, {-sh[0], -sh[1], -sh[2]}, {1, 2, 3});
+    mask = ShiftedWindowMask(Dp, Hp, Wp, win, sh, y.options());
+  }
+  torch::Tensor windows = attn->forward(WindowPartition(y, win), win, mask);  // [B*nW, N, C]
+  y = WindowReverse(windows, win, B, Dp, Hp, Wp);
+  if (shifted) y = torch::roll(y, {sh[0], sh[1], sh[2]}, {1, 2, 3});
+  if (pd || ph || pw) y = y.slice(1, 0, D).slice(2, 0, H).slice(3, 0, W);
+  torch::Tensor out = x + y;
+  return out + Mlp(norm2(out), fc1, fc2);
+}
+
+// ---- PatchMerging -------------------------------------------------------------
+
+PatchMergingImpl::PatchMergingImpl(int64_t dim) {
+  norm = register_module("norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({4 * dim})));
+  reduction = register_module("reduction", torch::nn::Linear(torch::nn::LinearOptions(4 * dim, 2 * dim).bias(false)));
+}
+
+torch::Tensor PatchMergingImpl::forward(const torch::Tensor& x) {
+  torch::Tensor y = x;
+  const int64_t H = x.size(2), W = x.size(3);
+  if (H % 2 || W % 2) y = F::pad(y, F::PadFuncOptions({0, 0, 0, W % 2, 0, H % 2}));
+  const torch::Tensor x0 = y.slice(2, 0, None, 2).slice(3, 0, None, 2);
+  const torch::Tensor x1 = y.slice(2, 1, None, 2).slice(3, 0, None, 2);
+  const torch::Tensor x2 = y.slice(2, 0, None, 2).slice(3, 1, None, 2);
+  const torch::Tensor x3 = y.slice(2, 1, None, 2).slice(3, 1, None, 2);
+  return reduction(norm(torch::cat({x0, x1, x2, x3}, -1)));
+}
+
+}  // namespace wtmvs::model

@@ -1,0 +1,127 @@
+// (Shifted-)window multi-head attention in 2D and 3D (Swin / Video Swin).
+// 2D inputs are 3D inputs with D = 1 and a window depth of 1.
+//
+// Shape legend: B batch, D depth, H height, W width, C channels, N tokens per
+// window (wd * wh * ww), nW windows per batch element, h heads.
+#pragma once
+
+#include <array>
+
+#include <torch/torch.h>
+
+namespace wtmvs::model {
+
+using Window3 = std::array<int64_t, 3>;  // (d, h, w)
+
+// [B, D, H, W, C] with D, H, W multiples of the window -> [B * nW, N, C].
+torch::Tensor WindowPartition(const torch::Tensor& x, const Window3& window);
+// Inverse of WindowPartition: [B * nW, N, C] -> [B, D, H, W, C].
+torch::Tensor WindowReverse(const torch::Tensor& windows, const Window3& window, int64_t B,
+                            int64_t D, int64_t H, int64_t W);
+
+// [N, N] int64 index into a relative position bias table built for
+// `table_window` ((2d-1)(2h-1)(2w-1) rows), for tokens of a (possibly smaller,
+// clipped) `window`.
+torch::Tensor RelativePositionIndex(const Window3& window, const Window3& table_window);
+
+// [nW, N, N] additive mask (0 or -100) that keeps attention inside the
+// regions of a cyclically shifted D x H x W volume.
+torch::Tensor ShiftedWindowMask(int64_t D, int64_t H, int64_t W, const Window3& window,
+                                const Window3& shift, const torch::TensorOptions& options);
+
+// Clips the window to the input size and drops the shift on axes where the
+// window covers the whole input (Video Swin's get_window_size).
+void EffectiveWindow(const std::array<int64_t, 3>& size, const Window3& window, const Window3& shift,
+                     Window3* eff_window, Window3* eff_shift);
+
+// softmax(q k^T * scale + bias + mask) v.
+//   q, k, v: [B_, h, N, d]; bias: [h, N, N] or undefined; mask: [nW, N, N]
+//   or undefined (B_ must then be a multiple of nW, windows in partition
+//   order). With autograd off and chunk > 0, windows are processed `chunk` at
+//   a time in parallel so that the score tensor stays small.
+torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k,
+                                  const torch::Tensor& v, const torch::Tensor& bias,
+                                  const torch::Tensor& mask, int64_t chunk);
+
+struct WindowAttentionOptions {
+  WindowAttentionOptions(int64_t dim, int64_t num_heads, Window3 window)
+      : dim_(dim), num_heads_(num_heads), window_(window) {}
+  TORCH_ARG(int64_t, dim);
+  TORCH_ARG(int64_t, num_heads);
+  /// Window size the bias table is built for.
+  TORCH_ARG(Window3, window);
+  /// Windows per chunk at inference (0 = all at once).
+  TORCH_ARG(int64_t, chunk) = 4;
+};
+
+// Multi-head attention inside windows with a learned relative position bias.
+// Self-attention, or cross-attention when `context` is given (queries from x,
+// keys and values from context; same projections).
+//   x, context: [B_, N, C] -> [B_, N, C]
+class WindowAttentionImpl : public torch::nn::Module {
+ public:
+  explicit WindowAttentionImpl(const WindowAttentionOptions& options);
+  void reset();
+  void reset_parameters();
+  torch::Tensor forward(const torch::Tensor& x, const Window3& window, const torch::Tensor& mask = {},
+                        const torch::Tensor& context = {});
+
+  WindowAttentionOptions options;
+
+ private:
+  torch::nn::Linear qkv{nullptr}, proj{nullptr};
+  torch::Tensor relative_position_bias_table;
+};
+TORCH_MODULE(WindowAttention);
+
+struct SwinBlockOptions {
+  SwinBlockOptions(int64_t dim, int64_t num_heads, Window3 window)
+      : dim_(dim), num_heads_(num_heads), window_(window) {}
+  TORCH_ARG(int64_t, dim);
+  TORCH_ARG(int64_t, num_heads);
+  TORCH_ARG(Window3, window);
+  /// SW-MSA (cyclic shift by window / 2) instead of W-MSA.
+  TORCH_ARG(bool, shifted) = false;
+  TORCH_ARG(double, mlp_ratio) = 4.0;
+  TORCH_ARG(int64_t, chunk) = 4;
+};
+
+// Pre-norm Swin block: x + (S)W-MSA(LN(x)), then x + MLP(LN(x)). Pads to
+// window multiples, clips windows and drops shifts on small axes, crops back.
+//   x: [B, D, H, W, C] -> [B, D, H, W, C]
+class SwinBlockImpl : public torch::nn::Module {
+ public:
+  explicit SwinBlockImpl(const SwinBlockOptions& options);
+  void reset();
+  torch::Tensor forward(const torch::Tensor& x);
+
+  SwinBlockOptions options;
+
+ private:
+  torch::nn::LayerNorm norm1{nullptr}, norm2{nullptr};
+  WindowAttention attn{nullptr};
+  torch::nn::Linear fc1{nullptr}, fc2{nullptr};
+};
+TORCH_MODULE(SwinBlock);
+
+// The two-layer GELU MLP of a transformer block (used by SwinBlock and the
+// epipolar inter-attention).
+torch::Tensor Mlp(const torch::Tensor& x, torch::nn::Linear& fc1, torch::nn::Linear& fc2);
+
+// Spatial 2x2 patch merging (Video Swin): pads odd H, W, concatenates the 4
+// neighbours, LN(4C), Linear 4C -> 2C.  [B, D, H, W, C] -> [B, D, H/2, W/2, 2C]
+class PatchMergingImpl : public torch::nn::Module {
+ public:
+  explicit PatchMergingImpl(int64_t dim);
+  torch::Tensor forward(const torch::Tensor& x);
+
+ private:
+  torch::nn::LayerNorm norm{nullptr};
+  torch::nn::Linear reduction{nullptr};
+};
+TORCH_MODULE(PatchMerging);
+
+// Normal(0, std) truncated to [-2 std, 2 std] (LibTorch 1.13 has no trunc_normal_).
+void TruncNormal(torch::Tensor& t, double std);
+
+}  // namespace wtmvs::model

@@ -1,0 +1,43 @@
+#include "model/cost_volume.h"
+
+#include <gtest/gtest.h>
+
+#include "model/functional/warping.h"
+#include "model/wtmvsnet.h"
+
+namespace wtmvs::model {
+namespace {
+
+TEST(GroupWiseCorrelation, EqualsAHandComputation) {
+  const torch::Tensor ref = torch::arange(4, torch::kFloat32).view({1, 4, 1, 1});        // 0 1 2 3
+  const torch::Tensor warped = torch::ones({1, 4, 2, 1, 1}) * torch::tensor({1.f, 2.f}).view({1, 1, 2, 1, 1});
+  const torch::Tensor corr = GroupWiseCorrelation(ref, warped, 2);  // groups {0,1} and {2,3}
+  ASSERT_EQ(corr.sizes(), torch::IntArrayRef({1, 2, 2, 1, 1}));
+  EXPECT_FLOAT_EQ(corr[0][0][0][0][0].item<float>(), 0.5f);  // (0 + 1) / 2 * 1
+  EXPECT_FLOAT_EQ(corr[0][1][1][0][0].item<float>(), 5.f);   // (2 + 3) / 2 * 2
+}
+
+TEST(CostVolume, CorrelationPeaksAtTheTrueDepthOfATexturedPlane) {
+  torch::NoGradGuard no_grad;
+  const int64_t H = 32, W = 40, C = 8;
+  const double z0 = 4.0, f = 40, baseline = 0.4;
+  const torch::Tensor K = torch::tensor({f, 0.0, 19.5, 0.0, f, 15.5, 0.0, 0.0, 1.0}, torch::kFloat32).view({1, 3, 3});
+  torch::Tensor E_src = torch::eye(4).unsqueeze(0);
+  E_src[0][0][3] = -baseline;
+  // Random texture on the plane: the source is the reference shifted by the disparity f b / z0 = 4 px.
+  const torch::Tensor ref = torch::randn({1, C, H, W + 4});
+  const torch::Tensor src = ref.slice(3, 4, W + 4);
+  const torch::Tensor ref_view = ref.slice(3, 0, W);
+  CostVolume volume(CostVolumeOptions(4).use_view_weights(false));
+  const torch::Tensor hyp = InitialHypotheses(torch::tensor({2.f}), torch::tensor({8.f}), 25, H, W, DepthSampling::kInverse);
+  std::vector<torch::Tensor> weights;
+  const torch::Tensor cost = volume->forward(ref_view.contiguous(), {src.contiguous()},
+                                             ProjectionMatrix(K, torch::eye(4).unsqueeze(0)), {ProjectionMatrix(K, E_src)}, hyp, &weights);
+  ASSERT_EQ(cost.sizes(), torch::IntArrayRef({1, 4, 25, H, W}));
+  const torch::Tensor score = cost.mean(1).slice(2, 8, 30).mean({2, 3}).squeeze(0);  // [D]
+  const int64_t best = score.argmax().item<int64_t>();
+  EXPECT_NEAR(hyp[0][best][0][0].item<float>(), z0, 0.25);
+}
+
+}  // namespace
+}  // namespace wtmvs::model

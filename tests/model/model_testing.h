@@ -1,0 +1,20 @@
+// A small rendered multi-view batch with exact ground truth, for model tests.
+#pragma once
+
+#include <torch/torch.h>
+
+namespace wtmvs::testing {
+
+struct SyntheticBatch {
+  torch::Tensor images;     // [1, V, 3, H, W]
+  torch::Tensor K;          // [1, V, 3, 3]
+  torch::Tensor E;          // [1, V, 4, 4]
+  torch::Tensor depth;      // [1, V, H, W] ground truth (0 = empty)
+  torch::Tensor depth_min;  // [1]
+  torch::Tensor depth_max;  // [1]
+};
+
+// Views of the synthesizer's object scene on a short arc.
+SyntheticBatch MakeSyntheticBatch(int num_views, int height, int width, uint32_t seed = 0);
+
+}  // namespace wtmvs::testing

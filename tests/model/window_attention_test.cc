@@ -1,0 +1,103 @@
+#include "model/window_attention.h"
+
+#include <gtest/gtest.h>
+
+namespace wtmvs::model {
+namespace {
+
+TEST(WindowPartition, ReverseIsTheIdentity2DAnd3D) {
+  const torch::Tensor x2 = torch::randn({2, 1, 8, 12, 5});
+  const torch::Tensor w2 = WindowPartition(x2, {1, 4, 4});
+  EXPECT_EQ(w2.sizes(), torch::IntArrayRef({2 * 6, 16, 5}));
+  EXPECT_TRUE(torch::equal(WindowReverse(w2, {1, 4, 4}, 2, 1, 8, 12), x2));
+  const torch::Tensor x3 = torch::randn({1, 4, 8, 10, 3});
+  const torch::Tensor w3 = WindowPartition(x3, {2, 4, 5});
+  EXPECT_EQ(w3.sizes(), torch::IntArrayRef({8, 40, 3}));
+  EXPECT_TRUE(torch::equal(WindowReverse(w3, {2, 4, 5}, 1, 4, 8, 10), x3));
+  // Tokens of a window are contiguous in the input: window 0 token 1 is (0, 0, 1).
+  EXPECT_TRUE(torch::equal(w3[0][1], x3[0][0][0][1]));
+  EXPECT_TRUE(torch::equal(w3[0][5], x3[0][0][1][0]));
+  EXPECT_TRUE(torch::equal(w3[0][20], x3[0][1][0][0]));
+}
+
+TEST(RelativePositionIndex, MatchesABruteForceFormulation) {
+  for (const Window3 win : {Window3{1, 4, 4}, Window3{2, 3, 5}}) {
+    const Window3 table{win[0] + 1, win[1] + 2, win[2]};  // a larger table (clipped window)
+    const torch::Tensor index = RelativePositionIndex(win, table);
+    // Brute force through coordinate tensors, as Swin builds it.
+    const torch::Tensor coords = torch::stack(torch::meshgrid({torch::arange(win[0]), torch::arange(win[1]),
+                                                                torch::arange(win[2])}, "ij"))
+                                     .flatten(1);  // [3, N]
+    torch::Tensor rel = (coords.unsqueeze(2) - coords.unsqueeze(1)).permute({1, 2, 0});  // [N, N, 3]
+    rel.select(2, 0).add_(table[0] - 1).mul_((2 * table[1] - 1) * (2 * table[2] - 1));
+    rel.select(2, 1).add_(table[1] - 1).mul_(2 * table[2] - 1);
+    rel.select(2, 2).add_(table[2] - 1);
+    EXPECT_TRUE(torch::equal(index, rel.sum(-1)));
+    EXPECT_EQ(index.max().item<int64_t>() < (2 * table[0] - 1) * (2 * table[1] - 1) * (2 * table[2] - 1), true);
+  }
+}
+
+TEST(ShiftedWindowMask, SeparatesRegions) {
+  // 1 x 8 x 8 with 4 x 4 windows shifted by 2: the last window holds 4 regions.
+  const torch::Tensor mask = ShiftedWindowMask(1, 8, 8, {1, 4, 4}, {0, 2, 2}, torch::kFloat32);
+  ASSERT_EQ(mask.sizes(), torch::IntArrayRef({4, 16, 16}));
+  EXPECT_EQ(mask[0].abs().sum().item<float>(), 0.f);  // window 0: one region
+  // Window 3 (bottom right), tokens (0,0) and (0,2) lie in different regions.
+  EXPECT_EQ(mask[3][0][2].item<float>(), -100.f);
+  EXPECT_EQ(mask[3][0][1].item<float>(), 0.f);
+  EXPECT_EQ(mask[3][0][8].item<float>(), -100.f);
+  EXPECT_EQ(mask[3][0][5].item<float>(), 0.f);
+  EXPECT_TRUE(torch::equal(mask, mask.transpose(1, 2)));
+}
+
+TEST(EffectiveWindow, ClipsAndDropsShifts) {
+  Window3 win, shift;
+  EffectiveWindow({1, 6, 40}, {2, 8, 10}, {1, 4, 5}, &win, &shift);
+  EXPECT_EQ(win, (Window3{1, 6, 10}));
+  EXPECT_EQ(shift, (Window3{0, 0, 5}));
+}
+
+TEST(WindowAttentionCore, ChunkedEqualsUnchunked) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor q = torch::randn({8, 2, 16, 4}), k = torch::randn({8, 2, 16, 4}), v = torch::randn({8, 2, 16, 4});
+  const torch::Tensor bias = torch::randn({2, 16, 16});
+  const torch::Tensor mask = ShiftedWindowMask(1, 8, 8, {1, 4, 4}, {0, 2, 2}, torch::kFloat32);
+  const torch::Tensor all = WindowAttentionCore(q, k, v, bias, mask, 0);
+  EXPECT_TRUE(torch::allclose(WindowAttentionCore(q, k, v, bias, mask, 1), all, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(WindowAttentionCore(q, k, v, bias, mask, 3), all, 1e-5, 1e-6));
+}
+
+TEST(SwinBlock, AnySizeKeepsTheShape) {
+  for (bool shifted : {false, true}) {
+    SwinBlock block(SwinBlockOptions(8, 2, {2, 4, 5}).shifted(shifted));
+    for (const auto& size : std::vector<std::vector<int64_t>>{{1, 3, 7, 11, 8}, {2, 1, 4, 5, 8}, {1, 5, 9, 13, 8}}) {
+      const torch::Tensor x = torch::randn(size);
+      const torch::Tensor y = block->forward(x);
+      EXPECT_EQ(y.sizes(), x.sizes());
+      EXPECT_TRUE(torch::isfinite(y).all().item<bool>());
+    }
+  }
+}
+
+TEST(SwinBlock, ShiftedWindowsMixAcrossWindowBorders) {
+  torch::NoGradGuard no_grad;
+  const torch::Tensor x = torch::randn({1, 1, 8, 8, 4});
+  torch::Tensor x2 = x.clone();
+  x2[0][0][2][2][0] += 5;  // one channel (LayerNorm cancels a uniform change); window 0 unshifted, shifted window (2..5, 2..5)
+  SwinBlock plain(SwinBlockOptions(4, 1, {1, 4, 4}));
+  SwinBlock shifted(SwinBlockOptions(4, 1, {1, 4, 4}).shifted(true));
+  const torch::Tensor d_plain = (plain->forward(x2) - plain->forward(x)).abs().sum(-1)[0][0];
+  const torch::Tensor d_shift = (shifted->forward(x2) - shifted->forward(x)).abs().sum(-1)[0][0];
+  EXPECT_GT(d_plain[3][3].item<float>(), 0.f);
+  EXPECT_EQ(d_plain[5][5].item<float>(), 0.f);  // another window
+  EXPECT_GT(d_shift[5][5].item<float>(), 0.f);  // same shifted window
+  EXPECT_EQ(d_shift[0][0].item<float>(), 0.f);  // another shifted window
+}
+
+TEST(PatchMerging, HalvesSpaceAndDoublesChannels) {
+  PatchMerging merge(6);
+  EXPECT_EQ(merge->forward(torch::randn({2, 3, 7, 10, 6})).sizes(), torch::IntArrayRef({2, 3, 4, 5, 12}));
+}
+
+}  // namespace
+}  // namespace wtmvs::model

@@ -1,0 +1,77 @@
+#include "model/wtmvsnet.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/model/model_testing.h"
+
+namespace wtmvs::model {
+namespace {
+
+TEST(Hypotheses, InitialAndRefinedStayInTheRange) {
+  const torch::Tensor lo = torch::tensor({2.f}), hi = torch::tensor({10.f});
+  const torch::Tensor lin = InitialHypotheses(lo, hi, 5, 3, 4, DepthSampling::kLinear);
+  EXPECT_EQ(lin.sizes(), torch::IntArrayRef({1, 5, 3, 4}));
+  EXPECT_FLOAT_EQ(lin[0][1][2][3].item<float>(), 4.f);
+  const torch::Tensor inv = InitialHypotheses(lo, hi, 5, 1, 1, DepthSampling::kInverse);
+  EXPECT_FLOAT_EQ(inv[0][4][0][0].item<float>(), 10.f);
+  EXPECT_NEAR(1 / inv[0][2][0][0].item<float>(), (0.5 + 0.1) / 2, 1e-6);
+  torch::Tensor depth = torch::tensor({2.1f, 6.f, 9.9f}).view({1, 1, 3});
+  const torch::Tensor ref = RefinedHypotheses(depth, lo, hi, 4, torch::tensor({0.5f}));
+  EXPECT_FLOAT_EQ(ref[0][0][0][0].item<float>(), 2.f);       // shifted up to the minimum
+  EXPECT_FLOAT_EQ(ref[0][0][0][1].item<float>(), 5.25f);     // centred: 6 - 1.5 * 0.5
+  EXPECT_FLOAT_EQ(ref[0][3][0][2].item<float>(), 10.f);      // shifted down to the maximum
+}
+
+TEST(ReadDepth, WinnerTakeAllAndConfidence) {
+  const torch::Tensor prob = torch::tensor({0.1f, 0.6f, 0.2f, 0.1f, 0.0f}).view({1, 5, 1, 1});
+  const torch::Tensor hyp = torch::arange(1, 6, torch::kFloat32).view({1, 5, 1, 1});
+  const DepthReadout r = ReadDepth(prob, hyp);
+  EXPECT_FLOAT_EQ(r.depth.item<float>(), 2.f);
+  EXPECT_FLOAT_EQ(r.confidence.item<float>(), 0.6f);
+  EXPECT_NEAR(r.confidence_sum4.item<float>(), 1.0f, 1e-6);  // indices 0..3
+  EXPECT_NEAR(r.expected_depth.item<float>(), 0.1 + 1.2 + 0.6 + 0.4, 1e-6);
+}
+
+class WtMvsNetSizes : public ::testing::TestWithParam<std::tuple<Regularizer, bool, int>> {};
+
+TEST_P(WtMvsNetSizes, ArbitrarySizesGiveDepthOfTheInputSizeWithinTheRange) {
+  torch::NoGradGuard no_grad;
+  WtMvsNetOptions options = WtMvsNetOptions::Tiny();
+  options.regularizer = std::get<0>(GetParam());
+  options.use_wet = std::get<1>(GetParam());
+  const int views = std::get<2>(GetParam());
+  WtMvsNet net(options);
+  net->eval();
+  const testing::SyntheticBatch batch = testing::MakeSyntheticBatch(views, 100, 130);
+  const WtMvsNetOutput out = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  ASSERT_EQ(out.depth.sizes(), torch::IntArrayRef({1, 100, 130}));
+  ASSERT_EQ(out.confidence.sizes(), torch::IntArrayRef({1, 100, 130}));
+  ASSERT_EQ(out.stages.size(), 3u);
+  EXPECT_EQ(out.stages[0].prob.size(1), options.num_depths[0]);
+  EXPECT_GE(out.depth.min().item<float>(), batch.depth_min.item<float>() - 1e-4);
+  EXPECT_LE(out.depth.max().item<float>(), batch.depth_max.item<float>() + 1e-4);
+  EXPECT_TRUE(torch::isfinite(out.confidence).all().item<bool>());
+  EXPECT_EQ(out.pass_a_depth.defined(), options.use_wet);
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, WtMvsNetSizes,
+                         ::testing::Values(std::make_tuple(Regularizer::kCostTransformer, true, 2),
+                                           std::make_tuple(Regularizer::kCostTransformer, true, 5),
+                                           std::make_tuple(Regularizer::kCnn3d, true, 3),
+                                           std::make_tuple(Regularizer::kCostTransformer, false, 3)));
+
+TEST(WtMvsNetOptions, SerializeRoundTripAndChecks) {
+  WtMvsNetOptions o = WtMvsNetOptions::Tiny();
+  o.regularizer = Regularizer::kCnn3d;
+  o.stage1_sampling = DepthSampling::kInverse;
+  o.ct_window = {1, 2, 3};
+  const WtMvsNetOptions back = WtMvsNetOptions::Deserialize(o.Serialize());
+  EXPECT_EQ(back.Serialize(), o.Serialize());
+  EXPECT_EQ(WtMvsNetOptions::Paper().num_depths, std::vector<int>({48, 32, 8}));
+  o.num_groups = 3;
+  EXPECT_THROW(o.Check(), std::invalid_argument);
+  EXPECT_THROW(WtMvsNetOptions::Deserialize("nope=1\n"), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace wtmvs::model
