@@ -13,3 +13,8 @@ wtmvs_add_library(
   SRCS runtime.cc image_tensor.cc functional/warping.cc fpn.cc window_attention.cc epipolar_attention.cc
        cost_volume.cc cost_transformer.cc regnet3d.cc wtmvsnet.cc losses.cc checkpoint.cc
   PUBLIC_LINK wtmvs_colmap_bridge wtmvs_model_options wtmvs_torch)
+
+wtmvs_add_library(
+  NAME wtmvs_train
+  SRCS train/mvsnet_io.cc train/dataset.cc train/trainer.cc
+  PUBLIC_LINK wtmvs_model)

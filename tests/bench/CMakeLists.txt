@@ -1,2 +1,4 @@
 add_executable(wtmvs_libtorch_backend_bench libtorch_backend_bench.cc)
 target_link_libraries(wtmvs_libtorch_backend_bench PRIVATE wtmvs_model)
+add_executable(wtmvs_wtmvsnet_bench wtmvsnet_bench.cc)
+target_link_libraries(wtmvs_wtmvsnet_bench PRIVATE wtmvs_model)

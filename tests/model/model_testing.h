@@ -1,6 +1,8 @@
 // A small rendered multi-view batch with exact ground truth, for model tests.
 #pragma once
 
+#include <string>
+
 #include <torch/torch.h>
 
 namespace wtmvs::testing {
@@ -16,5 +18,10 @@ struct SyntheticBatch {
 
 // Views of the synthesizer's object scene on a short arc.
 SyntheticBatch MakeSyntheticBatch(int num_views, int height, int width, uint32_t seed = 0);
+
+// Writes `num_views` rendered views of one scene in the BlendedMVS layout
+// under ROOT/SCENE (PNG images, cams with depth ranges, PFM depth, pair.txt).
+void WriteBlendedMvsScene(const std::string& root, const std::string& scene, int num_views, int height, int width,
+                          uint32_t seed = 0);
 
 }  // namespace wtmvs::testing

@@ -1,0 +1,183 @@
+// Per-block time and peak memory of WT-MVSNet on this machine.
+//
+//   wtmvsnet_bench [--preset paper|tiny] [--height 512] [--width 640]
+//                  [--views 5] [--reps 3] [--threads 0] [--regularizer ct|cnn3d]
+//                  [--wet 1] [--backward 0]
+//
+// Blocks are timed inside one full forward pass (after a warm-up pass) with
+// the network's own inputs; peak RSS is VmHWM, reset before the timed pass.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <string>
+
+#include <torch/torch.h>
+
+#include "model/functional/warping.h"
+#include "model/losses.h"
+#include "model/runtime.h"
+#include "model/wtmvsnet.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double PeakRssMb() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return -1;
+}
+
+void ResetPeakRss() { std::ofstream("/proc/self/clear_refs") << "5"; }
+
+template <typename Fn>
+double Seconds(Fn fn) {
+  const auto t0 = Clock::now();
+  fn();
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::map<std::string, std::string> args = {{"preset", "paper"}, {"height", "512"}, {"width", "640"},
+                                             {"views", "5"},      {"reps", "3"},      {"threads", "0"},
+                                             {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"}};
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string key = std::string(argv[i]).substr(2);
+    if (!args.count(key)) {
+      std::fprintf(stderr, "unknown option %s\n", argv[i]);
+      return 2;
+    }
+    args[key] = argv[i + 1];
+  }
+  using namespace wtmvs::model;
+  RuntimeOptions runtime;
+  runtime.num_threads = std::stoi(args["threads"]);
+  ConfigureRuntime(runtime);
+  WtMvsNetOptions options = args["preset"] == "tiny" ? WtMvsNetOptions::Tiny() : WtMvsNetOptions::Paper();
+  options.regularizer = ParseRegularizer(args["regularizer"]);
+  options.use_wet = args["wet"] != "0";
+  const int64_t H = std::stoi(args["height"]), W = std::stoi(args["width"]), V = std::stoi(args["views"]);
+  const int reps = std::stoi(args["reps"]);
+  const bool backward = args["backward"] != "0";
+  torch::manual_seed(0);
+  WtMvsNet net(options);
+  int64_t params = 0;
+  for (const auto& p : net->parameters()) params += p.numel();
+
+  // Inputs: cameras on a line looking at a plane 5 units away.
+  const torch::Tensor images = torch::rand({1, V, 3, H, W});
+  torch::Tensor K = torch::zeros({1, V, 3, 3}), E = torch::eye(4).repeat({1, V, 1, 1});
+  for (int64_t v = 0; v < V; ++v) {
+    K[0][v][0][0] = 0.8 * W;
+    K[0][v][1][1] = 0.8 * W;
+    K[0][v][0][2] = W / 2.0;
+    K[0][v][1][2] = H / 2.0;
+    K[0][v][2][2] = 1;
+    E[0][v][0][3] = -0.1 * v;
+  }
+  const torch::Tensor dmin = torch::tensor({4.f}), dmax = torch::tensor({6.f});
+  std::printf("%s, preset %s (%s, WET %s), %.2f M parameters, %lldx%lld, %lld views, %s\n",
+              DescribeRuntime().c_str(), args["preset"].c_str(), RegularizerName(options.regularizer),
+              options.use_wet ? "on" : "off", params / 1e6, static_cast<long long>(H), static_cast<long long>(W),
+              static_cast<long long>(V), backward ? "forward + backward" : "inference (no grad)");
+
+  std::vector<double> totals, peaks;
+  for (int r = 0; r <= reps; ++r) {
+    ResetPeakRss();
+    double t = 0;
+    if (backward) {
+      net->train();
+      t = Seconds([&] {
+        const WtMvsNetOutput out = net->forward(images, K, E, dmin, dmax);
+        torch::Tensor gt = torch::full({1, V, H, W}, 5.f);
+        WtMvsNetLoss(out, gt, K, E, LossOptions()).total.backward();
+      });
+    } else {
+      net->eval();
+      torch::NoGradGuard no_grad;
+      t = Seconds([&] { net->forward(images, K, E, dmin, dmax); });
+    }
+    if (r > 0) {  // r = 0 is the warm-up
+      totals.push_back(t);
+      peaks.push_back(PeakRssMb());
+    }
+  }
+  std::sort(totals.begin(), totals.end());
+  std::printf("full pass: median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n", totals[totals.size() / 2],
+              totals[0], reps, *std::max_element(peaks.begin(), peaks.end()));
+
+  // Blocks, each timed alone with the shapes of the full pass (no grad).
+  if (!backward) {
+    torch::NoGradGuard no_grad;
+    net->eval();
+    auto time_block = [&](const char* name, const std::function<void()>& fn) {
+      fn();
+      std::vector<double> ts;
+      for (int r = 0; r < reps; ++r) ts.push_back(Seconds(fn));
+      std::sort(ts.begin(), ts.end());
+      std::printf("  %-38s %8.3f s\n", name, ts[ts.size() / 2]);
+    };
+    FeatureNet fpn(FeatureNetOptions(options.fpn_base_channels));
+    fpn->eval();
+    const torch::Tensor flat = images.view({V, 3, H, W});
+    time_block("FPN (all views)", [&] { fpn->forward(flat); });
+    const int64_t C1 = options.StageChannels(0);
+    const torch::Tensor f1 = torch::randn({1, V, C1, H / 4, W / 4});
+    const torch::Tensor projs1 = ProjectionMatrix(ScaleIntrinsics(K.view({V, 3, 3}), 0.25), E.view({V, 4, 4})).view({1, V, 4, 4});
+    if (options.use_wet) {
+      Wet wet(WetOptions(C1, options.wet_num_heads, options.wet_window)
+                  .num_blocks(options.wet_num_blocks)
+                  .mlp_ratio(options.wet_mlp_ratio)
+                  .chunk(options.attention_chunk));
+      wet->eval();
+      time_block("WET (intra + epipolar inter)", [&] { wet->forward(f1, projs1, torch::full({1, H / 4, W / 4}, 5.f)); });
+    }
+    const double scales[3] = {0.25, 0.5, 1.0};
+    for (int s = 0; s < 3; ++s) {
+      const int64_t h = H * scales[s], w = W * scales[s], C = options.StageChannels(s), D = options.num_depths[s];
+      const torch::Tensor projs =
+          ProjectionMatrix(ScaleIntrinsics(K.view({V, 3, 3}), scales[s]), E.view({V, 4, 4})).view({1, V, 4, 4});
+      std::vector<torch::Tensor> feats;
+      std::vector<torch::Tensor> src_projs;
+      for (int64_t v = 0; v < V; ++v) feats.push_back(torch::randn({1, C, h, w}));
+      for (int64_t v = 1; v < V; ++v) src_projs.push_back(projs.select(1, v));
+      const torch::Tensor hyp = InitialHypotheses(dmin, dmax, D, h, w, DepthSampling::kLinear);
+      CostVolume cv(CostVolumeOptions(options.num_groups));
+      cv->eval();
+      std::vector<torch::Tensor> weights;
+      const std::string name = "stage " + std::to_string(s + 1) + " cost volume (warp + gwc)";
+      time_block(name.c_str(), [&] {
+        weights.clear();
+        cv->forward(feats[0], std::vector<torch::Tensor>(feats.begin() + 1, feats.end()), projs.select(1, 0),
+                    src_projs, hyp, &weights);
+      });
+      const torch::Tensor volume = torch::randn({1, options.num_groups, D, h, w});
+      const std::string rname = "stage " + std::to_string(s + 1) + " regularizer";
+      if (options.regularizer == Regularizer::kCostTransformer) {
+        CostTransformer ct(CostTransformerOptions(options.num_groups, options.ct_embed_dim)
+                               .window({options.ct_window[0], options.ct_window[1], options.ct_window[2]})
+                               .num_blocks(options.ct_num_blocks)
+                               .num_heads(options.ct_num_heads)
+                               .mlp_ratio(options.ct_mlp_ratio)
+                               .chunk(options.attention_chunk));
+        ct->eval();
+        time_block(rname.c_str(), [&] { ct->forward(volume); });
+      } else {
+        CostRegNet reg(CostRegNetOptions(options.num_groups, options.cnn3d_base_channels));
+        reg->eval();
+        time_block(rname.c_str(), [&] { reg->forward(volume); });
+      }
+    }
+  }
+  return 0;
+}

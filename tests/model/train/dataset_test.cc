@@ -1,0 +1,89 @@
+#include "model/train/dataset.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "colmap_bridge/image_io.h"
+#include "model/train/mvsnet_io.h"
+#include "tests/model/model_testing.h"
+#include "tests/testing/testing.h"
+
+namespace wtmvs::train {
+namespace {
+
+TEST(BlendedMvsDataset, LoadsCropsAndShiftsThePrincipalPoint) {
+  const std::string root = testing::CreateTestDir();
+  testing::WriteBlendedMvsScene(root, "sceneA", 4, 48, 64, 1);
+  testing::WriteBlendedMvsScene(root, "sceneB", 4, 48, 64, 2);
+  DatasetOptions options;
+  options.num_views = 3;
+  options.height = 32;
+  options.width = 48;
+  const auto dataset = OpenDataset("blendedmvs", root, options);
+  ASSERT_EQ(dataset->size(), 8u);
+  std::mt19937 rng(0);
+  const MvsSample s = dataset->Get(1, &rng);
+  EXPECT_EQ(s.images.sizes(), torch::IntArrayRef({3, 3, 32, 48}));
+  EXPECT_EQ(s.depth.sizes(), torch::IntArrayRef({3, 32, 48}));
+  EXPECT_EQ(s.id, "sceneA/1");
+  EXPECT_GT(s.depth_max, s.depth_min);
+  // The crop offset is subtracted from cx, cy: the full-size cx is 32.
+  const float cx = s.K[0][0][2].item<float>();
+  EXPECT_LE(cx, 32.f);
+  EXPECT_GE(cx, 32.f - 16);
+  // Depth and image crops agree: a pixel's GT depth equals the full map at the shifted position.
+  const bridge::Mat full = ReadPfm(root + "/sceneA/rendered_depth_maps/00000001.pfm");
+  const int x0 = static_cast<int>(32 - cx), y0 = static_cast<int>(24 - s.K[0][1][2].item<float>());
+  EXPECT_FLOAT_EQ(s.depth[0][5][7].item<float>(), full.At(y0 + 5, x0 + 7));
+}
+
+TEST(DtuDataset, ReadsTheMvsnetTrainingLayout) {
+  const std::string root = testing::CreateTestDir();
+  // Build a 2-scan DTU layout from a BlendedMVS-style render: K at 1/4 scale,
+  // 1/4-resolution depth in Depths/.
+  testing::WriteBlendedMvsScene(root + "/src", "s", 3, 32, 48, 3);
+  std::filesystem::create_directories(root + "/Cameras/train");
+  std::filesystem::copy_file(root + "/src/s/cams/pair.txt", root + "/Cameras/pair.txt");
+  for (int v = 0; v < 3; ++v) {
+    char id8[16], id4[16], id3[16];
+    std::snprintf(id8, sizeof(id8), "%08d", v);
+    std::snprintf(id4, sizeof(id4), "%04d", v);
+    std::snprintf(id3, sizeof(id3), "%03d", v + 1);
+    MvsnetCamera cam = ReadMvsnetCamera(root + "/src/s/cams/" + id8 + "_cam.txt");
+    cam.intrinsic.topRows(2) /= 4;
+    WriteMvsnetCamera(root + "/Cameras/train/" + std::string(id8) + "_cam.txt", cam);
+    const bridge::Mat depth = ReadPfm(root + "/src/s/rendered_depth_maps/" + id8 + ".pfm");
+    bridge::Mat quarter(12, 8, 1);
+    for (int r = 0; r < 8; ++r)
+      for (int c = 0; c < 12; ++c) quarter.At(r, c) = depth.At(4 * r, 4 * c);
+    for (const char* scan : {"scan1", "scan4"}) {
+      WritePfm(root + "/Depths/" + scan + "_train/depth_map_" + id4 + ".pfm", quarter);
+      for (int light = 0; light < 7; ++light) {
+        std::filesystem::create_directories(root + "/Rectified/" + scan + "_train");
+        std::filesystem::copy_file(root + "/src/s/blended_images/" + id8 + ".png",
+                                   root + "/Rectified/" + scan + "_train/rect_" + id3 + "_" + std::to_string(light) +
+                                       "_r5000.png");
+      }
+    }
+  }
+  DatasetOptions options;
+  options.num_views = 3;
+  options.height = 0;
+  options.width = 0;
+  options.lighting = 3;
+  const auto dataset = OpenDataset("dtu", root, options);
+  ASSERT_EQ(dataset->size(), 6u);
+  std::mt19937 rng(0);
+  const MvsSample s = dataset->Get(4, &rng);
+  EXPECT_EQ(s.id, "scan4/1");
+  EXPECT_EQ(s.depth.sizes(), torch::IntArrayRef({3, 32, 48}));
+  const MvsnetCamera full = ReadMvsnetCamera(root + "/src/s/cams/00000001_cam.txt");
+  EXPECT_NEAR(s.K[0][0][0].item<float>(), full.intrinsic(0, 0), 1e-3);  // x4 back to full size
+  EXPECT_THROW(OpenDataset("dtu", root + "/missing", options), std::exception);
+  EXPECT_THROW(OpenDataset("eth3d", root, options), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace wtmvs::train
