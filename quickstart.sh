@@ -30,7 +30,7 @@ APT_PACKAGES=(
   libopencv-dev libeigen3-dev libboost-program-options-dev libgoogle-glog-dev libgflags-dev
   libgtest-dev libgmock-dev libnanoflann-dev
   libtorch-dev libopenblas0-openmp
-  python3-venv clang libclang-rt-14-dev
+  python3-venv python3-torch clang libclang-rt-14-dev
 )
 
 install_apt() {
@@ -134,7 +134,7 @@ case "${1:-}" in
     fi
     fuzz_smoke
     log "Set-up and builds took $(( $(date +%s) - start )) s; CTest ($(torch_source) LibTorch)"
-    export WTMVS_REQUIRE_COLMAP=1
+    export WTMVS_REQUIRE_TOOLS=1
     cd "$ROOT/build"
     ctest -j "$JOBS" --output-on-failure --timeout 900
     ;;

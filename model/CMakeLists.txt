@@ -12,6 +12,7 @@ wtmvs_add_library(
   NAME wtmvs_model
   SRCS runtime.cc image_tensor.cc functional/warping.cc fpn.cc window_attention.cc epipolar_attention.cc
        cost_volume.cc cost_transformer.cc regnet3d.cc wtmvsnet.cc losses.cc checkpoint.cc
+       state_dict_import.cc
   PUBLIC_LINK wtmvs_colmap_bridge wtmvs_model_options wtmvs_torch)
 
 wtmvs_add_library(

@@ -11,19 +11,13 @@ torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor
 }
 
 PixelwiseNetImpl::PixelwiseNetImpl(int64_t groups) {
-  auto conv = [](int64_t in, int64_t out, bool bias) {
-    return torch::nn::Conv3d(torch::nn::Conv3dOptions(in, out, 1).bias(bias));
-  };
-  conv0 = register_module("conv0", conv(groups, 16, false));
-  bn0 = register_module("bn0", torch::nn::BatchNorm3d(16));
-  conv1 = register_module("conv1", conv(16, 8, false));
-  bn1 = register_module("bn1", torch::nn::BatchNorm3d(8));
-  conv2 = register_module("conv2", conv(8, 1, true));
+  conv0 = register_module("conv0", ConvBnReLU3d(groups, 16, 1, 1));
+  conv1 = register_module("conv1", ConvBnReLU3d(16, 8, 1, 1));
+  conv2 = register_module("conv2", torch::nn::Conv3d(torch::nn::Conv3dOptions(8, 1, 1)));
 }
 
 torch::Tensor PixelwiseNetImpl::forward(const torch::Tensor& correlation) {
-  torch::Tensor x = torch::relu(bn0(conv0(correlation)));
-  x = torch::relu(bn1(conv1(x)));
+  const torch::Tensor x = conv1(conv0(correlation));
   return std::get<0>(torch::sigmoid(conv2(x)).squeeze(1).max(1)).unsqueeze(1);  // [B, 1, H, W]
 }
 

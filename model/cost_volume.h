@@ -9,6 +9,8 @@
 
 #include <torch/torch.h>
 
+#include "model/regnet3d.h"
+
 namespace wtmvs::model {
 
 // ref [B, C, H, W], warped [B, C, D, H, W] -> [B, G, D, H, W]: the mean over
@@ -17,15 +19,15 @@ torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor
 
 // Per-view visibility weight from a correlation volume:
 //   [B, G, D, H, W] -> [B, 1, H, W] in (0, 1) (1x1x1 convs G -> 16 -> 8 -> 1,
-//   sigmoid, max over D).
+//   sigmoid, max over D). Submodules named as TransMVSNet's PixelwiseNet.
 class PixelwiseNetImpl : public torch::nn::Module {
  public:
   explicit PixelwiseNetImpl(int64_t groups);
   torch::Tensor forward(const torch::Tensor& correlation);
 
  private:
-  torch::nn::Conv3d conv0{nullptr}, conv1{nullptr}, conv2{nullptr};
-  torch::nn::BatchNorm3d bn0{nullptr}, bn1{nullptr};
+  ConvBnReLU3d conv0{nullptr}, conv1{nullptr};
+  torch::nn::Conv3d conv2{nullptr};
 };
 TORCH_MODULE(PixelwiseNet);
 

@@ -36,8 +36,8 @@ std::string ColmapBinary() {
   return path;
 }
 
-bool ColmapRequired() {
-  const char* v = std::getenv("WTMVS_REQUIRE_COLMAP");
+bool ToolsRequired() {
+  const char* v = std::getenv("WTMVS_REQUIRE_TOOLS");
   return v != nullptr && std::string(v) == "1";
 }
 

@@ -14,11 +14,12 @@ namespace wtmvs::testing {
 // A new empty folder under $TMPDIR (or /tmp), unique per call.
 std::string CreateTestDir();
 
-// Path of the `colmap` binary, or "" if absent. When WTMVS_REQUIRE_COLMAP=1
-// (set by the README's test command and CI) an absent binary fails the test
-// instead of skipping it.
+// Path of the `colmap` binary, or "" if absent.
 std::string ColmapBinary();
-bool ColmapRequired();
+// True when WTMVS_REQUIRE_TOOLS=1 (set by the README's test command and CI):
+// tests that need an external tool (colmap, a Python with torch) then fail
+// instead of skipping when it is absent.
+bool ToolsRequired();
 
 // Runs a shell command, capturing stdout and stderr into *output.
 int RunCommand(const std::string& command, std::string* output = nullptr);
@@ -41,7 +42,7 @@ std::vector<Eigen::Vector3d> ReadPlyPoints(const std::string& path);
 #define WTMVS_REQUIRE_COLMAP_OR_SKIP()                                              \
   do {                                                                              \
     if (::wtmvs::testing::ColmapBinary().empty()) {                                 \
-      if (::wtmvs::testing::ColmapRequired()) FAIL() << "colmap binary not found";  \
+      if (::wtmvs::testing::ToolsRequired()) FAIL() << "colmap binary not found";  \
       GTEST_SKIP() << "colmap binary not found";                                    \
     }                                                                               \
   } while (0)
