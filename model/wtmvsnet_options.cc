@@ -100,6 +100,12 @@ WtMvsNetOptions WtMvsNetOptions::Tiny() {
   return o;
 }
 
+WtMvsNetOptions WtMvsNetOptions::Preset(const std::string& name) {
+  if (name == "paper") return Paper();
+  if (name == "tiny") return Tiny();
+  throw std::invalid_argument("unknown network preset '" + name + "' (paper, tiny)");
+}
+
 std::string WtMvsNetOptions::Serialize() const {
   std::ostringstream s;
   s.precision(17);

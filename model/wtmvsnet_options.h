@@ -67,6 +67,8 @@ struct WtMvsNetOptions {
 
   static WtMvsNetOptions Paper();
   static WtMvsNetOptions Tiny();
+  // "paper" | "tiny"; throws std::invalid_argument.
+  static WtMvsNetOptions Preset(const std::string& name);
 
   // "key=value" lines, and back (unknown keys are errors).
   std::string Serialize() const;

@@ -14,6 +14,7 @@ const std::vector<Command>& Commands() {
       {"model_converter", RunModelConverter, "Convert a sparse model between BIN and TXT."},
       {"view_selection", RunViewSelection,
        "Validate a workspace; print source views and depth ranges (optionally as pair.txt)."},
+      {"train", RunTrain, "Train WT-MVSNet on a BlendedMVS- or DTU-layout dataset."},
   };
   return commands;
 }

@@ -7,6 +7,7 @@
 
 #include "colmap_bridge/view_selection.h"
 #include "model/synth/synth_workspace.h"
+#include "model/train/trainer.h"
 
 namespace wtmvs::plugin {
 
@@ -40,5 +41,9 @@ struct ViewSelectionCommandOptions {
 };
 int RunViewSelection(int argc, char** argv);
 std::vector<bridge::SourceViews> RunViewSelectionImpl(const ViewSelectionCommandOptions& options);
+
+// train: trains WT-MVSNet on an MVSNet-layout dataset.
+int RunTrain(int argc, char** argv);
+void RunTrainImpl(const train::TrainOptions& options);
 
 }  // namespace wtmvs::plugin

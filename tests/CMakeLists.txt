@@ -35,7 +35,7 @@ wtmvs_add_test(FOLDER e2e NAME stereo_fusion_gt SRCS e2e/stereo_fusion_gt_test.c
                LINK wtmvs_synth wtmvs_fusion LABELS colmap)
 wtmvs_add_test(FOLDER e2e NAME colmap_mapper SRCS e2e/colmap_mapper_test.cc
                LINK wtmvs_synth LABELS colmap)
-wtmvs_add_test(FOLDER e2e NAME cli SRCS e2e/cli_test.cc LINK wtmvs_synth LABELS colmap)
+wtmvs_add_test(FOLDER e2e NAME cli SRCS e2e/cli_test.cc LINK wtmvs_model_testing LABELS colmap)
 target_compile_definitions(wtmvs_e2e_cli PRIVATE
                            WTMVS_CLI_PATH="$<TARGET_FILE:colmap-wtmvs>")
 add_dependencies(wtmvs_e2e_cli colmap-wtmvs)

@@ -12,6 +12,7 @@
 #include "colmap_bridge/file_utils.h"
 #include "model/checkpoint.h"
 #include "model/losses.h"
+#include "model/state_dict_import.h"
 #include "model/wtmvsnet.h"
 
 namespace wtmvs::train {
@@ -80,6 +81,15 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
     network = model::ReadCheckpointInfo(last).options;
   }
   model::WtMvsNet net(network);
+  if (!options.init_state_dict.empty() && !(options.resume && bridge::FileExists(last))) {
+    const model::ImportReport report = model::ImportStateDict(
+        options.init_state_dict, *net, model::KeyMapByName(options.init_key_map), /*strict=*/false);
+    LOG(INFO) << "Initialised " << report.loaded.size() << " tensors from " << options.init_state_dict << " ("
+              << report.missing.size() << " missing, " << report.unexpected.size() << " unexpected, "
+              << report.mismatched.size() << " mis-shaped)";
+  }
+  const torch::Device device(options.device);
+  net->to(device);
   torch::optim::Adam adam(net->parameters(),
                           torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
   if (options.resume && bridge::FileExists(last)) {
@@ -115,11 +125,12 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
     std::shuffle(order.begin(), order.end(), rng);
     for (size_t i = 0; i < steps_per_epoch; ++i) {
       const MvsSample s = dataset->Get(order[i], &rng);
-      const torch::Tensor images = s.images.unsqueeze(0), K = s.K.unsqueeze(0), E = s.E.unsqueeze(0);
-      const torch::Tensor gt = s.depth.unsqueeze(0);
+      const torch::Tensor images = s.images.unsqueeze(0).to(device), K = s.K.unsqueeze(0).to(device),
+                          E = s.E.unsqueeze(0).to(device);
+      const torch::Tensor gt = s.depth.unsqueeze(0).to(device);
       adam.zero_grad();
       const model::WtMvsNetOutput out =
-          net->forward(images, K, E, torch::tensor({s.depth_min}), torch::tensor({s.depth_max}));
+          net->forward(images, K, E, torch::tensor({s.depth_min}).to(device), torch::tensor({s.depth_max}).to(device));
       const model::LossTerms loss = model::WtMvsNetLoss(out, gt, K, E, options.loss);
       loss.total.backward();
       adam.step();

@@ -30,6 +30,12 @@ struct TrainOptions {
   bool resume = false;
   // Log a progress line every this many steps.
   int log_every = 10;
+  // "cpu", "cuda", "cuda:N" (see model::ConfigureRuntime).
+  std::string device = "cpu";
+  // Optional initial weights: a PyTorch state dict and its key map
+  // ("identity", "transmvsnet"); keys that do not fit are skipped and logged.
+  std::string init_state_dict;
+  std::string init_key_map = "identity";
 
   void Check() const;  // throws std::invalid_argument
 };

@@ -3,6 +3,7 @@
 
 #include "colmap_bridge/file_utils.h"
 #include "colmap_bridge/sparse_model.h"
+#include "tests/model/model_testing.h"
 #include "tests/testing/testing.h"
 
 namespace wtmvs {
@@ -52,6 +53,43 @@ TEST(Cli, SynthConvertAndSelectViews) {
   EXPECT_NE(out.find("unknown view selection rule 'best'"), std::string::npos);
   EXPECT_EQ(testing::RunCommand(kCli + " view_selection --workspace_path " + dir + "/missing", &out), 1);
   EXPECT_NE(out.find(dir + "/missing: workspace folder does not exist"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace wtmvs
+
+namespace wtmvs {
+namespace {
+
+const std::string kTrainArgs =
+    " --WTMVS.preset tiny --Train.num_views 3 --Train.height 32 --Train.width 48 --Train.log_every 1";
+
+TEST(Cli, TrainWritesCheckpointsAndStopsCleanlyOnSigint) {
+  const std::string dir = testing::CreateTestDir();
+  testing::WriteBlendedMvsScene(dir + "/data", "scene", 4, 40, 56, 4);
+  std::string out;
+  ASSERT_EQ(testing::RunCommand(kCli + " train --dataset_path " + dir + "/data --output_path " + dir +
+                                    "/out --Train.num_epochs 1 --Train.max_steps_per_epoch 2" + kTrainArgs,
+                                &out),
+            0)
+      << out;
+  EXPECT_TRUE(bridge::FileExists(dir + "/out/model_000001.ckpt")) << out;
+  EXPECT_NE(out.find("ETA"), std::string::npos) << out;
+
+  // SIGINT after the first step: checkpoint and exit 0.
+  const std::string script =
+      "(" + kCli + " train --dataset_path " + dir + "/data --output_path " + dir +
+      "/out2 --Train.num_epochs 50" + kTrainArgs + " > " + dir + "/log 2>&1 & pid=$!; " +
+      "for i in $(seq 600); do grep -q 'step 1/' " + dir + "/log && break; sleep 0.1; done; " +
+      "kill -INT $pid; wait $pid)";
+  EXPECT_EQ(testing::RunCommand(script, &out), 0) << out;
+  EXPECT_TRUE(bridge::FileExists(dir + "/out2/interrupted.ckpt"));
+  EXPECT_TRUE(bridge::FileExists(dir + "/out2/last.optim"));
+  EXPECT_EQ(testing::RunCommand(kCli + " train --dataset_path " + dir + "/missing --output_path " + dir + "/o3" +
+                                    kTrainArgs,
+                                &out),
+            1);
+  EXPECT_NE(out.find(dir + "/missing"), std::string::npos) << out;
 }
 
 }  // namespace
