@@ -9,4 +9,8 @@ void ThrowInputError(const std::string& path, const std::string& problem) {
   throw InputError(path, problem);
 }
 
+void CheckOption(bool ok, const std::string& message) {
+  if (!ok) throw std::invalid_argument(message);
+}
+
 }  // namespace wtmvs::bridge

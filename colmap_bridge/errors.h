@@ -26,6 +26,10 @@ class InputError : public std::runtime_error {
 // Throws InputError(path, problem).
 [[noreturn]] void ThrowInputError(const std::string& path, const std::string& problem);
 
+// Option validation for the Check() of every options struct: throws
+// std::invalid_argument(message) when `ok` is false.
+void CheckOption(bool ok, const std::string& message);
+
 // Builds a message from streamable parts: ThrowInputError(p, Str("bad count ", n)).
 template <typename... Args>
 std::string Str(const Args&... args) {

@@ -92,13 +92,9 @@ RgbImage ResizeRgbImage(const RgbImage& image, int new_width, int new_height) {
 }
 
 void NetworkSizeOptions::Check() const {
-  if (size_multiple < 1) {
-    throw std::invalid_argument(Str("size_multiple must be >= 1, got ", size_multiple));
-  }
-  if (max_image_size > 0 && max_image_size < size_multiple) {
-    throw std::invalid_argument(Str("max_image_size (", max_image_size,
-                                    ") must be at least size_multiple (", size_multiple, ")"));
-  }
+  CheckOption(size_multiple >= 1, Str("size_multiple must be >= 1, got ", size_multiple));
+  CheckOption(max_image_size <= 0 || max_image_size >= size_multiple,
+              Str("max_image_size (", max_image_size, ") must be at least size_multiple (", size_multiple, ")"));
 }
 
 void ComputeNetworkSize(int width, int height, const NetworkSizeOptions& options,

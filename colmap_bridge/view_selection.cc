@@ -32,10 +32,6 @@ double TriangulationAngleDeg(const Eigen::Vector3d& c1, const Eigen::Vector3d& c
 
 std::pair<image_t, image_t> Key(image_t a, image_t b) { return a < b ? std::make_pair(a, b) : std::make_pair(b, a); }
 
-void Require(bool ok, const std::string& message) {
-  if (!ok) throw std::invalid_argument(message);
-}
-
 }  // namespace
 
 ViewSelectionRule ParseViewSelectionRule(const std::string& name) {
@@ -51,16 +47,16 @@ DepthRangeRule ParseDepthRangeRule(const std::string& name) {
 }
 
 void ViewSelectionOptions::Check() const {
-  Require(num_src_images > 0, Str("num_src_images must be > 0, got ", num_src_images));
-  Require(min_triangulation_angle >= 0 && min_triangulation_angle < 90,
+  CheckOption(num_src_images > 0, Str("num_src_images must be > 0, got ", num_src_images));
+  CheckOption(min_triangulation_angle >= 0 && min_triangulation_angle < 90,
           Str("min_triangulation_angle must be in [0, 90) degrees, got ", min_triangulation_angle));
-  Require(mvsnet_sigma1 > 0 && mvsnet_sigma2 > 0, "mvsnet_sigma1 and mvsnet_sigma2 must be > 0");
+  CheckOption(mvsnet_sigma1 > 0 && mvsnet_sigma2 > 0, "mvsnet_sigma1 and mvsnet_sigma2 must be > 0");
 }
 
 void DepthRangeOptions::Check() const {
-  Require(min_num_points > 0, Str("min_num_points must be > 0, got ", min_num_points));
+  CheckOption(min_num_points > 0, Str("min_num_points must be > 0, got ", min_num_points));
   if (depth_min > 0 && depth_max > 0) {
-    Require(depth_min < depth_max,
+    CheckOption(depth_min < depth_max,
             Str("depth_min (", depth_min, ") must be smaller than depth_max (", depth_max, ")"));
   }
 }

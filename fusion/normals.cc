@@ -5,12 +5,12 @@
 
 #include <Eigen/Core>
 
+#include "colmap_bridge/errors.h"
+
 namespace wtmvs::fusion {
 
 void NormalEstimationOptions::Check() const {
-  if (!(max_relative_depth_jump > 0)) {
-    throw std::invalid_argument("max_relative_depth_jump must be > 0");
-  }
+  bridge::CheckOption(max_relative_depth_jump > 0, "max_relative_depth_jump must be > 0");
 }
 
 namespace {

@@ -6,7 +6,8 @@ wtmvs_add_library(
 
 wtmvs_add_library(
   NAME wtmvs_model_options
-  SRCS wtmvsnet_options.cc)
+  SRCS wtmvsnet_options.cc
+  PUBLIC_LINK wtmvs_colmap_bridge)
 
 wtmvs_add_library(
   NAME wtmvs_model

@@ -10,12 +10,13 @@
 #include <torch/cuda.h>
 #include <torch/version.h>
 
+#include "colmap_bridge/errors.h"
+
 namespace wtmvs::model {
 
 void RuntimeOptions::Check() const {
-  if (device != "cpu" && device.rfind("cuda", 0) != 0) {
-    throw std::invalid_argument("device must be cpu, cuda or cuda:N, got '" + device + "'");
-  }
+  bridge::CheckOption(device == "cpu" || device.rfind("cuda", 0) == 0,
+                      "device must be cpu, cuda or cuda:N, got '" + device + "'");
 }
 
 torch::Device ConfigureRuntime(const RuntimeOptions& options) {

@@ -4,13 +4,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "colmap_bridge/errors.h"
+
 namespace wtmvs::model {
 
 namespace {
-
-void Require(bool ok, const std::string& message) {
-  if (!ok) throw std::invalid_argument(message);
-}
 
 template <typename T>
 std::string Join(const T& values) {
@@ -27,7 +25,7 @@ std::vector<double> SplitNumbers(const std::string& text) {
   while (std::getline(s, item, ',')) {
     size_t used = 0;
     const double v = std::stod(item, &used);
-    Require(used == item.size(), "invalid number '" + item + "'");
+    bridge::CheckOption(used == item.size(), "invalid number '" + item + "'");
     out.push_back(v);
   }
   return out;
@@ -56,27 +54,27 @@ const char* DepthSamplingName(DepthSampling s) {
 }
 
 void WtMvsNetOptions::Check() const {
-  Require(fpn_base_channels >= 1, "fpn_base_channels must be >= 1");
-  Require(num_depths.size() == 3, "num_depths must have 3 entries (one per stage)");
-  Require(interval_ratios.size() == num_depths.size(), "interval_ratios must have one entry per stage");
-  for (int d : num_depths) Require(d >= 2, "every num_depths entry must be >= 2");
-  for (double r : interval_ratios) Require(r > 0, "every interval_ratios entry must be > 0");
-  Require(num_base_planes >= 2, "num_base_planes must be >= 2");
-  Require(wet_num_blocks >= 1 && wet_window >= 2, "wet_num_blocks must be >= 1 and wet_window >= 2");
-  Require(wet_num_heads >= 1 && StageChannels(0) % wet_num_heads == 0,
+  bridge::CheckOption(fpn_base_channels >= 1, "fpn_base_channels must be >= 1");
+  bridge::CheckOption(num_depths.size() == 3, "num_depths must have 3 entries (one per stage)");
+  bridge::CheckOption(interval_ratios.size() == num_depths.size(), "interval_ratios must have one entry per stage");
+  for (int d : num_depths) bridge::CheckOption(d >= 2, "every num_depths entry must be >= 2");
+  for (double r : interval_ratios) bridge::CheckOption(r > 0, "every interval_ratios entry must be > 0");
+  bridge::CheckOption(num_base_planes >= 2, "num_base_planes must be >= 2");
+  bridge::CheckOption(wet_num_blocks >= 1 && wet_window >= 2, "wet_num_blocks must be >= 1 and wet_window >= 2");
+  bridge::CheckOption(wet_num_heads >= 1 && StageChannels(0) % wet_num_heads == 0,
           "wet_num_heads must divide the 1/4 feature channels (4 * fpn_base_channels)");
-  Require(wet_mlp_ratio > 0 && ct_mlp_ratio > 0, "mlp ratios must be > 0");
-  Require(num_groups >= 1, "num_groups must be >= 1");
+  bridge::CheckOption(wet_mlp_ratio > 0 && ct_mlp_ratio > 0, "mlp ratios must be > 0");
+  bridge::CheckOption(num_groups >= 1, "num_groups must be >= 1");
   for (int s = 0; s < 3; ++s) {
-    Require(StageChannels(s) % num_groups == 0,
+    bridge::CheckOption(StageChannels(s) % num_groups == 0,
             "num_groups must divide the feature channels of every stage (fpn_base_channels)");
   }
-  Require(ct_embed_dim >= 1 && ct_num_heads >= 1 && ct_embed_dim % ct_num_heads == 0,
+  bridge::CheckOption(ct_embed_dim >= 1 && ct_num_heads >= 1 && ct_embed_dim % ct_num_heads == 0,
           "ct_num_heads must divide ct_embed_dim");
-  for (int w : ct_window) Require(w >= 1, "ct_window entries must be >= 1");
-  Require(ct_num_blocks >= 1, "ct_num_blocks must be >= 1");
-  Require(cnn3d_base_channels >= 1, "cnn3d_base_channels must be >= 1");
-  Require(attention_chunk >= 0, "attention_chunk must be >= 0");
+  for (int w : ct_window) bridge::CheckOption(w >= 1, "ct_window entries must be >= 1");
+  bridge::CheckOption(ct_num_blocks >= 1, "ct_num_blocks must be >= 1");
+  bridge::CheckOption(cnn3d_base_channels >= 1, "cnn3d_base_channels must be >= 1");
+  bridge::CheckOption(attention_chunk >= 0, "attention_chunk must be >= 0");
 }
 
 WtMvsNetOptions WtMvsNetOptions::Paper() { return WtMvsNetOptions(); }
@@ -140,12 +138,12 @@ WtMvsNetOptions WtMvsNetOptions::Deserialize(const std::string& text) {
   while (std::getline(lines, line)) {
     if (line.empty()) continue;
     const size_t eq = line.find('=');
-    Require(eq != std::string::npos, "invalid options line '" + line + "'");
+    bridge::CheckOption(eq != std::string::npos, "invalid options line '" + line + "'");
     const std::string key = line.substr(0, eq), value = line.substr(eq + 1);
     const std::vector<double> nums =
         (key == "stage1_sampling" || key == "regularizer") ? std::vector<double>() : SplitNumbers(value);
     auto one = [&]() {
-      Require(nums.size() == 1, "option " + key + " needs one value");
+      bridge::CheckOption(nums.size() == 1, "option " + key + " needs one value");
       return nums[0];
     };
     if (key == "fpn_base_channels") o.fpn_base_channels = static_cast<int>(one());
@@ -164,7 +162,7 @@ WtMvsNetOptions WtMvsNetOptions::Deserialize(const std::string& text) {
     else if (key == "regularizer") o.regularizer = ParseRegularizer(value);
     else if (key == "ct_embed_dim") o.ct_embed_dim = static_cast<int>(one());
     else if (key == "ct_window") {
-      Require(nums.size() == 3, "ct_window needs 3 values");
+      bridge::CheckOption(nums.size() == 3, "ct_window needs 3 values");
       for (int i = 0; i < 3; ++i) o.ct_window[i] = static_cast<int>(nums[i]);
     } else if (key == "ct_num_blocks") o.ct_num_blocks = static_cast<int>(one());
     else if (key == "ct_num_heads") o.ct_num_heads = static_cast<int>(one());
@@ -178,9 +176,9 @@ WtMvsNetOptions WtMvsNetOptions::Deserialize(const std::string& text) {
 }
 
 void LossOptions::Check(int num_stages) const {
-  Require(ce_weight >= 0 && geo_weight >= 0, "loss weights must be >= 0");
-  Require(geo_gamma >= 0, "geo_gamma must be >= 0");
-  Require(static_cast<int>(geo_tau_pixels.size()) == num_stages &&
+  bridge::CheckOption(ce_weight >= 0 && geo_weight >= 0, "loss weights must be >= 0");
+  bridge::CheckOption(geo_gamma >= 0, "geo_gamma must be >= 0");
+  bridge::CheckOption(static_cast<int>(geo_tau_pixels.size()) == num_stages &&
               static_cast<int>(geo_tau_depth.size()) == num_stages,
           "geo_tau_pixels and geo_tau_depth need one value per stage");
 }

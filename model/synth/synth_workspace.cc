@@ -17,17 +17,14 @@ namespace wtmvs::synth {
 using bridge::Str;
 
 void SynthOptions::Check() const {
-  auto require = [](bool ok, const std::string& message) {
-    if (!ok) throw std::invalid_argument(message);
-  };
-  require(num_images >= 2, Str("num_images must be >= 2, got ", num_images));
-  require(width >= 16 && height >= 16, Str("image size must be at least 16x16, got ", width, "x", height));
-  require(focal_factor > 0, "focal_factor must be > 0");
-  require(radius > 0, "radius must be > 0");
-  require(elevation_deg > 0 && elevation_deg < 90, "elevation_deg must be in (0, 90)");
-  require(arc_deg > 0 && arc_deg <= 360, "arc_deg must be in (0, 360]");
-  require(num_points >= 0, "num_points must be >= 0");
-  require(noise_sigma >= 0, "noise_sigma must be >= 0");
+  bridge::CheckOption(num_images >= 2, Str("num_images must be >= 2, got ", num_images));
+  bridge::CheckOption(width >= 16 && height >= 16, Str("image size must be at least 16x16, got ", width, "x", height));
+  bridge::CheckOption(focal_factor > 0, "focal_factor must be > 0");
+  bridge::CheckOption(radius > 0, "radius must be > 0");
+  bridge::CheckOption(elevation_deg > 0 && elevation_deg < 90, "elevation_deg must be in (0, 90)");
+  bridge::CheckOption(arc_deg > 0 && arc_deg <= 360, "arc_deg must be in (0, 360]");
+  bridge::CheckOption(num_points >= 0, "num_points must be >= 0");
+  bridge::CheckOption(noise_sigma >= 0, "noise_sigma must be >= 0");
 }
 
 std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options) {

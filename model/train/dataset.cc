@@ -16,9 +16,9 @@ namespace fs = std::filesystem;
 using bridge::Str;
 
 void DatasetOptions::Check() const {
-  if (num_views < 2) throw std::invalid_argument(Str("num_views must be >= 2, got ", num_views));
-  if ((height > 0) != (width > 0)) throw std::invalid_argument("set both crop height and width, or neither");
-  if (lighting < -1 || lighting > 6) throw std::invalid_argument("lighting must be -1 or 0..6");
+  bridge::CheckOption(num_views >= 2, Str("num_views must be >= 2, got ", num_views));
+  bridge::CheckOption((height > 0) == (width > 0), "set both crop height and width, or neither");
+  bridge::CheckOption(lighting >= -1 && lighting <= 6, "lighting must be -1 or 0..6");
 }
 
 namespace {

@@ -44,14 +44,11 @@ void SaveAll(const std::string& dir, const std::string& name, model::WtMvsNet& n
 void RequestStop() { g_stop = true; }
 
 void TrainOptions::Check() const {
-  auto require = [](bool ok, const std::string& m) {
-    if (!ok) throw std::invalid_argument(m);
-  };
-  require(!dataset_path.empty(), "dataset_path is required");
-  require(!output_path.empty(), "output_path is required");
-  require(num_epochs >= 1, "num_epochs must be >= 1");
-  require(learning_rate > 0 && lr_gamma > 0, "learning_rate and lr_gamma must be > 0");
-  require(max_steps_per_epoch >= 0 && log_every >= 1, "max_steps_per_epoch >= 0 and log_every >= 1");
+  bridge::CheckOption(!dataset_path.empty(), "dataset_path is required");
+  bridge::CheckOption(!output_path.empty(), "output_path is required");
+  bridge::CheckOption(num_epochs >= 1, "num_epochs must be >= 1");
+  bridge::CheckOption(learning_rate > 0 && lr_gamma > 0, "learning_rate and lr_gamma must be > 0");
+  bridge::CheckOption(max_steps_per_epoch >= 0 && log_every >= 1, "max_steps_per_epoch >= 0 and log_every >= 1");
   data.Check();
   network.Check();
   loss.Check(network.NumStages());
