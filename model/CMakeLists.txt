@@ -1,8 +1,14 @@
 # model/: the network (LibTorch) and the scene synthesizer (no LibTorch).
+# MVSNet dataset files (PFM, cams, pair.txt): no LibTorch.
+wtmvs_add_library(
+  NAME wtmvs_mvsnet_io
+  SRCS train/mvsnet_io.cc
+  PUBLIC_LINK wtmvs_colmap_bridge)
+
 wtmvs_add_library(
   NAME wtmvs_synth
   SRCS synth/scene.cc synth/renderer.cc synth/synth_workspace.cc
-  PUBLIC_LINK wtmvs_colmap_bridge)
+  PUBLIC_LINK wtmvs_colmap_bridge wtmvs_mvsnet_io)
 
 wtmvs_add_library(
   NAME wtmvs_model_options
@@ -18,5 +24,5 @@ wtmvs_add_library(
 
 wtmvs_add_library(
   NAME wtmvs_train
-  SRCS train/mvsnet_io.cc train/dataset.cc train/trainer.cc
-  PUBLIC_LINK wtmvs_model)
+  SRCS train/dataset.cc train/trainer.cc
+  PUBLIC_LINK wtmvs_model wtmvs_mvsnet_io)

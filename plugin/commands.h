@@ -21,9 +21,11 @@ const std::vector<Command>& Commands();
 int RunHelp(int argc, char** argv);
 int RunVersion(int argc, char** argv);
 
-// synth: writes a synthetic workspace with ground truth.
+// synth: writes synthetic scenes with ground truth: COLMAP workspaces, the
+// BlendedMVS training layout or images alone.
 int RunSynth(int argc, char** argv);
-void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options);
+void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options,
+                  const std::string& output_type = "workspace", int num_scenes = 1);
 
 // model_converter: sparse model BIN <-> TXT, like `colmap model_converter`.
 int RunModelConverter(int argc, char** argv);

@@ -1,21 +1,46 @@
 #include <glog/logging.h>
 
+#include "colmap_bridge/errors.h"
+#include "colmap_bridge/file_utils.h"
+
 #include "plugin/command_util.h"
 #include "plugin/commands.h"
 #include "plugin/option_manager.h"
 
 namespace wtmvs::plugin {
 
-void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options) {
-  synth::SynthesizeWorkspace(workspace_path, options);
+void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options,
+                  const std::string& output_type, int num_scenes) {
+  bridge::CheckOption(num_scenes >= 1, "Synth.num_scenes must be >= 1");
+  bridge::CheckOption(output_type == "workspace" || output_type == "blendedmvs" || output_type == "images",
+                      "Synth.output_type must be workspace, blendedmvs or images, got '" + output_type + "'");
+  for (int k = 0; k < num_scenes; ++k) {
+    synth::SynthOptions scene_options = options;
+    scene_options.seed = options.seed + static_cast<uint32_t>(k);
+    const std::string name = bridge::Str("scene_", std::string(4 - std::min<size_t>(4, std::to_string(k).size()), '0'), k);
+    const std::string dir = num_scenes == 1 ? workspace_path : bridge::JoinPaths(workspace_path, name);
+    if (output_type == "blendedmvs") {
+      synth::WriteBlendedMvsScene(workspace_path, name, synth::SynthesizeScene(scene_options));
+    } else if (output_type == "images") {
+      synth::WriteImages(dir, synth::SynthesizeScene(scene_options));
+    } else {
+      synth::SynthesizeWorkspace(dir, scene_options);
+    }
+    LOG(INFO) << "Scene " << k + 1 << "/" << num_scenes << " (seed " << scene_options.seed << ") written";
+  }
 }
 
 int RunSynth(int argc, char** argv) {
   std::string workspace_path;
   synth::SynthOptions options;
-  int seed = 0;
+  int seed = 0, num_scenes = 1;
+  std::string output_type = "workspace";
   OptionManager manager("synth");
-  manager.AddRequiredOption("workspace_path", &workspace_path, "Output workspace folder.");
+  manager.AddRequiredOption("workspace_path", &workspace_path, "Output folder.");
+  manager.AddDefaultOption("Synth.output_type", &output_type,
+                           "workspace (COLMAP dense workspace + GT), blendedmvs (training layout) or images.");
+  manager.AddDefaultOption("Synth.num_scenes", &num_scenes,
+                           "Scenes with seeds seed, seed+1, ... (in scene_NNNN sub-folders when > 1).");
   manager.AddDefaultOption("Synth.seed", &seed, "Random seed of the scene and the noise.");
   manager.AddDefaultOption("Synth.num_images", &options.num_images, "Number of views.");
   manager.AddDefaultOption("Synth.width", &options.width, "Image width in pixels.");
@@ -34,7 +59,7 @@ int RunSynth(int argc, char** argv) {
     if (!manager.Parse(argc, argv)) return;
     if (seed < 0) throw std::invalid_argument("Synth.seed must be >= 0");
     options.seed = static_cast<uint32_t>(seed);
-    RunSynthImpl(workspace_path, options);
+    RunSynthImpl(workspace_path, options, output_type, num_scenes);
   });
 }
 

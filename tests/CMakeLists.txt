@@ -3,7 +3,7 @@ target_link_libraries(wtmvs_test_main PUBLIC GTest::gtest wtmvs_colmap_bridge gl
 target_include_directories(wtmvs_test_main PUBLIC ${PROJECT_SOURCE_DIR})
 
 set(BRIDGE_TESTS camera_models sparse_model sparse_model_colmap mat_io workspace mvs_camera
-                 view_selection image_io file_utils)
+                 view_selection image_io file_utils ply_io)
 foreach(name ${BRIDGE_TESTS})
   wtmvs_add_test(FOLDER colmap_bridge NAME ${name} SRCS colmap_bridge/${name}_test.cc
                  LINK wtmvs_colmap_bridge)

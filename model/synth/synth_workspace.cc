@@ -1,6 +1,7 @@
 #include "model/synth/synth_workspace.h"
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <stdexcept>
 
@@ -10,7 +11,10 @@
 #include "colmap_bridge/file_utils.h"
 #include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/workspace.h"
+#include "colmap_bridge/ply_io.h"
+#include "colmap_bridge/view_selection.h"
 #include "model/synth/renderer.h"
+#include "model/train/mvsnet_io.h"
 
 namespace wtmvs::synth {
 
@@ -73,8 +77,10 @@ bool IsVisible(const Scene& scene, const bridge::MvsCamera& camera, const Eigen:
   return hit && std::abs(hit->t - dist) < 1e-6 * dist;
 }
 
-void AddSparsePoints(const SynthResult& result, const std::vector<RenderedView>& views,
-                     const SynthOptions& options, bridge::SparseModel* model) {
+// Surface samples seen by >= 2 views become sparse points with exact tracks.
+void AddSparsePoints(const Scene& scene, const std::vector<bridge::MvsCamera>& cameras,
+                     const std::vector<RenderedView>& views, const SynthOptions& options,
+                     bridge::SparseModel* model) {
   std::mt19937 rng(options.seed * 7919u + 1u);
   std::uniform_int_distribution<int> pick_view(0, options.num_images - 1);
   std::uniform_int_distribution<int> pick_col(0, options.width - 1);
@@ -85,14 +91,14 @@ void AddSparsePoints(const SynthResult& result, const std::vector<RenderedView>&
     const int col = pick_col(rng), row = pick_row(rng);
     const float depth = views[v].depth.At(row, col);
     if (depth <= 0) continue;
-    const Eigen::Vector3d X = result.cameras[v].Unproject(col, row, depth);
+    const Eigen::Vector3d X = cameras[v].Unproject(col, row, depth);
     bridge::Point3D point;
     point.xyz = X;
     point.error = 0;
     std::vector<std::pair<int, Eigen::Vector3d>> seen;
     for (int j = 0; j < options.num_images; ++j) {
       Eigen::Vector3d p;
-      if (IsVisible(result.scene, result.cameras[j], X, &p)) seen.emplace_back(j, p);
+      if (IsVisible(scene, cameras[j], X, &p)) seen.emplace_back(j, p);
     }
     if (seen.size() < 2) continue;
     point.point3D_id = next_id++;
@@ -115,22 +121,19 @@ void AddSparsePoints(const SynthResult& result, const std::vector<RenderedView>&
 
 }  // namespace
 
-SynthResult SynthesizeWorkspace(const std::string& dir, const SynthOptions& options) {
+SynthResult SynthesizeScene(const SynthOptions& options) {
   options.Check();
   SynthResult result;
   result.scene = MakeObjectScene(options.seed);
   result.cameras = MakeArcCameras(options);
-
-  std::vector<RenderedView> views;
   for (int i = 0; i < options.num_images; ++i) {
     RenderOptions render;
     render.exposure = 1.0 + 0.08 * std::sin(1.7 * i + options.seed);
     render.noise_sigma = options.noise_sigma;
     render.noise_seed = options.seed * 1000u + static_cast<uint32_t>(i);
-    views.push_back(Render(result.scene, result.cameras[i], render));
+    result.views.push_back(Render(result.scene, result.cameras[i], render));
     result.names.push_back(Str("view_", i < 10 ? "00" : (i < 100 ? "0" : ""), i, ".png"));
   }
-
   bridge::Camera camera;
   camera.camera_id = 1;
   camera.model_id = 1;  // PINHOLE
@@ -148,12 +151,13 @@ SynthResult SynthesizeWorkspace(const std::string& dir, const SynthOptions& opti
     image.tvec = result.cameras[i].t;
     result.model.images.emplace(image.image_id, image);
   }
-  AddSparsePoints(result, views, options, &result.model);
+  AddSparsePoints(result.scene, result.cameras, result.views, options, &result.model);
+  return result;
+}
 
+void WriteColmapWorkspace(const std::string& dir, const SynthResult& result, const SynthOptions& options) {
   bridge::CreateDirs(dir);
-  for (int i = 0; i < options.num_images; ++i) {
-    bridge::WriteRgbImage(bridge::JoinPaths(dir, "images/" + result.names[i]), views[i].image);
-  }
+  WriteImages(bridge::JoinPaths(dir, "images"), result);
   bridge::WriteSparseModelBinary(bridge::JoinPaths(dir, "sparse"), result.model);
   const bridge::Workspace workspace(dir);
   workspace.CreateStereoDirs();
@@ -161,23 +165,83 @@ SynthResult SynthesizeWorkspace(const std::string& dir, const SynthOptions& opti
   for (const auto& name : result.names) problems.push_back({name, bridge::PatchMatchProblemSpec::Sources::kAuto, 20, {}});
   bridge::WritePatchMatchConfig(workspace.PatchMatchConfigPath(), problems);
   bridge::WriteFusionConfig(workspace.FusionConfigPath(), result.names);
-  for (int i = 0; i < options.num_images; ++i) {
+  for (size_t i = 0; i < result.views.size(); ++i) {
     const std::string& name = result.names[i];
-    bridge::WriteMat(bridge::JoinPaths(dir, "gt/depth_maps/" + name + ".bin"), views[i].depth,
-                     bridge::MapKind::kDepth);
-    bridge::WriteMat(bridge::JoinPaths(dir, "gt/normal_maps/" + name + ".bin"), views[i].normal,
-                     bridge::MapKind::kNormal);
+    const RenderedView& view = result.views[i];
+    bridge::WriteMat(bridge::JoinPaths(dir, "gt/depth_maps/" + name + ".bin"), view.depth, bridge::MapKind::kDepth);
+    bridge::WriteMat(bridge::JoinPaths(dir, "gt/normal_maps/" + name + ".bin"), view.normal, bridge::MapKind::kNormal);
     if (options.write_gt_as_stereo) {
-      bridge::WriteMat(workspace.DepthMapPath(name, bridge::InputType::kGeometric), views[i].depth,
-                       bridge::MapKind::kDepth);
-      bridge::WriteMat(workspace.NormalMapPath(name, bridge::InputType::kGeometric),
-                       views[i].normal, bridge::MapKind::kNormal);
+      bridge::WriteMat(workspace.DepthMapPath(name, bridge::InputType::kGeometric), view.depth, bridge::MapKind::kDepth);
+      bridge::WriteMat(workspace.NormalMapPath(name, bridge::InputType::kGeometric), view.normal,
+                       bridge::MapKind::kNormal);
     }
   }
-  LOG(INFO) << "Synthesized " << options.num_images << " views of " << options.width << "x"
-            << options.height << " and " << result.model.points3D.size() << " sparse points in "
-            << dir;
+  WriteGtPointCloud(bridge::JoinPaths(dir, "gt/points.ply"), result);
+  LOG(INFO) << "Synthesized " << result.views.size() << " views of " << options.width << "x" << options.height
+            << " and " << result.model.points3D.size() << " sparse points in " << dir;
+}
+
+SynthResult SynthesizeWorkspace(const std::string& dir, const SynthOptions& options) {
+  SynthResult result = SynthesizeScene(options);
+  WriteColmapWorkspace(dir, result, options);
   return result;
+}
+
+void WriteImages(const std::string& dir, const SynthResult& result) {
+  for (size_t i = 0; i < result.views.size(); ++i) {
+    bridge::WriteRgbImage(bridge::JoinPaths(dir, result.names[i]), result.views[i].image);
+  }
+}
+
+void WriteBlendedMvsScene(const std::string& root, const std::string& scene, const SynthResult& result,
+                          int num_src_images) {
+  const std::string dir = bridge::JoinPaths(root, scene);
+  bridge::DepthRangeOptions depth_options;
+  const auto ranges = bridge::ComputeDepthRanges(result.model, depth_options, dir);
+  bridge::ViewSelectionOptions view_options;
+  view_options.rule = bridge::ViewSelectionRule::kMvsnet;
+  view_options.num_src_images = num_src_images;
+  bridge::WritePairFile(bridge::JoinPaths(dir, "cams/pair.txt"), result.model,
+                        bridge::SelectSourceViews(result.model, view_options));
+  for (size_t i = 0; i < result.views.size(); ++i) {
+    char id[16];
+    std::snprintf(id, sizeof(id), "%08zu", i);
+    bridge::WriteRgbImage(bridge::JoinPaths(dir, Str("blended_images/", id, ".png")), result.views[i].image);
+    train::WritePfm(bridge::JoinPaths(dir, Str("rendered_depth_maps/", id, ".pfm")), result.views[i].depth);
+    train::MvsnetCamera cam;
+    cam.intrinsic = result.cameras[i].K;
+    cam.extrinsic.topLeftCorner<3, 3>() = result.cameras[i].R;
+    cam.extrinsic.topRightCorner<3, 1>() = result.cameras[i].t;
+    const bridge::DepthRange& range = ranges.at(static_cast<bridge::image_t>(i + 1));
+    cam.depth_min = range.min;
+    cam.depth_max = range.max;
+    train::WriteMvsnetCamera(bridge::JoinPaths(dir, Str("cams/", id, "_cam.txt")), cam);
+  }
+}
+
+void WriteGtPointCloud(const std::string& path, const SynthResult& result, int stride) {
+  std::vector<bridge::PlyPoint> points;
+  for (size_t i = 0; i < result.views.size(); ++i) {
+    const RenderedView& view = result.views[i];
+    const bridge::MvsCamera& camera = result.cameras[i];
+    const size_t plane = static_cast<size_t>(view.image.width) * view.image.height;
+    for (int r = 0; r < view.depth.height; r += stride) {
+      for (int c = 0; c < view.depth.width; c += stride) {
+        const float d = view.depth.At(r, c);
+        if (d <= 0) continue;
+        bridge::PlyPoint p;
+        p.xyz = camera.Unproject(c, r, d).cast<float>();
+        const Eigen::Vector3d n(view.normal.At(r, c, 0), view.normal.At(r, c, 1), view.normal.At(r, c, 2));
+        p.normal = (camera.R.transpose() * n).cast<float>();
+        for (int ch = 0; ch < 3; ++ch) {
+          p.color[ch] = static_cast<uint8_t>(
+              std::lround(255 * view.image.data[ch * plane + static_cast<size_t>(r) * view.image.width + c]));
+        }
+        points.push_back(p);
+      }
+    }
+  }
+  bridge::WritePly(path, points);
 }
 
 }  // namespace wtmvs::synth

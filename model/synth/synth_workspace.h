@@ -1,5 +1,9 @@
-// Writes a synthetic COLMAP dense workspace with exact ground truth, laid out
-// as `colmap image_undistorter` leaves it:
+// Synthetic scenes with exact ground truth, written in three forms:
+//  (1) a COLMAP dense workspace as `colmap image_undistorter` leaves it,
+//  (2) the BlendedMVS training layout (blended_images/, cams/ with the sparse
+//      depth range, cams/pair.txt, rendered_depth_maps/ PFM),
+//  (3) images alone, for real `colmap` SfM.
+// The workspace form:
 //
 //   DIR/images/NAME                     rendered views (PNG)
 //   DIR/sparse/{cameras,images,points3D}.bin   GT PINHOLE cameras, sparse points
@@ -17,6 +21,7 @@
 
 #include "colmap_bridge/mvs_camera.h"
 #include "colmap_bridge/sparse_model.h"
+#include "model/synth/renderer.h"
 #include "model/synth/scene.h"
 
 namespace wtmvs::synth {
@@ -46,12 +51,31 @@ struct SynthResult {
   Scene scene;
   std::vector<std::string> names;
   std::vector<bridge::MvsCamera> cameras;
+  std::vector<RenderedView> views;
   bridge::SparseModel model;
 };
 
 // Cameras on the arc, looking at the scene centre.
 std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options);
 
+// Renders the views and builds the sparse model; writes nothing.
+SynthResult SynthesizeScene(const SynthOptions& options);
+
+// Form (1), plus DIR/gt/points.ply (see WriteGtPointCloud).
+void WriteColmapWorkspace(const std::string& dir, const SynthResult& result, const SynthOptions& options);
 SynthResult SynthesizeWorkspace(const std::string& dir, const SynthOptions& options);
+
+// Form (2) under ROOT/SCENE, with `num_src_images` sources per view in
+// pair.txt (colmap2mvsnet's score) and per-view depth ranges from the sparse
+// points (COLMAP's rule), as they would come from a real reconstruction.
+void WriteBlendedMvsScene(const std::string& root, const std::string& scene, const SynthResult& result,
+                          int num_src_images = 10);
+
+// Form (3): DIR/NAME for every view.
+void WriteImages(const std::string& dir, const SynthResult& result);
+
+// A GT point cloud (PLY, world normals) from every `stride`-th pixel of every
+// view's GT depth.
+void WriteGtPointCloud(const std::string& path, const SynthResult& result, int stride = 2);
 
 }  // namespace wtmvs::synth

@@ -7,6 +7,7 @@
 
 #include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/mvs_camera.h"
+#include "colmap_bridge/ply_io.h"
 #include "colmap_bridge/workspace.h"
 #include "fusion/normals.h"
 #include "model/synth/synth_workspace.h"
@@ -33,7 +34,9 @@ std::vector<Eigen::Vector3d> Fuse(const std::string& ws) {
           " --StereoFusion.min_num_pixels 3",
       &log);
   EXPECT_EQ(rc, 0) << log;
-  return testing::ReadPlyPoints(ws + "/fused.ply");
+  std::vector<Eigen::Vector3d> points;
+  for (const auto& p : bridge::ReadPly(ws + "/fused.ply")) points.push_back(p.xyz.cast<double>());
+  return points;
 }
 
 // Fused points are medians over several views' pixels, so at depth edges and

@@ -99,28 +99,4 @@ bridge::SparseModel MakeGridModel(int num_images, int num_points) {
   return model;
 }
 
-std::vector<Eigen::Vector3d> ReadPlyPoints(const std::string& path) {
-  std::ifstream file(path, std::ios::binary);
-  if (!file.is_open()) throw std::runtime_error("cannot open " + path);
-  std::string line;
-  size_t count = 0;
-  size_t stride = 0;
-  while (std::getline(file, line)) {
-    if (line.rfind("element vertex", 0) == 0) count = std::stoul(line.substr(15));
-    if (line.rfind("property float", 0) == 0) stride += 4;
-    if (line.rfind("property uchar", 0) == 0) stride += 1;
-    if (line == "end_header") break;
-  }
-  std::vector<Eigen::Vector3d> points(count);
-  std::vector<char> record(stride);
-  for (size_t i = 0; i < count; ++i) {
-    file.read(record.data(), static_cast<std::streamsize>(stride));
-    float xyz[3];
-    std::memcpy(xyz, record.data(), sizeof(xyz));
-    points[i] = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
-  }
-  if (!file) throw std::runtime_error("truncated PLY " + path);
-  return points;
-}
-
 }  // namespace wtmvs::testing

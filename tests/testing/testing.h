@@ -1,5 +1,5 @@
 // Test helpers: scratch folders, the real `colmap` binary, shell commands,
-// small hand-built sparse models and a reader for COLMAP's fused PLY.
+// and small hand-built sparse models.
 #pragma once
 
 #include <string>
@@ -32,9 +32,6 @@ void WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes);
 // looking at a grid of points with full tracks.
 bridge::SparseModel MakeGridModel(int num_images = 4, int num_points = 50);
 
-// Points of a binary little-endian PLY with float x, y, z first (as written by
-// `colmap stereo_fusion`).
-std::vector<Eigen::Vector3d> ReadPlyPoints(const std::string& path);
 
 }  // namespace wtmvs::testing
 

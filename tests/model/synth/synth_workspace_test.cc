@@ -5,7 +5,9 @@
 #include "colmap_bridge/image_io.h"
 #include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/mvs_camera.h"
+#include "colmap_bridge/ply_io.h"
 #include "colmap_bridge/workspace.h"
+#include "model/train/mvsnet_io.h"
 #include "tests/testing/testing.h"
 
 namespace wtmvs::synth {
@@ -58,6 +60,51 @@ TEST(SynthWorkspace, WritesAConsistentUndistortedWorkspace) {
   EXPECT_NO_THROW(bridge::ReadDepthAndNormal(ws.DepthMapPath(name, bridge::InputType::kGeometric),
                                              ws.NormalMapPath(name, bridge::InputType::kGeometric)));
   EXPECT_EQ(bridge::ReadRgbImage(ws.ImagePath(name)).width, 96);
+}
+
+TEST(SynthWorkspace, BlendedMvsLayoutMatchesTheGroundTruth) {
+  const std::string root = testing::CreateTestDir();
+  SynthOptions options;
+  options.num_images = 5;
+  options.width = 64;
+  options.height = 48;
+  options.num_points = 600;
+  const SynthResult result = SynthesizeScene(options);
+  WriteBlendedMvsScene(root, "scene", result, 3);
+  const auto pairs = train::ReadPairFile(root + "/scene/cams/pair.txt");
+  ASSERT_EQ(pairs.size(), 5u);
+  EXPECT_EQ(pairs[2].srcs.size(), 3u);
+  const bridge::Mat depth = train::ReadPfm(root + "/scene/rendered_depth_maps/00000002.pfm");
+  EXPECT_EQ(depth.data, result.views[2].depth.data);
+  const train::MvsnetCamera cam = train::ReadMvsnetCamera(root + "/scene/cams/00000002_cam.txt");
+  EXPECT_TRUE(cam.intrinsic.isApprox(result.cameras[2].K, 1e-8));
+  const Eigen::Vector3d t = cam.extrinsic.topRightCorner<3, 1>();
+  EXPECT_TRUE(t.isApprox(result.cameras[2].t, 1e-8));
+  // The sparse depth range (x0.75 / x1.25) covers the GT depth of the view.
+  float lo = 1e9f, hi = 0;
+  for (float d : depth.data) {
+    if (d > 0) lo = std::min(lo, d), hi = std::max(hi, d);
+  }
+  EXPECT_LT(cam.depth_min, lo);
+  EXPECT_GT(cam.depth_max, hi);
+  EXPECT_EQ(bridge::ReadRgbImage(root + "/scene/blended_images/00000002.png").width, 64);
+}
+
+TEST(SynthWorkspace, GtPointCloudLiesOnTheSurface) {
+  const std::string dir = testing::CreateTestDir();
+  SynthOptions options;
+  options.num_images = 2;
+  options.width = 48;
+  options.height = 32;
+  options.num_points = 0;
+  const SynthResult result = SynthesizeScene(options);
+  WriteGtPointCloud(dir + "/gt.ply", result, 1);
+  const auto points = bridge::ReadPly(dir + "/gt.ply");
+  EXPECT_GT(points.size(), 1000u);
+  for (size_t i = 0; i < points.size(); i += 7) {
+    ASSERT_LT(result.scene.Distance(points[i].xyz.cast<double>()), 1e-5);
+    EXPECT_NEAR(points[i].normal.norm(), 1.f, 1e-4);
+  }
 }
 
 TEST(SynthWorkspace, DeterministicFromSeed) {
