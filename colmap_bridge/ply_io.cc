@@ -27,7 +27,7 @@ std::vector<PlyPoint> ReadPly(const std::string& path) {
   const size_t end = text.find("end_header\n");
   if (text.rfind("ply\n", 0) != 0 || end == std::string::npos) ThrowInputError(path, "not a PLY file");
   size_t count = 0, stride = 0;
-  bool in_vertex = false;
+  bool in_vertex = false, seen_vertex = false;
   std::map<std::string, std::pair<size_t, char>> props;  // name -> (offset, 'f' | 'u')
   for (const auto& raw : Split(text.substr(0, end), '\n')) {
     const std::vector<std::string> t = SplitWhitespace(raw);
@@ -36,11 +36,12 @@ std::vector<PlyPoint> ReadPly(const std::string& path) {
       ThrowInputError(path, "only binary_little_endian PLY files are supported");
     }
     if (t[0] == "element") {
+      // Elements after the vertices (faces) are ignored; before them unsupported.
       in_vertex = t.size() == 3 && t[1] == "vertex";
-      if (in_vertex) count = std::stoull(t[2]);
-      else if (count > 0 || t[1] != "vertex") {
-        // Elements after the vertices (faces) are ignored; before them unsupported.
-        if (count == 0) ThrowInputError(path, "the vertex element must come first");
+      if (!in_vertex && !seen_vertex) ThrowInputError(path, "the vertex element must come first");
+      if (in_vertex) {
+        count = std::stoull(t[2]);
+        seen_vertex = true;
       }
     }
     if (t[0] == "property" && in_vertex && t.size() == 3) {
