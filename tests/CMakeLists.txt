@@ -25,7 +25,9 @@ endforeach()
 wtmvs_add_test(FOLDER model/functional NAME warping SRCS model/functional/warping_test.cc
                LINK wtmvs_model_testing)
 
-wtmvs_add_test(FOLDER fusion NAME normals SRCS fusion/normals_test.cc LINK wtmvs_fusion wtmvs_synth)
+foreach(name normals consistency_filter)
+  wtmvs_add_test(FOLDER fusion NAME ${name} SRCS fusion/${name}_test.cc LINK wtmvs_fusion wtmvs_synth)
+endforeach()
 
 foreach(name option_manager commands)
   wtmvs_add_test(FOLDER plugin NAME ${name} SRCS plugin/${name}_test.cc LINK wtmvs_plugin)
