@@ -7,7 +7,7 @@
 
 #include "colmap_bridge/view_selection.h"
 #include "model/synth/synth_workspace.h"
-#include "model/train/trainer.h"
+#include "model/train/train_options.h"
 
 namespace wtmvs::plugin {
 

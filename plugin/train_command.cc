@@ -1,10 +1,12 @@
 #include <csignal>
 #include <sstream>
 
-#include <glog/logging.h>
-
 #include "model/runtime.h"
 #include "model/train/trainer.h"
+// After the LibTorch headers: the PyPI wheel's c10 (built without glog)
+// defines LOG macros of its own that drop INFO; glog's must win.
+#include <glog/logging.h>
+
 #include "plugin/command_util.h"
 #include "plugin/commands.h"
 #include "plugin/option_manager.h"

@@ -20,6 +20,8 @@
 
 #include <torch/torch.h>
 
+#include "model/train/train_options.h"
+
 namespace wtmvs::train {
 
 struct MvsSample {
@@ -30,19 +32,6 @@ struct MvsSample {
   float depth_min = 0;   // of the reference view
   float depth_max = 0;
   std::string id;        // "scene/ref"
-};
-
-struct DatasetOptions {
-  int num_views = 5;
-  // Crop size (multiples of 32 recommended); <= 0 keeps the full image.
-  int height = 512;
-  int width = 640;
-  // Random crop position (else centred).
-  bool random_crop = true;
-  // DTU lighting index 0-6, or -1 for a random one per sample.
-  int lighting = -1;
-
-  void Check() const;  // throws std::invalid_argument
 };
 
 class MvsDataset {

@@ -4,16 +4,19 @@
 #include <chrono>
 #include <cstdio>
 #include <numeric>
+#include <random>
 #include <stdexcept>
-
-#include <glog/logging.h>
 
 #include "colmap_bridge/errors.h"
 #include "colmap_bridge/file_utils.h"
 #include "model/checkpoint.h"
 #include "model/losses.h"
+#include "model/train/dataset.h"
 #include "model/state_dict_import.h"
 #include "model/wtmvsnet.h"
+// After the LibTorch headers: the PyPI wheel's c10 (built without glog)
+// defines LOG macros of its own that drop INFO; glog's must win.
+#include <glog/logging.h>
 
 namespace wtmvs::train {
 

@@ -1,0 +1,55 @@
+// Options of the training data and loop, without LibTorch, so that the CLI
+// can parse and check them without including the network.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "model/wtmvsnet_options.h"
+
+namespace wtmvs::train {
+
+struct DatasetOptions {
+  int num_views = 5;
+  // Crop size (multiples of 32 recommended); <= 0 keeps the full image.
+  int height = 512;
+  int width = 640;
+  // Random crop position (else centred).
+  bool random_crop = true;
+  // DTU lighting index 0-6, or -1 for a random one per sample.
+  int lighting = -1;
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+struct TrainOptions {
+  std::string dataset_type = "blendedmvs";
+  std::string dataset_path;
+  std::string output_path;  // checkpoints: OUTPUT/model_{epoch:06d}.ckpt and OUTPUT/last.ckpt
+  DatasetOptions data;
+  model::WtMvsNetOptions network = model::WtMvsNetOptions::Paper();
+  model::LossOptions loss;
+  int num_epochs = 16;
+  double learning_rate = 1e-3;
+  std::vector<int> lr_milestones = {6, 8, 12};  // epochs after which lr *= lr_gamma
+  double lr_gamma = 0.5;
+  double weight_decay = 0.0;
+  // Steps per epoch (0 = the whole dataset).
+  int max_steps_per_epoch = 0;
+  uint64_t seed = 0;
+  // Continue from OUTPUT/last.ckpt (weights, optimizer, epoch).
+  bool resume = false;
+  // Log a progress line every this many steps.
+  int log_every = 10;
+  // "cpu", "cuda", "cuda:N" (see model::ConfigureRuntime).
+  std::string device = "cpu";
+  // Optional initial weights: a PyTorch state dict and its key map
+  // ("identity", "transmvsnet"); keys that do not fit are skipped and logged.
+  std::string init_state_dict;
+  std::string init_key_map = "identity";
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+}  // namespace wtmvs::train
