@@ -26,3 +26,8 @@ wtmvs_add_library(
   NAME wtmvs_train
   SRCS train/dataset.cc train/trainer.cc
   PUBLIC_LINK wtmvs_model wtmvs_mvsnet_io)
+
+wtmvs_add_library(
+  NAME wtmvs_dense
+  SRCS dense_controller.cc
+  PUBLIC_LINK wtmvs_model wtmvs_fusion)

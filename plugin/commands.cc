@@ -14,6 +14,8 @@ const std::vector<Command>& Commands() {
       {"model_converter", RunModelConverter, "Convert a sparse model between BIN and TXT."},
       {"view_selection", RunViewSelection,
        "Validate a workspace; print source views and depth ranges (optionally as pair.txt)."},
+      {"dense", RunDense,
+       "WT-MVSNet depth/normal/confidence maps for a workspace (replaces patch_match_stereo)."},
       {"train", RunTrain, "Train WT-MVSNet on a BlendedMVS- or DTU-layout dataset."},
   };
   return commands;

@@ -44,6 +44,10 @@ struct ViewSelectionCommandOptions {
 int RunViewSelection(int argc, char** argv);
 std::vector<bridge::SourceViews> RunViewSelectionImpl(const ViewSelectionCommandOptions& options);
 
+// dense: WT-MVSNet depth, normal and confidence maps for a workspace (the
+// drop-in replacement of `colmap patch_match_stereo`).
+int RunDense(int argc, char** argv);
+
 // train: trains WT-MVSNet on an MVSNet-layout dataset.
 int RunTrain(int argc, char** argv);
 void RunTrainImpl(const train::TrainOptions& options);

@@ -1,0 +1,231 @@
+#include "model/dense_controller.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <map>
+
+#include <torch/torch.h>
+
+#include "colmap_bridge/errors.h"
+#include "colmap_bridge/file_utils.h"
+#include "colmap_bridge/image_io.h"
+#include "colmap_bridge/mat_io.h"
+#include "colmap_bridge/mvs_camera.h"
+#include "colmap_bridge/workspace.h"
+#include "fusion/normals.h"
+#include "model/checkpoint.h"
+#include "model/image_tensor.h"
+#include "model/runtime.h"
+#include "model/wtmvsnet.h"
+// After the LibTorch headers: glog's LOG must win over c10's (docs/building.md).
+#include <glog/logging.h>
+
+namespace wtmvs::model {
+
+using bridge::InputType;
+using bridge::Str;
+
+void DenseOptions::Check() const {
+  bridge::CheckOption(!workspace_path.empty(), "workspace_path is required");
+  bridge::CheckOption(!checkpoint.empty(), "WTMVS.checkpoint is required (no default weights ship yet)");
+  bridge::CheckOption(max_image_size >= 32, "max_image_size must be >= 32");
+  bridge::CheckOption(min_confidence >= 0 && min_confidence < 1, "min_confidence must be in [0, 1)");
+  bridge::CheckOption(num_shards >= 1 && shard_index >= 0 && shard_index < num_shards,
+                      "shard_index must be in [0, num_shards)");
+  views.Check();
+  depth_range.Check();
+  geometric.Check();
+}
+
+namespace {
+
+// Network input size multiple: FPN stride 4 x WET window at 1/4 resolution
+// keeps every block free of padding at the common sizes.
+constexpr int kSizeMultiple = 32;
+
+bool OutputsExist(const bridge::Workspace& ws, const std::string& name, InputType type) {
+  return bridge::FileExists(ws.DepthMapPath(name, type)) && bridge::FileExists(ws.NormalMapPath(name, type)) &&
+         (type == InputType::kGeometric || bridge::FileExists(ws.ConfidenceMapPath(name)));
+}
+
+torch::Tensor MatTensor(const bridge::Mat& m) {
+  return torch::from_blob(const_cast<float*>(m.data.data()), {m.height, m.width}, torch::kFloat32);
+}
+
+bridge::Mat TensorMat(const torch::Tensor& t) {
+  const torch::Tensor c = t.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+  bridge::Mat m(static_cast<int>(c.size(1)), static_cast<int>(c.size(0)), 1);
+  std::memcpy(m.data.data(), c.data_ptr<float>(), m.data.size() * sizeof(float));
+  for (float& v : m.data) {
+    if (!std::isfinite(v)) v = 0;
+  }
+  return m;
+}
+
+void WriteDepthAndNormals(const bridge::Workspace& ws, const std::string& name, InputType type,
+                          const bridge::Mat& depth, const bridge::MvsCamera& camera) {
+  // Normals first: a depth map without its normal map would abort stereo_fusion.
+  bridge::WriteMat(ws.NormalMapPath(name, type), fusion::NormalsFromDepth(depth, camera), bridge::MapKind::kNormal);
+  bridge::WriteMat(ws.DepthMapPath(name, type), depth, bridge::MapKind::kDepth);
+}
+
+}  // namespace
+
+DenseSummary RunDense(const DenseOptions& options) {
+  options.Check();
+  RuntimeOptions runtime;
+  runtime.device = options.device;
+  runtime.num_threads = options.num_threads;
+  const torch::Device device = ConfigureRuntime(runtime);
+  const bridge::Workspace ws(options.workspace_path);
+  const bridge::SparseModel& model = ws.Model();
+  ws.CheckImagesExist();
+  ws.CreateStereoDirs();
+  std::map<bridge::image_t, bridge::MvsCamera> cameras;
+  for (const auto& [id, image] : model.images) {
+    cameras[id] = bridge::MakeMvsCamera(model.cameras.at(image.camera_id), image, ws.SparseDir());
+  }
+  std::vector<bridge::PatchMatchProblemSpec> specs;
+  const bool use_cfg = options.use_patch_match_cfg && bridge::FileExists(ws.PatchMatchConfigPath());
+  if (use_cfg) specs = bridge::ReadPatchMatchConfig(ws.PatchMatchConfigPath());
+  std::vector<bridge::SourceViews> problems =
+      bridge::SelectSourceViews(model, options.views, use_cfg ? &specs : nullptr, ws.PatchMatchConfigPath());
+  const auto ranges = bridge::ComputeDepthRanges(model, options.depth_range, ws.SparseDir());
+  if (!options.image_names.empty()) {
+    for (const auto& name : options.image_names) model.ImageIdByName(name, "WTMVS.image_names");
+    problems.erase(std::remove_if(problems.begin(), problems.end(),
+                                  [&](const bridge::SourceViews& p) {
+                                    return std::find(options.image_names.begin(), options.image_names.end(),
+                                                     model.images.at(p.ref_id).name) == options.image_names.end();
+                                  }),
+                   problems.end());
+  }
+  std::vector<bridge::SourceViews> mine;
+  for (size_t i = 0; i < problems.size(); ++i) {
+    if (static_cast<int>(i % options.num_shards) == options.shard_index) mine.push_back(problems[i]);
+  }
+
+  const CheckpointInfo info = ReadCheckpointInfo(options.checkpoint);
+  WtMvsNet net(info.options);
+  LoadCheckpoint(options.checkpoint, *net);
+  net->to(device);
+  net->eval();
+  LOG(INFO) << DescribeRuntime() << "; network " << RegularizerName(info.options.regularizer)
+            << (info.options.use_wet ? " + WET" : "") << " from " << options.checkpoint << "; " << mine.size()
+            << " reference images";
+
+  DenseSummary summary;
+  bridge::NetworkSizeOptions size_options;
+  size_options.max_image_size = options.max_image_size;
+  size_options.size_multiple = kSizeMultiple;
+  const auto start = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < mine.size(); ++i) {
+    const bridge::SourceViews& problem = mine[i];
+    const std::string& name = model.images.at(problem.ref_id).name;
+    if (!options.overwrite && OutputsExist(ws, name, InputType::kPhotometric)) {
+      summary.skipped.push_back(name);
+      continue;
+    }
+    // Every view at the reference's network size, K scaled per axis.
+    const bridge::MvsCamera& ref_camera = cameras.at(problem.ref_id);
+    int w = 0, h = 0;
+    bridge::ComputeNetworkSize(ref_camera.width, ref_camera.height, size_options, &w, &h);
+    std::vector<bridge::image_t> ids = {problem.ref_id};
+    ids.insert(ids.end(), problem.src_ids.begin(), problem.src_ids.end());
+    std::vector<torch::Tensor> images, Ks, Es;
+    for (bridge::image_t id : ids) {
+      const std::string path = ws.ImagePath(model.images.at(id).name);
+      bridge::RgbImage image = bridge::ReadRgbImage(path);
+      const bridge::MvsCamera& camera = cameras.at(id);
+      if (image.width != camera.width || image.height != camera.height) {
+        bridge::ThrowInputError(path, Str("image is ", image.width, "x", image.height, " but its camera is ",
+                                          camera.width, "x", camera.height));
+      }
+      images.push_back(ImageToTensor(bridge::ResizeRgbImage(image, w, h)));
+      const bridge::MvsCamera scaled = camera.Rescaled(w, h);
+      Ks.push_back(IntrinsicsTensor(scaled));
+      Es.push_back(ExtrinsicsTensor(scaled));
+    }
+    const bridge::DepthRange& range = ranges.at(problem.ref_id);
+    const auto t0 = std::chrono::steady_clock::now();
+    WtMvsNetOutput out;
+    {
+      torch::NoGradGuard no_grad;
+      out = net->forward(torch::stack(images).unsqueeze(0).to(device), torch::stack(Ks).unsqueeze(0).to(device),
+                         torch::stack(Es).unsqueeze(0).to(device),
+                         torch::tensor({static_cast<float>(range.min)}).to(device),
+                         torch::tensor({static_cast<float>(range.max)}).to(device));
+    }
+    const bridge::Mat confidence = TensorMat(out.confidence[0]);
+    bridge::Mat depth = TensorMat(out.depth[0]);
+    for (size_t k = 0; k < depth.data.size(); ++k) {
+      if (confidence.data[k] < options.min_confidence) depth.data[k] = 0;
+    }
+    bridge::WriteMat(ws.ConfidenceMapPath(name), confidence, bridge::MapKind::kConfidence);
+    WriteDepthAndNormals(ws, name, InputType::kPhotometric, depth, ref_camera.Rescaled(w, h));
+    summary.processed.push_back(name);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::string sources;
+    for (bridge::image_t id : problem.src_ids) sources += " " + model.images.at(id).name;
+    LOG(INFO) << "[" << i + 1 << "/" << mine.size() << "] " << name << " " << w << "x" << h << " depth ["
+              << range.min << ", " << range.max << "] (" << range.origin << ") sources:" << sources << "; "
+              << seconds << " s, ETA "
+              << static_cast<int64_t>(elapsed / summary.processed.size() *
+                                      (mine.size() - i - 1))
+              << " s";
+  }
+
+  // Geometric pass over the photometric maps of this shard's references.
+  std::map<bridge::image_t, bridge::Mat> maps;
+  auto load = [&](bridge::image_t id) -> const bridge::Mat* {
+    auto it = maps.find(id);
+    if (it != maps.end()) return &it->second;
+    const std::string path = ws.DepthMapPath(model.images.at(id).name, InputType::kPhotometric);
+    if (!bridge::FileExists(path)) return nullptr;
+    return &maps.emplace(id, bridge::ReadMat(path, bridge::MapKind::kDepth)).first->second;
+  };
+  for (const bridge::SourceViews& problem : mine) {
+    const std::string& name = model.images.at(problem.ref_id).name;
+    if (!options.overwrite && OutputsExist(ws, name, InputType::kGeometric) &&
+        std::find(summary.processed.begin(), summary.processed.end(), name) == summary.processed.end()) {
+      continue;
+    }
+    const bridge::Mat* ref_depth = load(problem.ref_id);
+    if (ref_depth == nullptr) continue;
+    std::vector<fusion::DepthView> views = {{ref_depth, cameras.at(problem.ref_id).Rescaled(ref_depth->width, ref_depth->height)}};
+    std::vector<size_t> neighbours;
+    for (bridge::image_t id : problem.src_ids) {
+      if (const bridge::Mat* d = load(id)) {
+        views.push_back({d, cameras.at(id).Rescaled(d->width, d->height)});
+        neighbours.push_back(views.size() - 1);
+      }
+    }
+    fusion::ConsistencyFilterOptions geometric = options.geometric;
+    geometric.min_num_consistent = std::min<int>(geometric.min_num_consistent, std::max<size_t>(1, neighbours.size()));
+    const bridge::Mat filtered = fusion::FilterDepthMap(0, views, neighbours, geometric);
+    WriteDepthAndNormals(ws, name, InputType::kGeometric, filtered, views[0].camera);
+    summary.filtered.push_back(name);
+  }
+
+  // fusion.cfg: every image with geometric maps; patch-match.cfg for COLMAP's tools.
+  std::vector<std::string> fused;
+  for (const auto& image_name : ws.ImageNames()) {
+    if (OutputsExist(ws, image_name, InputType::kGeometric)) fused.push_back(image_name);
+  }
+  bridge::WriteFusionConfig(ws.FusionConfigPath(), fused);
+  if (!bridge::FileExists(ws.PatchMatchConfigPath())) {
+    std::vector<bridge::PatchMatchProblemSpec> auto_specs;
+    for (const auto& image_name : ws.ImageNames()) {
+      auto_specs.push_back({image_name, bridge::PatchMatchProblemSpec::Sources::kAuto, 20, {}});
+    }
+    bridge::WritePatchMatchConfig(ws.PatchMatchConfigPath(), auto_specs);
+  }
+  LOG(INFO) << "Dense: " << summary.processed.size() << " computed, " << summary.skipped.size() << " skipped, "
+            << summary.filtered.size() << " filtered; fusion.cfg lists " << fused.size() << " images";
+  return summary;
+}
+
+}  // namespace wtmvs::model

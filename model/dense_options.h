@@ -1,0 +1,40 @@
+// Options of the dense stage (`colmap-wtmvs dense`), without LibTorch.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "colmap_bridge/view_selection.h"
+#include "fusion/consistency_filter.h"
+
+namespace wtmvs::model {
+
+struct DenseOptions {
+  std::string workspace_path;
+  // Network weights (our checkpoint format). Required until default weights ship.
+  std::string checkpoint;
+  bridge::ViewSelectionOptions views;
+  bridge::DepthRangeOptions depth_range;
+  // Take problems from stereo/patch-match.cfg when it exists.
+  bool use_patch_match_cfg = true;
+  // Longest network input side (maps are written at the network size; K is
+  // scaled per axis exactly as stereo_fusion does).
+  int max_image_size = 1152;
+  // Photometric maps: pixels with a final-stage probability below this are 0.
+  double min_confidence = 0.2;
+  fusion::ConsistencyFilterOptions geometric;
+  // Redo images whose outputs exist.
+  bool overwrite = false;
+  // Only these reference images (empty: all), and the shard_index-th of
+  // num_shards interleaved parts of them.
+  std::vector<std::string> image_names;
+  int shard_index = 0;
+  int num_shards = 1;
+  // "cpu", "cuda", "cuda:N" and intra-op threads (<= 0: all).
+  std::string device = "cpu";
+  int num_threads = -1;
+
+  void Check() const;  // throws std::invalid_argument
+};
+
+}  // namespace wtmvs::model

@@ -1,0 +1,58 @@
+#include <sstream>
+
+#include "colmap_bridge/errors.h"
+#include "colmap_bridge/file_utils.h"
+#include "model/dense_controller.h"
+#include "plugin/command_util.h"
+#include "plugin/commands.h"
+#include "plugin/option_manager.h"
+
+namespace wtmvs::plugin {
+
+int RunDense(int argc, char** argv) {
+  model::DenseOptions options;
+  std::string view_rule = "colmap", depth_rule = "colmap", image_names;
+  OptionManager manager("dense");
+  manager.AddRequiredOption("workspace_path", &options.workspace_path,
+                            "Undistorted dense workspace (colmap image_undistorter --output_type COLMAP).");
+  manager.AddDefaultOption("WTMVS.checkpoint", &options.checkpoint, "Network weights (colmap-wtmvs checkpoint).");
+  manager.AddDefaultOption("WTMVS.use_patch_match_cfg", &options.use_patch_match_cfg,
+                           "Problems from stereo/patch-match.cfg when it exists.");
+  manager.AddDefaultOption("WTMVS.view_selection", &view_rule, "colmap or mvsnet.");
+  manager.AddDefaultOption("WTMVS.num_src_images", &options.views.num_src_images, "Source images per reference.");
+  manager.AddDefaultOption("WTMVS.min_triangulation_angle", &options.views.min_triangulation_angle,
+                           "colmap rule: minimum 75th-percentile triangulation angle (degrees).");
+  manager.AddDefaultOption("WTMVS.depth_range_rule", &depth_rule, "colmap or mvsnet.");
+  manager.AddDefaultOption("WTMVS.depth_min", &options.depth_range.depth_min, "Override (<= 0: from sparse).");
+  manager.AddDefaultOption("WTMVS.depth_max", &options.depth_range.depth_max, "Override (<= 0: from sparse).");
+  manager.AddDefaultOption("WTMVS.depth_range_min_num_points", &options.depth_range.min_num_points,
+                           "Fewer sparse points trigger the documented fallback.");
+  manager.AddDefaultOption("WTMVS.max_image_size", &options.max_image_size, "Longest network input side.");
+  manager.AddDefaultOption("WTMVS.min_confidence", &options.min_confidence,
+                           "Photometric maps: probability below which depth is 0.");
+  manager.AddDefaultOption("WTMVS.filter_max_reproj_error", &options.geometric.max_reproj_error,
+                           "Geometric filter: reprojection error (pixels).");
+  manager.AddDefaultOption("WTMVS.filter_max_relative_depth_error", &options.geometric.max_relative_depth_error,
+                           "Geometric filter: relative depth error.");
+  manager.AddDefaultOption("WTMVS.filter_min_num_consistent", &options.geometric.min_num_consistent,
+                           "Geometric filter: agreeing views (clamped to the sources available).");
+  manager.AddDefaultOption("WTMVS.overwrite", &options.overwrite, "Recompute images whose outputs exist.");
+  manager.AddDefaultOption("WTMVS.image_names", &image_names, "Comma-separated subset of reference images.");
+  manager.AddDefaultOption("WTMVS.shard_index", &options.shard_index, "This machine's shard (0-based).");
+  manager.AddDefaultOption("WTMVS.num_shards", &options.num_shards, "Number of shards sharing the workspace.");
+  manager.AddDefaultOption("WTMVS.device", &options.device, "cpu, cuda or cuda:N.");
+  manager.AddDefaultOption("WTMVS.num_threads", &options.num_threads, "CPU threads (<= 0: all).");
+  return RunGuarded([&] {
+    if (!manager.Parse(argc, argv)) return;
+    options.views.rule = bridge::ParseViewSelectionRule(view_rule);
+    options.depth_range.rule = bridge::ParseDepthRangeRule(depth_rule);
+    std::stringstream names(image_names);
+    std::string name;
+    while (std::getline(names, name, ',')) {
+      if (!bridge::Trim(name).empty()) options.image_names.push_back(bridge::Trim(name));
+    }
+    model::RunDense(options);
+  });
+}
+
+}  // namespace wtmvs::plugin

@@ -1,0 +1,121 @@
+#include "model/dense_controller.h"
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "colmap_bridge/errors.h"
+#include "colmap_bridge/file_utils.h"
+#include "colmap_bridge/mat_io.h"
+#include "colmap_bridge/workspace.h"
+#include "model/checkpoint.h"
+#include "model/synth/synth_workspace.h"
+#include "model/wtmvsnet.h"
+#include "tests/testing/testing.h"
+
+namespace wtmvs::model {
+namespace {
+
+using bridge::InputType;
+
+struct Fixture {
+  std::string dir, ws, checkpoint;
+  std::vector<std::string> names;
+};
+
+Fixture Make() {
+  Fixture f;
+  f.dir = testing::CreateTestDir();
+  f.ws = f.dir + "/ws";
+  synth::SynthOptions options;
+  options.num_images = 5;
+  options.width = 96;
+  options.height = 64;
+  options.num_points = 800;
+  f.names = synth::SynthesizeWorkspace(f.ws, options).names;
+  torch::manual_seed(0);
+  WtMvsNet net(WtMvsNetOptions::Tiny());
+  f.checkpoint = f.dir + "/tiny.ckpt";
+  SaveCheckpoint(f.checkpoint, *net, WtMvsNetOptions::Tiny());
+  return f;
+}
+
+DenseOptions Options(const Fixture& f) {
+  DenseOptions options;
+  options.workspace_path = f.ws;
+  options.checkpoint = f.checkpoint;
+  options.min_confidence = 0;
+  options.views.num_src_images = 2;
+  options.num_threads = 2;
+  return options;
+}
+
+TEST(Dense, WritesColmapMapsAndResumes) {
+  const Fixture f = Make();
+  const DenseSummary first = RunDense(Options(f));
+  EXPECT_EQ(first.processed.size(), 5u);
+  EXPECT_EQ(first.filtered.size(), 5u);
+  const bridge::Workspace ws(f.ws);
+  for (const auto& name : f.names) {
+    for (InputType type : {InputType::kPhotometric, InputType::kGeometric}) {
+      const bridge::DepthNormal maps = bridge::ReadDepthAndNormal(ws.DepthMapPath(name, type), ws.NormalMapPath(name, type));
+      EXPECT_EQ(maps.depth.width, 96);
+      EXPECT_EQ(maps.depth.height, 64);
+    }
+    EXPECT_EQ(bridge::ReadMat(ws.ConfidenceMapPath(name), bridge::MapKind::kConfidence).width, 96);
+  }
+  EXPECT_EQ(ws.ReadCheckedFusionConfig(), f.names);
+
+  const auto before = testing::ReadBytes(ws.DepthMapPath(f.names[2], InputType::kPhotometric));
+  const DenseSummary again = RunDense(Options(f));
+  EXPECT_TRUE(again.processed.empty());
+  EXPECT_EQ(again.skipped.size(), 5u);
+  // A lost output (e.g. a killed run) is recomputed identically.
+  std::filesystem::remove(ws.DepthMapPath(f.names[2], InputType::kPhotometric));
+  const DenseSummary resumed = RunDense(Options(f));
+  EXPECT_EQ(resumed.processed, std::vector<std::string>({f.names[2]}));
+  EXPECT_EQ(testing::ReadBytes(ws.DepthMapPath(f.names[2], InputType::kPhotometric)), before);
+}
+
+TEST(Dense, ShardsAndSubsetsSplitTheWork) {
+  const Fixture f = Make();
+  DenseOptions options = Options(f);
+  options.num_shards = 2;
+  options.shard_index = 1;
+  EXPECT_EQ(RunDense(options).processed, std::vector<std::string>({f.names[1], f.names[3]}));
+  options = Options(f);
+  options.image_names = {f.names[4]};
+  EXPECT_EQ(RunDense(options).processed, std::vector<std::string>({f.names[4]}));
+  options.image_names = {"nope.png"};
+  EXPECT_THROW(RunDense(options), bridge::InputError);
+}
+
+TEST(Dense, BadInputIsAClearError) {
+  const Fixture f = Make();
+  DenseOptions options = Options(f);
+  options.checkpoint = f.dir + "/missing.ckpt";
+  EXPECT_THROW(RunDense(options), bridge::InputError);
+  options = Options(f);
+  options.shard_index = 2;
+  options.num_shards = 2;
+  EXPECT_THROW(RunDense(options), std::invalid_argument);
+  options = Options(f);
+  std::filesystem::remove(f.ws + "/images/" + f.names[0]);
+  EXPECT_THROW(RunDense(options), bridge::InputError);
+}
+
+TEST(Dense, ColmapStereoFusionAcceptsTheOutput) {
+  WTMVS_REQUIRE_COLMAP_OR_SKIP();
+  const Fixture f = Make();
+  RunDense(Options(f));
+  std::string log;
+  EXPECT_EQ(testing::RunCommand(testing::ColmapBinary() + " stereo_fusion --workspace_path " + f.ws +
+                                    " --output_path " + f.ws + "/fused.ply --StereoFusion.min_num_pixels 2",
+                                &log),
+            0)
+      << log;
+  EXPECT_TRUE(bridge::FileExists(f.ws + "/fused.ply"));
+}
+
+}  // namespace
+}  // namespace wtmvs::model
