@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -50,8 +51,20 @@ bool OutputsExist(const bridge::Workspace& ws, const std::string& name, InputTyp
          (type == InputType::kGeometric || bridge::FileExists(ws.ConfidenceMapPath(name)));
 }
 
-torch::Tensor MatTensor(const bridge::Mat& m) {
-  return torch::from_blob(const_cast<float*>(m.data.data()), {m.height, m.width}, torch::kFloat32);
+// A geometric map must be (re)computed when it is missing or older than any
+// photometric map it depends on (e.g. a source finished later by another shard).
+bool GeometricStale(const bridge::Workspace& ws, const bridge::SparseModel& model, const bridge::SourceViews& problem) {
+  const std::string& name = model.images.at(problem.ref_id).name;
+  if (!OutputsExist(ws, name, InputType::kGeometric)) return true;
+  namespace fs = std::filesystem;
+  const auto built = fs::last_write_time(ws.DepthMapPath(name, InputType::kGeometric));
+  std::vector<bridge::image_t> inputs = {problem.ref_id};
+  inputs.insert(inputs.end(), problem.src_ids.begin(), problem.src_ids.end());
+  for (bridge::image_t id : inputs) {
+    const std::string path = ws.DepthMapPath(model.images.at(id).name, InputType::kPhotometric);
+    if (bridge::FileExists(path) && fs::last_write_time(path) > built) return true;
+  }
+  return false;
 }
 
 bridge::Mat TensorMat(const torch::Tensor& t) {
@@ -189,10 +202,7 @@ DenseSummary RunDense(const DenseOptions& options) {
   };
   for (const bridge::SourceViews& problem : mine) {
     const std::string& name = model.images.at(problem.ref_id).name;
-    if (!options.overwrite && OutputsExist(ws, name, InputType::kGeometric) &&
-        std::find(summary.processed.begin(), summary.processed.end(), name) == summary.processed.end()) {
-      continue;
-    }
+    if (!options.overwrite && !GeometricStale(ws, model, problem)) continue;
     const bridge::Mat* ref_depth = load(problem.ref_id);
     if (ref_depth == nullptr) continue;
     std::vector<fusion::DepthView> views = {{ref_depth, cameras.at(problem.ref_id).Rescaled(ref_depth->width, ref_depth->height)}};

@@ -1,5 +1,6 @@
 #include "model/dense_controller.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -82,8 +83,17 @@ TEST(Dense, ShardsAndSubsetsSplitTheWork) {
   DenseOptions options = Options(f);
   options.num_shards = 2;
   options.shard_index = 1;
-  EXPECT_EQ(RunDense(options).processed, std::vector<std::string>({f.names[1], f.names[3]}));
+  const DenseSummary shard1 = RunDense(options);
+  EXPECT_EQ(shard1.processed, std::vector<std::string>({f.names[1], f.names[3]}));
+  // Shard 0 afterwards; a final run refilters shard 1's images, whose sources are now complete.
+  options.shard_index = 0;
+  EXPECT_EQ(RunDense(options).processed.size(), 3u);
+  options.num_shards = 1;
+  const DenseSummary final_run = RunDense(options);
+  EXPECT_TRUE(final_run.processed.empty());
+  EXPECT_NE(std::find(final_run.filtered.begin(), final_run.filtered.end(), f.names[1]), final_run.filtered.end());
   options = Options(f);
+  options.overwrite = true;
   options.image_names = {f.names[4]};
   EXPECT_EQ(RunDense(options).processed, std::vector<std::string>({f.names[4]}));
   options.image_names = {"nope.png"};
