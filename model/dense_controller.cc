@@ -35,6 +35,9 @@ void DenseOptions::Check() const {
   bridge::CheckOption(min_confidence >= 0 && min_confidence < 1, "min_confidence must be in [0, 1)");
   bridge::CheckOption(num_shards >= 1 && shard_index >= 0 && shard_index < num_shards,
                       "shard_index must be in [0, num_shards)");
+  bridge::CheckOption(fusion == "auto" || fusion == "colmap" || fusion == "none",
+                      "WTMVS.fusion must be auto, colmap or none, got '" + fusion + "'");
+  stereo_fusion.Check();
   views.Check();
   depth_range.Check();
   geometric.Check();
@@ -232,6 +235,20 @@ DenseSummary RunDense(const DenseOptions& options) {
       auto_specs.push_back({image_name, bridge::PatchMatchProblemSpec::Sources::kAuto, 20, {}});
     }
     bridge::WritePatchMatchConfig(ws.PatchMatchConfigPath(), auto_specs);
+  }
+  const bool have_colmap = !fusion::FindColmapBinary().empty() || !options.stereo_fusion.colmap_binary.empty();
+  if (options.fusion == "colmap" || (options.fusion == "auto" && have_colmap)) {
+    const std::string output = bridge::JoinPaths(ws.path(), "fused.ply");
+    const fusion::StereoFusionResult result =
+        fusion::RunStereoFusion(ws.path(), output, static_cast<int>(fused.size()), options.stereo_fusion);
+    if (result.exit_code != 0) {
+      bridge::ThrowInputError(output, Str("colmap stereo_fusion failed (exit ", result.exit_code, "), see ",
+                                          result.log_path));
+    }
+    summary.fused_points = result.num_points;
+    LOG(INFO) << "colmap stereo_fusion: " << result.num_points << " points in " << output;
+  } else if (options.fusion == "auto") {
+    LOG(WARNING) << "colmap not found: fusion skipped (run colmap stereo_fusion on the workspace yourself)";
   }
   LOG(INFO) << "Dense: " << summary.processed.size() << " computed, " << summary.skipped.size() << " skipped, "
             << summary.filtered.size() << " filtered; fusion.cfg lists " << fused.size() << " images";

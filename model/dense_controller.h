@@ -18,6 +18,7 @@ struct DenseSummary {
   std::vector<std::string> processed;  // photometric maps computed in this run
   std::vector<std::string> skipped;    // outputs existed
   std::vector<std::string> filtered;   // geometric maps written
+  long long fused_points = -1;         // from stereo_fusion, -1 if not run
 };
 
 DenseSummary RunDense(const DenseOptions& options);

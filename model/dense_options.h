@@ -6,6 +6,7 @@
 
 #include "colmap_bridge/view_selection.h"
 #include "fusion/consistency_filter.h"
+#include "fusion/stereo_fusion_runner.h"
 
 namespace wtmvs::model {
 
@@ -30,6 +31,10 @@ struct DenseOptions {
   std::vector<std::string> image_names;
   int shard_index = 0;
   int num_shards = 1;
+  // After the maps: "colmap" (run `colmap stereo_fusion` into
+  // WORKSPACE/fused.ply), "none", or "auto" (colmap when the binary is found).
+  std::string fusion = "auto";
+  fusion::StereoFusionRunnerOptions stereo_fusion;
   // "cpu", "cuda", "cuda:N" and intra-op threads (<= 0: all).
   std::string device = "cpu";
   int num_threads = -1;

@@ -1,3 +1,4 @@
+#include <map>
 #include <sstream>
 
 #include "colmap_bridge/errors.h"
@@ -40,7 +41,20 @@ int RunDense(int argc, char** argv) {
   manager.AddDefaultOption("WTMVS.image_names", &image_names, "Comma-separated subset of reference images.");
   manager.AddDefaultOption("WTMVS.shard_index", &options.shard_index, "This machine's shard (0-based).");
   manager.AddDefaultOption("WTMVS.num_shards", &options.num_shards, "Number of shards sharing the workspace.");
+  manager.AddDefaultOption("WTMVS.fusion", &options.fusion,
+                           "auto (colmap stereo_fusion when found), colmap or none; writes WORKSPACE/fused.ply.");
   manager.AddDefaultOption("WTMVS.device", &options.device, "cpu, cuda or cuda:N.");
+  // Pass-through to colmap stereo_fusion; "" keeps COLMAP's default.
+  const char* kFusionOptions[] = {"max_reproj_error", "max_depth_error", "max_normal_error", "max_traversal_depth",
+                                  "check_num_images", "num_threads", "use_cache", "cache_size", "max_image_size"};
+  std::map<std::string, std::string> fusion_values;
+  for (const char* name : kFusionOptions) {
+    fusion_values[name] = "";
+    manager.AddDefaultOption(std::string("StereoFusion.") + name, &fusion_values[name],
+                             "Passed to colmap stereo_fusion (\"\": COLMAP's default).");
+  }
+  manager.AddDefaultOption("StereoFusion.min_num_pixels", &options.stereo_fusion.min_num_pixels,
+                           "Passed to colmap stereo_fusion, clamped to the number of images + 1.");
   manager.AddDefaultOption("WTMVS.num_threads", &options.num_threads, "CPU threads (<= 0: all).");
   return RunGuarded([&] {
     if (!manager.Parse(argc, argv)) return;
@@ -50,6 +64,9 @@ int RunDense(int argc, char** argv) {
     std::string name;
     while (std::getline(names, name, ',')) {
       if (!bridge::Trim(name).empty()) options.image_names.push_back(bridge::Trim(name));
+    }
+    for (const auto& [name, value] : fusion_values) {
+      if (!value.empty()) options.stereo_fusion.stereo_fusion_options.emplace_back(name, value);
     }
     model::RunDense(options);
   });

@@ -48,6 +48,7 @@ DenseOptions Options(const Fixture& f) {
   options.min_confidence = 0;
   options.views.num_src_images = 2;
   options.num_threads = 2;
+  options.fusion = "none";
   return options;
 }
 
@@ -117,14 +118,14 @@ TEST(Dense, BadInputIsAClearError) {
 TEST(Dense, ColmapStereoFusionAcceptsTheOutput) {
   WTMVS_REQUIRE_COLMAP_OR_SKIP();
   const Fixture f = Make();
-  RunDense(Options(f));
-  std::string log;
-  EXPECT_EQ(testing::RunCommand(testing::ColmapBinary() + " stereo_fusion --workspace_path " + f.ws +
-                                    " --output_path " + f.ws + "/fused.ply --StereoFusion.min_num_pixels 2",
-                                &log),
-            0)
-      << log;
+  DenseOptions options = Options(f);
+  options.fusion = "colmap";
+  options.stereo_fusion.min_num_pixels = 2;
+  const DenseSummary summary = RunDense(options);
+  EXPECT_GE(summary.fused_points, 0);  // random weights: any count, but COLMAP must run and report
   EXPECT_TRUE(bridge::FileExists(f.ws + "/fused.ply"));
+  options.fusion = "sometimes";
+  EXPECT_THROW(RunDense(options), std::invalid_argument);
 }
 
 }  // namespace
