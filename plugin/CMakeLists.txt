@@ -2,7 +2,7 @@
 wtmvs_add_library(
   NAME wtmvs_plugin
   SRCS option_manager.cc command_util.cc commands.cc synth_command.cc model_converter_command.cc
-       view_selection_command.cc train_command.cc dense_command.cc
+       view_selection_command.cc train_command.cc dense_command.cc eval_command.cc
   PUBLIC_LINK wtmvs_colmap_bridge wtmvs_synth wtmvs_model wtmvs_train wtmvs_dense wtmvs_fusion Boost::program_options)
 
 add_executable(colmap-wtmvs main.cc)

@@ -16,6 +16,7 @@ const std::vector<Command>& Commands() {
        "Validate a workspace; print source views and depth ranges (optionally as pair.txt)."},
       {"dense", RunDense,
        "WT-MVSNet depth/normal/confidence maps for a workspace (replaces patch_match_stereo)."},
+      {"eval", RunEval, "Depth maps against ground-truth depth maps."},
       {"train", RunTrain, "Train WT-MVSNet on a BlendedMVS- or DTU-layout dataset."},
   };
   return commands;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "colmap_bridge/view_selection.h"
+#include "fusion/depth_evaluation.h"
 #include "model/synth/synth_workspace.h"
 #include "model/train/train_options.h"
 
@@ -47,6 +48,13 @@ std::vector<bridge::SourceViews> RunViewSelectionImpl(const ViewSelectionCommand
 // dense: WT-MVSNet depth, normal and confidence maps for a workspace (the
 // drop-in replacement of `colmap patch_match_stereo`).
 int RunDense(int argc, char** argv);
+
+// eval: depth maps of a workspace against GT depth maps (coverage, abs-rel,
+// errors relative to each image's sparse depth range). Point-cloud scores
+// come with the fusion issue.
+int RunEval(int argc, char** argv);
+fusion::DepthErrors RunEvalDepthImpl(const std::string& workspace_path, const std::string& gt_path,
+                                     const std::string& input_type);
 
 // train: trains WT-MVSNet on an MVSNet-layout dataset.
 int RunTrain(int argc, char** argv);

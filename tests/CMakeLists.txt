@@ -25,7 +25,7 @@ endforeach()
 wtmvs_add_test(FOLDER model/functional NAME warping SRCS model/functional/warping_test.cc
                LINK wtmvs_model_testing)
 
-foreach(name normals consistency_filter stereo_fusion_runner)
+foreach(name normals consistency_filter stereo_fusion_runner depth_evaluation)
   wtmvs_add_test(FOLDER fusion NAME ${name} SRCS fusion/${name}_test.cc LINK wtmvs_fusion wtmvs_synth)
 endforeach()
 

@@ -6,6 +6,7 @@
 
 #include "colmap_bridge/errors.h"
 #include "colmap_bridge/file_utils.h"
+#include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/sparse_model.h"
 #include "tests/testing/testing.h"
 
@@ -46,6 +47,28 @@ TEST(ViewSelectionCommand, SelectsSourcesForEveryImageAndWritesPairs) {
     EXPECT_TRUE(v.src_ids[0] == v.ref_id + 1 || v.src_ids[0] + 1 == v.ref_id);
   }
   EXPECT_EQ(bridge::ReadTextLines(options.output_path)[0], "5");
+}
+
+TEST(EvalCommand, GroundTruthMapsScorePerfectlyAndPerturbedOnesDoNot) {
+  const std::string dir = testing::CreateTestDir() + "/ws";
+  synth::SynthOptions options;
+  options.num_images = 3;
+  options.width = 64;
+  options.height = 48;
+  options.num_points = 500;
+  options.write_gt_as_stereo = true;
+  RunSynthImpl(dir, options);
+  const fusion::DepthErrors exact = RunEvalDepthImpl(dir, dir + "/gt/depth_maps", "geometric");
+  EXPECT_EQ(exact.coverage, 1.0);
+  EXPECT_EQ(exact.within_05, 1.0);
+  EXPECT_EQ(exact.abs_rel, 0.0);
+  bridge::Mat d = bridge::ReadMat(dir + "/stereo/depth_maps/view_001.png.geometric.bin", bridge::MapKind::kDepth);
+  for (float& v : d.data) v *= 1.1f;
+  bridge::WriteMat(dir + "/stereo/depth_maps/view_001.png.geometric.bin", d, bridge::MapKind::kDepth);
+  const fusion::DepthErrors off = RunEvalDepthImpl(dir, dir + "/gt/depth_maps", "geometric");
+  EXPECT_NEAR(off.abs_rel, 0.1 / 3, 0.01);
+  EXPECT_LT(off.within_2, 0.8);
+  EXPECT_THROW(RunEvalDepthImpl(dir, dir + "/gt/depth_maps", "photometric"), bridge::InputError);
 }
 
 TEST(ViewSelectionCommand, BadWorkspacesGiveClearErrors) {
