@@ -7,27 +7,19 @@
 #include "plugin/command_util.h"
 #include "plugin/commands.h"
 #include "plugin/option_manager.h"
+#include "plugin/view_options.h"
 
 namespace wtmvs::plugin {
 
 int RunDense(int argc, char** argv) {
   model::DenseOptions options;
-  std::string view_rule = "colmap", depth_rule = "colmap", image_names;
+  ViewOptionArgs view_args;
+  std::string image_names;
   OptionManager manager("dense");
   manager.AddRequiredOption("workspace_path", &options.workspace_path,
                             "Undistorted dense workspace (colmap image_undistorter --output_type COLMAP).");
   manager.AddDefaultOption("WTMVS.checkpoint", &options.checkpoint, "Network weights (colmap-wtmvs checkpoint).");
-  manager.AddDefaultOption("WTMVS.use_patch_match_cfg", &options.use_patch_match_cfg,
-                           "Problems from stereo/patch-match.cfg when it exists.");
-  manager.AddDefaultOption("WTMVS.view_selection", &view_rule, "colmap or mvsnet.");
-  manager.AddDefaultOption("WTMVS.num_src_images", &options.views.num_src_images, "Source images per reference.");
-  manager.AddDefaultOption("WTMVS.min_triangulation_angle", &options.views.min_triangulation_angle,
-                           "colmap rule: minimum 75th-percentile triangulation angle (degrees).");
-  manager.AddDefaultOption("WTMVS.depth_range_rule", &depth_rule, "colmap or mvsnet.");
-  manager.AddDefaultOption("WTMVS.depth_min", &options.depth_range.depth_min, "Override (<= 0: from sparse).");
-  manager.AddDefaultOption("WTMVS.depth_max", &options.depth_range.depth_max, "Override (<= 0: from sparse).");
-  manager.AddDefaultOption("WTMVS.depth_range_min_num_points", &options.depth_range.min_num_points,
-                           "Fewer sparse points trigger the documented fallback.");
+  AddViewOptions(&manager, &view_args);
   manager.AddDefaultOption("WTMVS.max_image_size", &options.max_image_size, "Longest network input side.");
   manager.AddDefaultOption("WTMVS.min_confidence", &options.min_confidence,
                            "Photometric maps: probability below which depth is 0.");
@@ -58,8 +50,10 @@ int RunDense(int argc, char** argv) {
   manager.AddDefaultOption("WTMVS.num_threads", &options.num_threads, "CPU threads (<= 0: all).");
   return RunGuarded([&] {
     if (!manager.Parse(argc, argv)) return;
-    options.views.rule = bridge::ParseViewSelectionRule(view_rule);
-    options.depth_range.rule = bridge::ParseDepthRangeRule(depth_rule);
+    FinishViewOptions(&view_args);
+    options.views = view_args.views;
+    options.depth_range = view_args.depth;
+    options.use_patch_match_cfg = view_args.use_patch_match_cfg;
     std::stringstream names(image_names);
     std::string name;
     while (std::getline(names, name, ',')) {

@@ -9,6 +9,7 @@
 #include "plugin/command_util.h"
 #include "plugin/commands.h"
 #include "plugin/option_manager.h"
+#include "plugin/view_options.h"
 
 namespace wtmvs::plugin {
 
@@ -54,35 +55,19 @@ std::vector<bridge::SourceViews> RunViewSelectionImpl(const ViewSelectionCommand
 
 int RunViewSelection(int argc, char** argv) {
   ViewSelectionCommandOptions options;
-  std::string view_rule = "colmap", depth_rule = "colmap";
+  ViewOptionArgs view_args;
   OptionManager manager("view_selection");
   manager.AddRequiredOption("workspace_path", &options.workspace_path,
                             "Undistorted dense workspace (images/, sparse/, stereo/).");
   manager.AddDefaultOption("output_path", &options.output_path,
                            "Optional MVSNet pair.txt to write (0-based indices in model order).");
-  manager.AddDefaultOption("WTMVS.use_patch_match_cfg", &options.use_patch_match_cfg,
-                           "Take reference images and explicit source lists from "
-                           "stereo/patch-match.cfg when it exists.");
-  manager.AddDefaultOption("WTMVS.view_selection", &view_rule,
-                           "Source-view rule: colmap (shared points, 75th-percentile angle) or "
-                           "mvsnet (pair.txt score).");
-  manager.AddDefaultOption("WTMVS.num_src_images", &options.views.num_src_images,
-                           "Source images per reference image.");
-  manager.AddDefaultOption("WTMVS.min_triangulation_angle", &options.views.min_triangulation_angle,
-                           "colmap rule: minimum 75th-percentile triangulation angle (degrees).");
-  manager.AddDefaultOption("WTMVS.depth_range_rule", &depth_rule,
-                           "Depth range rule: colmap (1%/99% x0.75/x1.25) or mvsnet "
-                           "(3%/10% trimmed means).");
-  manager.AddDefaultOption("WTMVS.depth_min", &options.depth.depth_min,
-                           "Override of the minimum depth for every image (<= 0: from sparse).");
-  manager.AddDefaultOption("WTMVS.depth_max", &options.depth.depth_max,
-                           "Override of the maximum depth for every image (<= 0: from sparse).");
-  manager.AddDefaultOption("WTMVS.depth_range_min_num_points", &options.depth.min_num_points,
-                           "Fewer sparse points per image trigger the documented fallback.");
+  AddViewOptions(&manager, &view_args);
   return RunGuarded([&] {
     if (!manager.Parse(argc, argv)) return;
-    options.views.rule = bridge::ParseViewSelectionRule(view_rule);
-    options.depth.rule = bridge::ParseDepthRangeRule(depth_rule);
+    FinishViewOptions(&view_args);
+    options.views = view_args.views;
+    options.depth = view_args.depth;
+    options.use_patch_match_cfg = view_args.use_patch_match_cfg;
     RunViewSelectionImpl(options);
   });
 }
