@@ -70,16 +70,6 @@ bool GeometricStale(const bridge::Workspace& ws, const bridge::SparseModel& mode
   return false;
 }
 
-bridge::Mat TensorMat(const torch::Tensor& t) {
-  const torch::Tensor c = t.detach().to(torch::kCPU, torch::kFloat32).contiguous();
-  bridge::Mat m(static_cast<int>(c.size(1)), static_cast<int>(c.size(0)), 1);
-  std::memcpy(m.data.data(), c.data_ptr<float>(), m.data.size() * sizeof(float));
-  for (float& v : m.data) {
-    if (!std::isfinite(v)) v = 0;
-  }
-  return m;
-}
-
 void WriteDepthAndNormals(const bridge::Workspace& ws, const std::string& name, InputType type,
                           const bridge::Mat& depth, const bridge::MvsCamera& camera) {
   // Normals first: a depth map without its normal map would abort stereo_fusion.
@@ -174,8 +164,8 @@ DenseSummary RunDense(const DenseOptions& options) {
                          torch::tensor({static_cast<float>(range.min)}).to(device),
                          torch::tensor({static_cast<float>(range.max)}).to(device));
     }
-    const bridge::Mat confidence = TensorMat(out.confidence[0]);
-    bridge::Mat depth = TensorMat(out.depth[0]);
+    const bridge::Mat confidence = TensorToMap(out.confidence[0]);
+    bridge::Mat depth = TensorToMap(out.depth[0]);
     for (size_t k = 0; k < depth.data.size(); ++k) {
       if (confidence.data[k] < options.min_confidence) depth.data[k] = 0;
     }

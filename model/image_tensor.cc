@@ -1,5 +1,6 @@
 #include "model/image_tensor.h"
 
+#include <cmath>
 #include <cstring>
 
 #include <torch/torch.h>
@@ -21,6 +22,22 @@ bridge::RgbImage TensorToImage(const torch::Tensor& tensor) {
   image.data.resize(t.numel());
   std::memcpy(image.data.data(), t.data_ptr<float>(), t.numel() * sizeof(float));
   return image;
+}
+
+torch::Tensor MapToTensor(const bridge::Mat& map) {
+  TORCH_CHECK(map.channels == 1, "MapToTensor expects a 1-channel map");
+  return torch::from_blob(const_cast<float*>(map.data.data()), {map.height, map.width}, torch::kFloat32).clone();
+}
+
+bridge::Mat TensorToMap(const torch::Tensor& tensor) {
+  TORCH_CHECK(tensor.dim() == 2, "TensorToMap expects [H, W], got ", tensor.sizes());
+  const torch::Tensor c = tensor.detach().to(torch::kCPU, torch::kFloat32).contiguous();
+  bridge::Mat map(static_cast<int>(c.size(1)), static_cast<int>(c.size(0)), 1);
+  std::memcpy(map.data.data(), c.data_ptr<float>(), map.data.size() * sizeof(float));
+  for (float& v : map.data) {
+    if (!std::isfinite(v)) v = 0;
+  }
+  return map;
 }
 
 torch::Tensor IntrinsicsTensor(const bridge::MvsCamera& camera) {

@@ -65,10 +65,6 @@ std::vector<std::string> Scenes(const std::string& root, const std::string& dir,
   return scenes;
 }
 
-torch::Tensor MatToTensor(const bridge::Mat& mat) {
-  return torch::from_blob(const_cast<float*>(mat.data.data()), {mat.height, mat.width}, torch::kFloat32).clone();
-}
-
 class LayoutDataset : public MvsDataset {
  public:
   LayoutDataset(DatasetOptions options, std::vector<Item> items) : options_(options), items_(std::move(items)) {}
@@ -92,7 +88,7 @@ class LayoutDataset : public MvsDataset {
       bridge::RgbImage image = bridge::ReadRgbImage(files.image);
       MvsnetCamera camera = ReadMvsnetCamera(files.camera);
       camera.intrinsic.topRows(2) *= files.k_scale;
-      torch::Tensor depth = MatToTensor(ReadPfm(files.depth));
+      torch::Tensor depth = model::MapToTensor(ReadPfm(files.depth));
       if (files.halve_and_crop) {
         depth = torch::nn::functional::interpolate(
                     depth.view({1, 1, depth.size(0), depth.size(1)}),

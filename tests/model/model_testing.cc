@@ -24,7 +24,7 @@ SyntheticBatch MakeSyntheticBatch(int num_views, int height, int width, uint32_t
     images.push_back(model::ImageToTensor(view.image));
     Ks.push_back(model::IntrinsicsTensor(cameras[index]));
     Es.push_back(model::ExtrinsicsTensor(cameras[index]));
-    depths.push_back(torch::from_blob(const_cast<float*>(view.depth.data.data()), {height, width}).clone());
+    depths.push_back(model::MapToTensor(view.depth));
   }
   SyntheticBatch batch;
   batch.images = torch::stack(images).unsqueeze(0);
