@@ -42,6 +42,15 @@ int RunSynth(int argc, char** argv) {
   manager.AddDefaultOption("Synth.num_scenes", &num_scenes,
                            "Scenes with seeds seed, seed+1, ... (in scene_NNNN sub-folders when > 1).");
   manager.AddDefaultOption("Synth.seed", &seed, "Random seed of the scene and the noise.");
+  manager.AddDefaultOption("Synth.scene_type", &options.scene_type,
+                           "object (objects on a ground plane, cameras on an arc) or walk (terrain and "
+                           "buildings, cameras on a path).");
+  manager.AddDefaultOption("Synth.appearance", &options.appearance,
+                           "basic (training recipe v0) or rich (photographs, low-texture and glossy "
+                           "surfaces, exposure changes, blur).");
+  manager.AddDefaultOption("Synth.texture_path", &options.texture_path,
+                           "rich: folder of texture photographs (default: python3-skimage's CC0 images).");
+  manager.AddDefaultOption("Synth.walk_length", &options.walk_length, "walk: camera path length.");
   manager.AddDefaultOption("Synth.num_images", &options.num_images, "Number of views.");
   manager.AddDefaultOption("Synth.width", &options.width, "Image width in pixels.");
   manager.AddDefaultOption("Synth.height", &options.height, "Image height in pixels.");

@@ -1,9 +1,43 @@
 #include "model/synth/renderer.h"
 
 #include <algorithm>
+#include <cmath>
+#include <vector>
 #include <random>
 
 namespace wtmvs::synth {
+
+namespace {
+
+// Separable Gaussian blur with clamped borders of a planar 3-channel w x h
+// buffer, in place.
+void GaussianBlur(double sigma, int w, int h, std::vector<double>* image) {
+  const int radius = std::max(1, static_cast<int>(std::ceil(3 * sigma)));
+  std::vector<double> kernel(2 * radius + 1);
+  double total = 0;
+  for (int i = -radius; i <= radius; ++i) total += kernel[i + radius] = std::exp(-0.5 * i * i / (sigma * sigma));
+  for (double& k : kernel) k /= total;
+  std::vector<double> tmp(static_cast<size_t>(w) * h);
+  for (int c = 0; c < 3; ++c) {
+    double* p = image->data() + static_cast<size_t>(c) * w * h;
+    for (int r = 0; r < h; ++r) {
+      for (int x = 0; x < w; ++x) {
+        double v = 0;
+        for (int i = -radius; i <= radius; ++i) v += kernel[i + radius] * p[r * w + std::clamp(x + i, 0, w - 1)];
+        tmp[static_cast<size_t>(r) * w + x] = v;
+      }
+    }
+    for (int r = 0; r < h; ++r) {
+      for (int x = 0; x < w; ++x) {
+        double v = 0;
+        for (int i = -radius; i <= radius; ++i) v += kernel[i + radius] * tmp[std::clamp(r + i, 0, h - 1) * w + x];
+        p[static_cast<size_t>(r) * w + x] = v;
+      }
+    }
+  }
+}
+
+}  // namespace
 
 void PixelRay(const bridge::MvsCamera& camera, double col, double row, Eigen::Vector3d* origin,
               Eigen::Vector3d* dir) {
@@ -26,6 +60,7 @@ RenderedView Render(const Scene& scene, const bridge::MvsCamera& camera,
   const size_t plane = static_cast<size_t>(w) * h;
   std::mt19937 rng(options.noise_seed);
   std::normal_distribution<double> noise(0.0, 1.0);
+  std::vector<double> linear(3 * plane, 0.0);
 
   for (int row = 0; row < h; ++row) {
     for (int col = 0; col < w; ++col) {
@@ -49,14 +84,29 @@ RenderedView Render(const Scene& scene, const bridge::MvsCamera& camera,
           }
           const double diffuse = std::max(0.0, hit->normal.dot(light));
           color += scene.Albedo(*hit) * (options.ambient + (1 - options.ambient) * diffuse);
+          const Material& material = scene.primitives[hit->primitive].material;
+          if (material.specular > 0) {
+            const Eigen::Vector3d half = (light - dir).normalized();
+            color += Eigen::Vector3d::Constant(
+                material.specular * std::pow(std::max(0.0, hit->normal.dot(half)), material.shininess));
+          }
         }
       }
       color *= options.exposure / (ss * ss);
       for (int c = 0; c < 3; ++c) {
-        double v = color(c);
+        linear[c * plane + static_cast<size_t>(row) * w + col] = color(c);
+      }
+    }
+  }
+  if (options.blur_sigma > 0) GaussianBlur(options.blur_sigma, w, h, &linear);
+  // Noise after blur (sensor noise is not blurred); same draw order as before.
+  for (int row = 0; row < h; ++row) {
+    for (int col = 0; col < w; ++col) {
+      for (int c = 0; c < 3; ++c) {
+        const size_t idx = c * plane + static_cast<size_t>(row) * w + col;
+        double v = linear[idx];
         if (options.noise_sigma > 0) v += options.noise_sigma * noise(rng);
-        view.image.data[c * plane + static_cast<size_t>(row) * w + col] =
-            static_cast<float>(std::clamp(v, 0.0, 1.0));
+        view.image.data[idx] = static_cast<float>(std::clamp(v, 0.0, 1.0));
       }
     }
   }

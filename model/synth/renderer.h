@@ -1,6 +1,7 @@
 // Renders an analytic Scene into a pinhole view (MVS pixel convention):
-// colour image, exact depth (camera z, 0 where empty) and exact normals
-// (camera frame, unit, facing the camera, (0,0,0) where empty).
+// colour image (Lambertian + Blinn-Phong specular, exposure, blur, noise),
+// exact depth (camera z, 0 where empty) and exact normals (camera frame,
+// unit, facing the camera, (0,0,0) where empty).
 #pragma once
 
 #include <cstdint>
@@ -23,6 +24,8 @@ struct RenderOptions {
   // Standard deviation of additive Gaussian sensor noise, in [0, 1] units.
   double noise_sigma = 0.0;
   uint32_t noise_seed = 0;
+  // Gaussian blur of the colour image (pixels; 0: none), e.g. defocus.
+  double blur_sigma = 0.0;
   // Background colour where no surface is hit.
   Eigen::Vector3d background = Eigen::Vector3d(0.5, 0.55, 0.6);
 };

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <random>
+
+#include "colmap_bridge/file_utils.h"
 
 namespace wtmvs::synth {
 
@@ -57,6 +60,81 @@ Eigen::Vector3d ToBoxFrame(const Primitive& box, const Eigen::Vector3d& p) {
 Eigen::Vector3d FromBoxFrameDir(const Primitive& box, const Eigen::Vector3d& v) {
   const double c = std::cos(box.yaw), s = std::sin(box.yaw);
   return Eigen::Vector3d(c * v.x() - s * v.y(), s * v.x() + c * v.y(), v.z());
+}
+
+// Bounds of a heightfield: base +- sum of |amplitude|, and the gradient
+// bound sum |amplitude| * |k|.
+void HeightfieldBounds(const Primitive& field, double* amplitude, double* slope) {
+  *amplitude = 0;
+  *slope = 0;
+  for (const auto& w : field.waves) {
+    *amplitude += std::abs(w(3));
+    *slope += std::abs(w(3)) * std::hypot(w(0), w(1));
+  }
+}
+
+// First root of f(t) = z(t) - h(x(t), y(t)) by steps of max(f / L, 0.05)
+// (L bounds |f'|, so f / L never passes the first root; the 0.05 floor could
+// only skip a crest grazed for under 0.05 units), finished by regula falsi
+// to |f| < 1e-10.
+bool IntersectHeightfield(const Primitive& field, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                          double t_min, double* t_out, Eigen::Vector3d* n_out) {
+  double amplitude = 0, slope = 0;
+  HeightfieldBounds(field, &amplitude, &slope);
+  const double z_lo = field.center.z() - amplitude - 1e-9, z_hi = field.center.z() + amplitude + 1e-9;
+  // Clip the ray to the slab and the x/y extent.
+  double t0 = t_min, t1 = std::numeric_limits<double>::infinity();
+  auto clip = [&](double origin, double dir, double lo, double hi) {
+    if (std::abs(dir) < 1e-15) return origin >= lo && origin <= hi;
+    double ta = (lo - origin) / dir, tb = (hi - origin) / dir;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    return t0 <= t1;
+  };
+  if (!clip(o.z(), d.z(), z_lo, z_hi) ||
+      !clip(o.x(), d.x(), field.center.x() - field.size.x(), field.center.x() + field.size.x()) ||
+      !clip(o.y(), d.y(), field.center.y() - field.size.y(), field.center.y() + field.size.y())) {
+    return false;
+  }
+  auto f = [&](double t) {
+    const Eigen::Vector3d p = o + t * d;
+    return p.z() - HeightfieldHeight(field, p.x(), p.y());
+  };
+  const double lipschitz = std::abs(d.z()) + slope * std::hypot(d.x(), d.y()) + 1e-12;
+  double t = t0, ft = f(t);
+  if (ft <= 0) return false;  // starts below the surface: seen from inside
+  for (int iter = 0; iter < 2000 && t <= t1 && ft >= 1e-10; ++iter) {
+    const double t_prev = t, f_prev = ft;
+    t += std::max(ft / lipschitz, 0.05);
+    ft = f(t);
+    if (ft < 0) {  // bracketed in [t_prev, t]: Illinois regula falsi
+      double a = t_prev, fa = f_prev, b = t, fb = ft;
+      int side = 0;
+      for (int k = 0; k < 100 && std::abs(ft) >= 1e-10 && b - a > 1e-12; ++k) {
+        t = b - fb * (b - a) / (fb - fa);
+        ft = f(t);
+        if (ft > 0) {
+          a = t, fa = ft;
+          if (side == -1) fb *= 0.5;
+          side = -1;
+        } else {
+          b = t, fb = ft;
+          if (side == 1) fa *= 0.5;
+          side = 1;
+        }
+      }
+      ft = 0;  // converged: |f| < 1e-10, or the bracket is below 1e-12
+      break;
+    }
+  }
+  if (t > t1 || ft >= 1e-10) return false;
+  const Eigen::Vector3d p = o + t * d;
+  Eigen::Vector2d g;
+  HeightfieldHeight(field, p.x(), p.y(), &g);
+  *t_out = t;
+  *n_out = Eigen::Vector3d(-g.x(), -g.y(), 1.0).normalized();
+  return true;
 }
 
 bool IntersectPrimitive(const Primitive& prim, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
@@ -119,6 +197,7 @@ bool IntersectPrimitive(const Primitive& prim, const Eigen::Vector3d& o, const E
       *n_out = FromBoxFrameDir(prim, ln);
       return true;
     }
+    case Primitive::Type::kHeightfield: return IntersectHeightfield(prim, o, d, t_min, t_out, n_out);
   }
   return false;
 }
@@ -137,6 +216,14 @@ double PrimitiveDistance(const Primitive& prim, const Eigen::Vector3d& p) {
       const double outside = q.cwiseMax(0.0).norm();
       const double inside = std::min(q.maxCoeff(), 0.0);
       return std::abs(outside + inside);
+    }
+    case Primitive::Type::kHeightfield: {
+      Eigen::Vector2d g;
+      const double dz = p.z() - HeightfieldHeight(prim, p.x(), p.y(), &g);
+      const double dx = std::max(0.0, std::abs(p.x() - prim.center.x()) - prim.size.x());
+      const double dy = std::max(0.0, std::abs(p.y() - prim.center.y()) - prim.size.y());
+      const double vertical = std::abs(dz) / std::sqrt(1.0 + g.squaredNorm());
+      return std::sqrt(dx * dx + dy * dy + vertical * vertical);
     }
   }
   return std::numeric_limits<double>::infinity();
@@ -163,8 +250,58 @@ double Scene::Distance(const Eigen::Vector3d& p) const {
   return d;
 }
 
+double HeightfieldHeight(const Primitive& field, double x, double y, Eigen::Vector2d* gradient) {
+  double h = field.center.z();
+  if (gradient) gradient->setZero();
+  for (const auto& w : field.waves) {
+    const double arg = w(0) * x + w(1) * y + w(2);
+    h += w(3) * std::sin(arg);
+    if (gradient) *gradient += w(3) * std::cos(arg) * Eigen::Vector2d(w(0), w(1));
+  }
+  return h;
+}
+
+namespace {
+
+// Bilinear, wrapping lookup of texture `tex` at (u, v) in texture widths.
+Eigen::Vector3d SampleTexture(const bridge::RgbImage& tex, double u, double v) {
+  const double x = (u - std::floor(u)) * tex.width - 0.5, y = (v - std::floor(v)) * tex.height - 0.5;
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  const double fx = x - x0, fy = y - y0;
+  const size_t plane = static_cast<size_t>(tex.width) * tex.height;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (int dy = 0; dy < 2; ++dy) {
+    for (int dx = 0; dx < 2; ++dx) {
+      const int xi = ((x0 + dx) % tex.width + tex.width) % tex.width;
+      const int yi = ((y0 + dy) % tex.height + tex.height) % tex.height;
+      const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+      const size_t idx = static_cast<size_t>(yi) * tex.width + xi;
+      for (int ch = 0; ch < 3; ++ch) c(ch) += w * tex.data[ch * plane + idx];
+    }
+  }
+  return c;
+}
+
+}  // namespace
+
 Eigen::Vector3d Scene::Albedo(const Hit& hit) const {
   const Material& m = primitives[hit.primitive].material;
+  if (m.texture >= 0 && m.texture < static_cast<int>(textures.size())) {
+    // Tri-planar: project along the dominant axis of the normal.
+    const Eigen::Vector3d a = hit.normal.cwiseAbs();
+    const double scale = m.frequency / 4.0;
+    const Eigen::Vector3d& p = hit.point;
+    double u = p.x(), v = p.y();
+    if (a.x() >= a.y() && a.x() >= a.z()) {
+      u = p.y();
+      v = p.z();
+    } else if (a.y() >= a.z()) {
+      u = p.x();
+      v = p.z();
+    }
+    const Eigen::Vector3d c = SampleTexture(textures[m.texture], u * scale, v * scale);
+    return m.contrast == 1.0 ? c : Eigen::Vector3d((c.array() - 0.5) * m.contrast + 0.5);
+  }
   double v = 0, amplitude = 0.5, total = 0;
   double f = m.frequency;
   for (int octave = 0; octave < 5; ++octave) {
@@ -176,6 +313,7 @@ Eigen::Vector3d Scene::Albedo(const Hit& hit) const {
   v /= total;
   // Contrast stretch so that the mid tones do not dominate.
   v = std::clamp((v - 0.5) * 2.2 + 0.5, 0.0, 1.0);
+  if (m.contrast != 1.0) v = 0.5 + m.contrast * (v - 0.5);
   return m.color_a * v + m.color_b * (1 - v);
 }
 
@@ -218,6 +356,116 @@ Scene MakeObjectScene(uint32_t seed, double extent) {
     scene.primitives.push_back(prim);
   }
   return scene;
+}
+
+Scene MakeWalkScene(uint32_t seed, double extent) {
+  std::mt19937 rng(seed ^ 0x5A17u);
+  std::uniform_real_distribution<double> u(0, 1);
+  auto random_material = [&](double frequency) {
+    Material m;
+    m.color_a = Eigen::Vector3d(0.55 + 0.45 * u(rng), 0.55 + 0.45 * u(rng), 0.55 + 0.45 * u(rng));
+    m.color_b = Eigen::Vector3d(0.35 * u(rng), 0.35 * u(rng), 0.35 * u(rng));
+    m.frequency = frequency * (0.7 + 0.6 * u(rng));
+    m.seed = static_cast<uint32_t>(rng());
+    return m;
+  };
+  Scene scene;
+  Primitive terrain;
+  terrain.type = Primitive::Type::kHeightfield;
+  terrain.size = Eigen::Vector3d(extent, extent, 0);
+  for (int i = 0; i < 4; ++i) {
+    const double k = (0.15 + 0.35 * u(rng)) * (i + 1);
+    const double angle = 2 * M_PI * u(rng);
+    terrain.waves.emplace_back(k * std::cos(angle), k * std::sin(angle), 2 * M_PI * u(rng),
+                               0.25 / (i + 1) * (0.5 + u(rng)));
+  }
+  terrain.material = random_material(2.0);
+  scene.primitives.push_back(terrain);
+  // Buildings along the street (their base sunk below the terrain).
+  const int num_buildings = 5 + static_cast<int>(rng() % 4);
+  for (int i = 0; i < num_buildings; ++i) {
+    Primitive box;
+    box.type = Primitive::Type::kBox;
+    const double x = -9.0 + 18.0 * (i + 0.2 + 0.6 * u(rng)) / num_buildings;
+    const double y = 2.0 + 5.0 * u(rng);
+    box.size = Eigen::Vector3d(0.6 + 0.9 * u(rng), 0.6 + 0.9 * u(rng), 0.8 + 1.6 * u(rng));
+    box.center = Eigen::Vector3d(x, y, HeightfieldHeight(terrain, x, y) + box.size.z() - 0.6);
+    box.yaw = 0.5 * (u(rng) - 0.5);
+    box.material = random_material(3.0);
+    scene.primitives.push_back(box);
+  }
+  // Shrubs between the street and the buildings.
+  const int num_shrubs = 3 + static_cast<int>(rng() % 4);
+  for (int i = 0; i < num_shrubs; ++i) {
+    Primitive sphere;
+    sphere.type = Primitive::Type::kSphere;
+    const double x = -8.0 + 16.0 * u(rng), y = -1.0 + 2.5 * u(rng);
+    const double r = 0.3 + 0.4 * u(rng);
+    sphere.size = Eigen::Vector3d(r, r, r);
+    sphere.center = Eigen::Vector3d(x, y, HeightfieldHeight(terrain, x, y) + 0.6 * r);
+    sphere.material = random_material(6.0);
+    scene.primitives.push_back(sphere);
+  }
+  return scene;
+}
+
+void ApplyRichAppearance(uint32_t seed, std::vector<bridge::RgbImage> textures, Scene* scene) {
+  std::mt19937 rng(seed * 2654435761u + 99u);
+  std::uniform_real_distribution<double> u(0, 1);
+  scene->textures = std::move(textures);
+  const int num_textures = static_cast<int>(scene->textures.size());
+  for (size_t i = 0; i < scene->primitives.size(); ++i) {
+    Material& m = scene->primitives[i].material;
+    const double kind = u(rng);
+    const double pick = u(rng), gloss = u(rng), shininess = u(rng);
+    if (kind < 0.4 && num_textures > 0) {
+      m.texture = std::min(num_textures - 1, static_cast<int>(pick * num_textures));
+    } else if (kind < 0.55 && i > 0) {
+      m.contrast = 0.06;  // nearly uniform paint: little to match on
+    }
+    if (gloss < 0.3) {
+      m.specular = 0.25 + 0.5 * gloss / 0.3;  // glossy / reflective
+      m.shininess = 20.0 + 80.0 * shininess;
+    }
+  }
+}
+
+std::vector<bridge::RgbImage> LoadTextures(const std::string& dir, const std::vector<std::string>& names) {
+  std::vector<std::string> paths;
+  std::error_code ec;
+  if (dir.empty() || !std::filesystem::is_directory(dir, ec)) return {};
+  for (const auto& name : names) {
+    if (bridge::FileExists(bridge::JoinPaths(dir, name))) paths.push_back(bridge::JoinPaths(dir, name));
+  }
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    if (!names.empty()) break;
+    const std::string ext = entry.path().extension().string();
+    if (entry.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg")) {
+      paths.push_back(entry.path().string());
+    }
+  }
+  std::sort(paths.begin(), paths.end());
+  std::vector<bridge::RgbImage> textures;
+  for (const auto& path : paths) {
+    bridge::RgbImage image = bridge::ReadRgbImage(path);
+    const int long_side = std::max(image.width, image.height);
+    if (long_side < 32) continue;
+    if (long_side > 256) {
+      const double s = 256.0 / long_side;
+      image = bridge::ResizeRgbImage(image, std::max(8, static_cast<int>(image.width * s)),
+                                     std::max(8, static_cast<int>(image.height * s)));
+    }
+    textures.push_back(std::move(image));
+  }
+  return textures;
+}
+
+std::vector<bridge::RgbImage> DefaultTextures() {
+  // CC0 Textures (brick, grass, gravel), CC0 photographs (camera, chelsea,
+  // coffee), public domain (astronaut: NASA; rocket: SpaceX).
+  return LoadTextures("/usr/lib/python3/dist-packages/skimage/data",
+                      {"brick.png", "grass.png", "gravel.png", "camera.png", "chelsea.png", "coffee.png",
+                       "astronaut.png", "rocket.jpg"});
 }
 
 }  // namespace wtmvs::synth

@@ -29,6 +29,44 @@ void SynthOptions::Check() const {
   bridge::CheckOption(arc_deg > 0 && arc_deg <= 360, "arc_deg must be in (0, 360]");
   bridge::CheckOption(num_points >= 0, "num_points must be >= 0");
   bridge::CheckOption(noise_sigma >= 0, "noise_sigma must be >= 0");
+  bridge::CheckOption(scene_type == "object" || scene_type == "walk",
+                      Str("scene_type must be object or walk, got '", scene_type, "'"));
+  bridge::CheckOption(appearance == "basic" || appearance == "rich",
+                      Str("appearance must be basic or rich, got '", appearance, "'"));
+  bridge::CheckOption(texture_path.empty() || bridge::DirExists(texture_path),
+                      Str("texture_path '", texture_path, "' is not a folder"));
+  bridge::CheckOption(walk_length > 0, "walk_length must be > 0");
+}
+
+namespace {
+
+bridge::MvsCamera LookAt(const SynthOptions& options, const Eigen::Vector3d& center,
+                         const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - center).normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  bridge::MvsCamera camera;
+  camera.width = options.width;
+  camera.height = options.height;
+  const double f = options.focal_factor * options.width;
+  camera.K << f, 0, options.width / 2.0, 0, f, options.height / 2.0, 0, 0, 1;
+  camera.R.row(0) = x;
+  camera.R.row(1) = y;
+  camera.R.row(2) = z;
+  camera.t = -camera.R * center;
+  return camera;
+}
+
+}  // namespace
+
+std::vector<bridge::MvsCamera> MakeWalkCameras(const SynthOptions& options) {
+  std::vector<bridge::MvsCamera> cameras;
+  for (int i = 0; i < options.num_images; ++i) {
+    const double x = options.walk_length * (static_cast<double>(i) / (options.num_images - 1) - 0.5);
+    const Eigen::Vector3d center(x, -5.0, 1.8);
+    cameras.push_back(LookAt(options, center, Eigen::Vector3d(0.5 * x, 3.5, 1.0)));
+  }
+  return cameras;
 }
 
 std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options) {
@@ -44,19 +82,7 @@ std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options) {
         target + options.radius * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
                                                   std::cos(elevation) * std::sin(azimuth),
                                                   std::sin(elevation));
-    const Eigen::Vector3d z = (target - center).normalized();
-    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-    const Eigen::Vector3d y = z.cross(x);
-    bridge::MvsCamera camera;
-    camera.width = options.width;
-    camera.height = options.height;
-    const double f = options.focal_factor * options.width;
-    camera.K << f, 0, options.width / 2.0, 0, f, options.height / 2.0, 0, 0, 1;
-    camera.R.row(0) = x;
-    camera.R.row(1) = y;
-    camera.R.row(2) = z;
-    camera.t = -camera.R * center;
-    cameras.push_back(camera);
+    cameras.push_back(LookAt(options, center, target));
   }
   return cameras;
 }
@@ -124,13 +150,22 @@ void AddSparsePoints(const Scene& scene, const std::vector<bridge::MvsCamera>& c
 SynthResult SynthesizeScene(const SynthOptions& options) {
   options.Check();
   SynthResult result;
-  result.scene = MakeObjectScene(options.seed);
-  result.cameras = MakeArcCameras(options);
+  const bool walk = options.scene_type == "walk";
+  const bool rich = options.appearance == "rich";
+  result.scene = walk ? MakeWalkScene(options.seed) : MakeObjectScene(options.seed);
+  if (rich) {
+    ApplyRichAppearance(options.seed,
+                        options.texture_path.empty() ? DefaultTextures() : LoadTextures(options.texture_path),
+                        &result.scene);
+  }
+  result.cameras = walk ? MakeWalkCameras(options) : MakeArcCameras(options);
   for (int i = 0; i < options.num_images; ++i) {
     RenderOptions render;
-    render.exposure = 1.0 + 0.08 * std::sin(1.7 * i + options.seed);
+    render.exposure = 1.0 + (rich ? 0.18 : 0.08) * std::sin(1.7 * i + options.seed);
     render.noise_sigma = options.noise_sigma;
     render.noise_seed = options.seed * 1000u + static_cast<uint32_t>(i);
+    if (rich) render.blur_sigma = 0.3 + 0.4 * (0.5 + 0.5 * std::sin(2.3 * i + 0.7 * options.seed));
+    if (walk) render.background = Eigen::Vector3d(0.62, 0.72, 0.85);  // sky
     result.views.push_back(Render(result.scene, result.cameras[i], render));
     result.names.push_back(Str("view_", i < 10 ? "00" : (i < 100 ? "0" : ""), i, ".png"));
   }

@@ -12,7 +12,13 @@
 //   DIR/stereo/{patch-match.cfg,fusion.cfg} and empty map folders
 //   DIR/gt/depth_maps/NAME.bin, DIR/gt/normal_maps/NAME.bin   exact GT maps
 //
-// Cameras sit on an arc of a sphere cap around the scene and look at it.
+// Two scene kinds: "object" (objects on a ground plane, cameras on an arc of
+// a sphere cap looking at them, like DTU) and "walk" (terrain and a street of
+// buildings, cameras walking past at eye height, larger depth ranges, like
+// Tanks and Temples). Appearance "basic" is training recipe v0 (procedural
+// textures, Lambertian, small exposure changes, noise); "rich" adds
+// photographs, low-texture and glossy surfaces, stronger exposure changes and
+// blur.
 #pragma once
 
 #include <cstdint>
@@ -28,6 +34,13 @@ namespace wtmvs::synth {
 
 struct SynthOptions {
   uint32_t seed = 0;
+  std::string scene_type = "object";  // object or walk
+  std::string appearance = "basic";   // basic (recipe v0) or rich
+  // rich: folder of texture photographs ("" = the CC0 / public-domain images
+  // of python3-skimage when installed, else procedural textures only).
+  std::string texture_path;
+  // walk: length of the camera path along x, scene units.
+  double walk_length = 8.0;
   int num_images = 10;
   int width = 320;
   int height = 240;
@@ -57,6 +70,9 @@ struct SynthResult {
 
 // Cameras on the arc, looking at the scene centre.
 std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options);
+// Cameras on a path along x at y = -5, 1.8 units up, looking across the
+// street (towards +y) with the view direction panning along the path.
+std::vector<bridge::MvsCamera> MakeWalkCameras(const SynthOptions& options);
 
 // Renders the views and builds the sparse model; writes nothing.
 SynthResult SynthesizeScene(const SynthOptions& options);

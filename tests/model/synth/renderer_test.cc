@@ -59,5 +59,56 @@ TEST(Renderer, EmptyPixelsHaveZeroDepthAndNormal) {
   EXPECT_NEAR(view.normal.At(16, 16, 2), -1.f, 1e-5);  // facing the camera
 }
 
+// Mean absolute horizontal gradient of channel 0.
+double Sharpness(const bridge::RgbImage& image) {
+  double total = 0;
+  for (int r = 0; r < image.height; ++r) {
+    for (int c = 1; c < image.width; ++c) {
+      total += std::abs(image.data[r * image.width + c] - image.data[r * image.width + c - 1]);
+    }
+  }
+  return total / (image.height * (image.width - 1));
+}
+
+bridge::MvsCamera LookDown(int size) {
+  bridge::MvsCamera camera;
+  camera.width = camera.height = size;
+  camera.K << size, 0, size / 2.0, 0, size, size / 2.0, 0, 0, 1;
+  camera.R << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // looking down -z
+  camera.t = -camera.R * Eigen::Vector3d(0, 0, 3);
+  return camera;
+}
+
+TEST(Renderer, BlurSoftensTheImageButNotTheDepth) {
+  const Scene scene = MakeObjectScene(5);
+  const bridge::MvsCamera camera = LookDown(48);
+  RenderOptions sharp, blurred;
+  blurred.blur_sigma = 1.0;
+  const RenderedView a = Render(scene, camera, sharp), b = Render(scene, camera, blurred);
+  EXPECT_LT(Sharpness(b.image), 0.8 * Sharpness(a.image));
+  EXPECT_EQ(a.depth.data, b.depth.data);
+}
+
+TEST(Renderer, SpecularSurfacesHaveHighlights) {
+  Scene scene;
+  Primitive ground;
+  ground.size = Eigen::Vector3d(10, 10, 0);
+  ground.material.contrast = 0.0;  // uniform: only shading varies
+  scene.primitives = {ground};
+  const bridge::MvsCamera camera = LookDown(48);
+  RenderOptions options;
+  options.light_dir = Eigen::Vector3d(0, 0, 1);
+  const RenderedView matte = Render(scene, camera, options);
+  scene.primitives[0].material.specular = 0.5;
+  scene.primitives[0].material.shininess = 50;
+  const RenderedView glossy = Render(scene, camera, options);
+  const size_t centre = 24 * 48 + 24, corner = 0;
+  // Matte: uniform. Glossy: the highlight sits where the mirror direction
+  // meets the camera (the image centre) and fades towards the corner.
+  EXPECT_NEAR(matte.image.data[centre], matte.image.data[corner], 1e-3);
+  EXPECT_GT(glossy.image.data[centre], matte.image.data[centre] + 0.2);
+  EXPECT_GT(glossy.image.data[centre], glossy.image.data[corner] + 0.1);
+}
+
 }  // namespace
 }  // namespace wtmvs::synth

@@ -65,5 +65,94 @@ TEST(Scene, ObjectScenesAreDeterministicAndTextured) {
   EXPECT_GT((a.Albedo(h1) - a.Albedo(h2)).norm(), 1e-3);
 }
 
+TEST(Scene, HeightfieldHitsLieOnTheSurfaceWithTheAnalyticNormal) {
+  const Scene scene = MakeWalkScene(3);
+  const Primitive& terrain = scene.primitives[0];
+  ASSERT_EQ(terrain.type, Primitive::Type::kHeightfield);
+  int hits = 0;
+  for (int i = 0; i < 200; ++i) {
+    // Rays from eye height at y = -5, fanning out downwards and sideways.
+    const Eigen::Vector3d origin(-4 + 0.04 * i, -5, 1.8);
+    const Eigen::Vector3d dir = Eigen::Vector3d(0.3 * std::sin(i), 1.0, -0.05 - 0.004 * i).normalized();
+    const auto hit = scene.Intersect(origin, dir);
+    if (!hit || hit->primitive != 0) continue;
+    ++hits;
+    Eigen::Vector2d g;
+    const double h = HeightfieldHeight(terrain, hit->point.x(), hit->point.y(), &g);
+    ASSERT_NEAR(hit->point.z(), h, 1e-9);
+    ASSERT_TRUE(hit->normal.isApprox(Eigen::Vector3d(-g.x(), -g.y(), 1).normalized(), 1e-9));
+    EXPECT_NEAR(scene.Distance(hit->point), 0, 1e-9);
+    // The first hit: no surface point before it along the ray.
+    for (double t = 0.05; t < hit->t - 0.05; t += 0.05) {
+      const Eigen::Vector3d p = origin + t * dir;
+      ASSERT_GT(p.z(), HeightfieldHeight(terrain, p.x(), p.y()));
+    }
+  }
+  EXPECT_GT(hits, 100);
+}
+
+TEST(Scene, WalkScenesAreDeterministicWithBuildingsOnTheTerrain) {
+  const Scene a = MakeWalkScene(11), b = MakeWalkScene(11), c = MakeWalkScene(12);
+  ASSERT_EQ(a.primitives.size(), b.primitives.size());
+  EXPECT_EQ(a.primitives.back().center, b.primitives.back().center);
+  EXPECT_NE(a.primitives[1].center, c.primitives[1].center);
+  int boxes = 0;
+  for (const auto& prim : a.primitives) {
+    if (prim.type != Primitive::Type::kBox) continue;
+    ++boxes;
+    // The box base is below the terrain: no floating buildings.
+    const double base = prim.center.z() - prim.size.z();
+    EXPECT_LT(base, HeightfieldHeight(a.primitives[0], prim.center.x(), prim.center.y()));
+  }
+  EXPECT_GE(boxes, 5);
+}
+
+TEST(Scene, RichAppearanceUsesPhotographsLowTextureAndGloss) {
+  bridge::RgbImage photo;
+  photo.width = photo.height = 64;
+  photo.data.resize(3 * 64 * 64);
+  for (size_t i = 0; i < photo.data.size(); ++i) photo.data[i] = static_cast<float>((i * 37 % 101) / 100.0);
+  int textured = 0, flat = 0, glossy = 0;
+  for (uint32_t seed = 0; seed < 20; ++seed) {
+    Scene scene = MakeObjectScene(seed);
+    const Scene before = scene;
+    ApplyRichAppearance(seed, {photo}, &scene);
+    ASSERT_EQ(scene.primitives.size(), before.primitives.size());
+    for (size_t i = 0; i < scene.primitives.size(); ++i) {
+      const Material& m = scene.primitives[i].material;
+      EXPECT_EQ(scene.primitives[i].center, before.primitives[i].center);  // geometry unchanged
+      textured += m.texture == 0;
+      flat += m.contrast < 0.1;
+      glossy += m.specular > 0;
+    }
+  }
+  EXPECT_GT(textured, 10);
+  EXPECT_GT(flat, 3);
+  EXPECT_GT(glossy, 10);
+  // A photograph-textured surface takes its colours from the photograph.
+  Scene scene;
+  Primitive ground;
+  ground.size = Eigen::Vector3d(4, 4, 0);
+  ground.material.texture = 0;
+  ground.material.frequency = 4.0;  // one tile per unit
+  scene.primitives = {ground};
+  scene.textures = {photo};
+  Hit hit;
+  hit.primitive = 0;
+  hit.normal = Eigen::Vector3d::UnitZ();
+  hit.point = Eigen::Vector3d((10 + 0.5) / 64.0, (20 + 0.5) / 64.0, 0);  // texel (10, 20) centre
+  const size_t idx = 20 * 64 + 10;
+  EXPECT_NEAR(scene.Albedo(hit)(0), photo.data[idx], 1e-6);
+  EXPECT_NEAR(scene.Albedo(hit)(2), photo.data[2 * 64 * 64 + idx], 1e-6);
+}
+
+TEST(Scene, LoadsTexturePhotographsFromAFolder) {
+  EXPECT_TRUE(LoadTextures("/nonexistent/folder").empty());
+  const std::vector<bridge::RgbImage> textures = DefaultTextures();
+  if (textures.empty()) GTEST_SKIP() << "python3-skimage is not installed";
+  EXPECT_EQ(textures.size(), 8u);
+  for (const auto& t : textures) EXPECT_LE(std::max(t.width, t.height), 256);
+}
+
 }  // namespace
 }  // namespace wtmvs::synth

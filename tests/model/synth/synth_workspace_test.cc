@@ -120,9 +120,44 @@ TEST(SynthWorkspace, DeterministicFromSeed) {
   EXPECT_EQ(testing::ReadBytes(a + "/images/view_001.png"), testing::ReadBytes(b + "/images/view_001.png"));
 }
 
+TEST(SynthWorkspace, WalkScenesHaveLargeDepthRangesAndExactTracks) {
+  SynthOptions options;
+  options.scene_type = "walk";
+  options.appearance = "rich";
+  options.num_images = 5;
+  options.width = 80;
+  options.height = 64;
+  options.num_points = 300;
+  const SynthResult result = SynthesizeScene(options);
+  float dmin = 1e9, dmax = 0;
+  for (const auto& view : result.views) {
+    for (float d : view.depth.data) {
+      if (d > 0) dmin = std::min(dmin, d), dmax = std::max(dmax, d);
+    }
+  }
+  EXPECT_GT(dmax / dmin, 4.f);  // street-level: near terrain and far buildings
+  ASSERT_GT(result.model.points3D.size(), 50u);
+  for (const auto& [id, point] : result.model.points3D) {
+    for (const auto& el : point.track) {
+      const bridge::Image& image = result.model.images.at(el.image_id);
+      const Eigen::Vector3d p = result.cameras[el.image_id - 1].Project(point.xyz);
+      EXPECT_NEAR(image.points2D[el.point2D_idx].x, p.x() + 0.5, 1e-9);
+    }
+  }
+}
+
 TEST(SynthWorkspace, OptionsAreChecked) {
   SynthOptions options;
   options.num_images = 1;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+  options = SynthOptions();
+  options.scene_type = "city";
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+  options = SynthOptions();
+  options.appearance = "fancy";
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+  options = SynthOptions();
+  options.texture_path = "/nonexistent";
   EXPECT_THROW(options.Check(), std::invalid_argument);
 }
 
