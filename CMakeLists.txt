@@ -37,6 +37,8 @@ if(WTMVS_BUILD_FUZZERS)
 endif()
 
 find_package(Boost REQUIRED COMPONENTS program_options)
+find_package(Threads REQUIRED)
+find_package(nanoflann REQUIRED)
 include(WtmvsTorch)
 
 add_subdirectory(colmap_bridge)

@@ -30,7 +30,7 @@ APT_PACKAGES=(
   libopencv-dev libeigen3-dev libboost-program-options-dev libgoogle-glog-dev libgflags-dev
   libgtest-dev libgmock-dev libnanoflann-dev
   libtorch-dev libopenblas0-openmp
-  python3-venv python3-torch clang libclang-rt-14-dev
+  python3-venv python3-torch python3-skimage clang libclang-rt-14-dev
 )
 
 install_apt() {
@@ -123,7 +123,7 @@ case "${1:-}" in
     ;;
   demo)
     build_default
-    "$ROOT/examples/bridge_demo.sh" "$ROOT/build/plugin/colmap-wtmvs" "$ROOT/demo"
+    "$ROOT/examples/demo.sh" "$ROOT/build/plugin/colmap-wtmvs" "$ROOT/demo"
     ;;
   test)
     start=$(date +%s)

@@ -82,6 +82,27 @@ void WriteRgbImage(const std::string& path, const RgbImage& image) {
   });
 }
 
+void WriteColorMappedPreview(const std::string& path, const Mat& map, double min_value, double max_value) {
+  const double span = max_value > min_value ? max_value - min_value : 1.0;
+  cv::Mat grey(map.height, map.width, CV_8U), invalid(map.height, map.width, CV_8U);
+  for (int r = 0; r < map.height; ++r) {
+    for (int c = 0; c < map.width; ++c) {
+      const float v = map.At(r, c);
+      invalid.at<uchar>(r, c) = !(v > 0);
+      grey.at<uchar>(r, c) =
+          static_cast<uchar>(std::lround(255 * std::clamp((v - min_value) / span, 0.0, 1.0)));
+    }
+  }
+  cv::Mat colour;
+  cv::applyColorMap(grey, colour, cv::COLORMAP_TURBO);
+  colour.setTo(cv::Scalar(0, 0, 0), invalid);
+  std::vector<uchar> bytes;
+  if (!cv::imencode(".png", colour, bytes)) ThrowInputError(path, "cannot encode the preview");
+  WriteFileAtomically(path, [&](std::ostream& stream) {
+    stream.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  });
+}
+
 RgbImage ResizeRgbImage(const RgbImage& image, int new_width, int new_height) {
   if (new_width == image.width && new_height == image.height) return image;
   const bool shrink = new_width <= image.width && new_height <= image.height;

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/mvs_camera.h"
 
 namespace wtmvs::bridge {
@@ -26,6 +27,11 @@ void WriteRgbImage(const std::string& path, const RgbImage& image);
 // Resamples to new_width x new_height (area averaging when shrinking,
 // bilinear when enlarging).
 RgbImage ResizeRgbImage(const RgbImage& image, int new_width, int new_height);
+
+// A colour-mapped preview (turbo colour map) of the first channel of `map`:
+// values in [min_value, max_value] span the map, values <= 0 (invalid) are
+// black. PNG, written atomically.
+void WriteColorMappedPreview(const std::string& path, const Mat& map, double min_value, double max_value);
 
 struct NetworkSizeOptions {
   // Longest side after resizing; <= 0 keeps the image size.

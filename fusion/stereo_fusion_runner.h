@@ -20,9 +20,6 @@ struct StereoFusionRunnerOptions {
   void Check() const;  // throws std::invalid_argument
 };
 
-// Path of `colmap` on PATH, or "".
-std::string FindColmapBinary();
-
 struct StereoFusionResult {
   int exit_code = -1;
   long long num_points = -1;  // from COLMAP's "Number of fused points" line
@@ -34,5 +31,17 @@ struct StereoFusionResult {
 // (OUTPUT.log). Throws bridge::InputError if colmap cannot be found.
 StereoFusionResult RunStereoFusion(const std::string& workspace_path, const std::string& output_path, int num_images,
                                    const StereoFusionRunnerOptions& options);
+
+struct PoissonMesherResult {
+  int exit_code = -1;
+  std::string log_path;
+};
+
+// Runs colmap poisson_mesher --input_path INPUT --output_path OUTPUT with
+// --PoissonMeshing.NAME VALUE pass-through (log: OUTPUT.log). Throws
+// bridge::InputError naming the log if it fails.
+PoissonMesherResult RunPoissonMesher(const std::string& input_path, const std::string& output_path,
+                                     const std::vector<std::pair<std::string, std::string>>& poisson_options = {},
+                                     const std::string& colmap_binary = "");
 
 }  // namespace wtmvs::fusion

@@ -12,8 +12,13 @@ wtmvs_add_library(
 
 wtmvs_add_library(
   NAME wtmvs_model_options
-  SRCS wtmvsnet_options.cc
+  SRCS wtmvsnet_options.cc default_weights.cc
   PUBLIC_LINK wtmvs_colmap_bridge)
+include(GNUInstallDirs)
+target_compile_definitions(wtmvs_model_options PRIVATE
+  WTMVS_SOURCE_WEIGHTS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/weights"
+  WTMVS_INSTALL_WEIGHTS_DIR="${CMAKE_INSTALL_FULL_DATADIR}/colmap-wtmvs")
+install(FILES weights/wtmvsnet_synth.ckpt DESTINATION ${CMAKE_INSTALL_DATADIR}/colmap-wtmvs OPTIONAL)
 
 wtmvs_add_library(
   NAME wtmvs_model

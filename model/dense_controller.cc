@@ -15,8 +15,11 @@
 #include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/mvs_camera.h"
 #include "colmap_bridge/workspace.h"
+#include "colmap_bridge/colmap_process.h"
+#include "fusion/builtin_fusion.h"
 #include "fusion/normals.h"
 #include "model/checkpoint.h"
+#include "model/default_weights.h"
 #include "model/image_tensor.h"
 #include "model/runtime.h"
 #include "model/wtmvsnet.h"
@@ -30,14 +33,15 @@ using bridge::Str;
 
 void DenseOptions::Check() const {
   bridge::CheckOption(!workspace_path.empty(), "workspace_path is required");
-  bridge::CheckOption(!checkpoint.empty(), "WTMVS.checkpoint is required (no default weights ship yet)");
   bridge::CheckOption(max_image_size >= 32, "max_image_size must be >= 32");
   bridge::CheckOption(min_confidence >= 0 && min_confidence < 1, "min_confidence must be in [0, 1)");
   bridge::CheckOption(num_shards >= 1 && shard_index >= 0 && shard_index < num_shards,
                       "shard_index must be in [0, num_shards)");
-  bridge::CheckOption(fusion == "auto" || fusion == "colmap" || fusion == "none",
-                      "WTMVS.fusion must be auto, colmap or none, got '" + fusion + "'");
+  bridge::CheckOption(fusion == "auto" || fusion == "colmap" || fusion == "builtin" || fusion == "none",
+                      "WTMVS.fusion must be auto, colmap, builtin or none, got '" + fusion + "'");
+  bridge::CheckOption(!poisson_mesh || fusion != "none", "WTMVS.poisson_mesh needs fusion (WTMVS.fusion != none)");
   stereo_fusion.Check();
+  builtin_fusion.Check();
   views.Check();
   depth_range.Check();
   geometric.Check();
@@ -113,13 +117,14 @@ DenseSummary RunDense(const DenseOptions& options) {
     if (static_cast<int>(i % options.num_shards) == options.shard_index) mine.push_back(problems[i]);
   }
 
-  const CheckpointInfo info = ReadCheckpointInfo(options.checkpoint);
+  const std::string checkpoint = ResolveCheckpoint(options.checkpoint);
+  const CheckpointInfo info = ReadCheckpointInfo(checkpoint);
   WtMvsNet net(info.options);
-  LoadCheckpoint(options.checkpoint, *net);
+  LoadCheckpoint(checkpoint, *net);
   net->to(device);
   net->eval();
   LOG(INFO) << DescribeRuntime() << "; network " << RegularizerName(info.options.regularizer)
-            << (info.options.use_wet ? " + WET" : "") << " from " << options.checkpoint << "; " << mine.size()
+            << (info.options.use_wet ? " + WET" : "") << " from " << checkpoint << "; " << mine.size()
             << " reference images";
 
   DenseSummary summary;
@@ -171,6 +176,12 @@ DenseSummary RunDense(const DenseOptions& options) {
     }
     bridge::WriteMat(ws.ConfidenceMapPath(name), confidence, bridge::MapKind::kConfidence);
     WriteDepthAndNormals(ws, name, InputType::kPhotometric, depth, ref_camera.Rescaled(w, h));
+    if (options.write_previews) {
+      const std::string dir = bridge::JoinPaths(ws.StereoDir(), "previews");
+      bridge::CreateDirs(dir);
+      bridge::WriteColorMappedPreview(bridge::JoinPaths(dir, name + ".depth.png"), depth, range.min, range.max);
+      bridge::WriteColorMappedPreview(bridge::JoinPaths(dir, name + ".confidence.png"), confidence, 0.0, 1.0);
+    }
     summary.processed.push_back(name);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -226,9 +237,11 @@ DenseSummary RunDense(const DenseOptions& options) {
     }
     bridge::WritePatchMatchConfig(ws.PatchMatchConfigPath(), auto_specs);
   }
-  const bool have_colmap = !fusion::FindColmapBinary().empty() || !options.stereo_fusion.colmap_binary.empty();
-  if (options.fusion == "colmap" || (options.fusion == "auto" && have_colmap)) {
-    const std::string output = bridge::JoinPaths(ws.path(), "fused.ply");
+  const bool have_colmap = !bridge::FindColmapBinary().empty() || !options.stereo_fusion.colmap_binary.empty();
+  const std::string method =
+      options.fusion == "auto" ? (have_colmap ? "colmap" : "builtin") : options.fusion;
+  const std::string output = bridge::JoinPaths(ws.path(), "fused.ply");
+  if (method == "colmap") {
     const fusion::StereoFusionResult result =
         fusion::RunStereoFusion(ws.path(), output, static_cast<int>(fused.size()), options.stereo_fusion);
     if (result.exit_code != 0) {
@@ -237,8 +250,15 @@ DenseSummary RunDense(const DenseOptions& options) {
     }
     summary.fused_points = result.num_points;
     LOG(INFO) << "colmap stereo_fusion: " << result.num_points << " points in " << output;
-  } else if (options.fusion == "auto") {
-    LOG(WARNING) << "colmap not found: fusion skipped (run colmap stereo_fusion on the workspace yourself)";
+  } else if (method == "builtin") {
+    if (options.fusion == "auto") LOG(INFO) << "colmap not found: using the built-in fusion";
+    summary.fused_points =
+        static_cast<long long>(fusion::RunBuiltinFusion(ws.path(), output, options.builtin_fusion).num_points);
+  }
+  if (options.poisson_mesh) {
+    const std::string mesh = bridge::JoinPaths(ws.path(), "meshed-poisson.ply");
+    fusion::RunPoissonMesher(output, mesh, options.poisson_options, options.stereo_fusion.colmap_binary);
+    LOG(INFO) << "colmap poisson_mesher: " << mesh;
   }
   LOG(INFO) << "Dense: " << summary.processed.size() << " computed, " << summary.skipped.size() << " skipped, "
             << summary.filtered.size() << " filtered; fusion.cfg lists " << fused.size() << " images";

@@ -2,9 +2,11 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "colmap_bridge/view_selection.h"
+#include "fusion/builtin_fusion.h"
 #include "fusion/consistency_filter.h"
 #include "fusion/stereo_fusion_runner.h"
 
@@ -12,7 +14,8 @@ namespace wtmvs::model {
 
 struct DenseOptions {
   std::string workspace_path;
-  // Network weights (our checkpoint format). Required until default weights ship.
+  // Network weights (our checkpoint format); empty: the shipped default
+  // (model/default_weights.h).
   std::string checkpoint;
   bridge::ViewSelectionOptions views;
   bridge::DepthRangeOptions depth_range;
@@ -31,10 +34,18 @@ struct DenseOptions {
   std::vector<std::string> image_names;
   int shard_index = 0;
   int num_shards = 1;
-  // After the maps: "colmap" (run `colmap stereo_fusion` into
-  // WORKSPACE/fused.ply), "none", or "auto" (colmap when the binary is found).
+  // After the maps, into WORKSPACE/fused.ply (+ .vis): "colmap" (run `colmap
+  // stereo_fusion`), "builtin" (fusion/builtin_fusion.h), "none", or "auto"
+  // (colmap when the binary is found, else builtin).
   std::string fusion = "auto";
   fusion::StereoFusionRunnerOptions stereo_fusion;
+  fusion::BuiltinFusionOptions builtin_fusion;
+  // Then `colmap poisson_mesher` into WORKSPACE/meshed-poisson.ply.
+  bool poisson_mesh = false;
+  std::vector<std::pair<std::string, std::string>> poisson_options;  // --PoissonMeshing.NAME VALUE
+  // Colour-mapped PNGs of every computed depth and confidence map in
+  // WORKSPACE/stereo/previews/NAME.{depth,confidence}.png.
+  bool write_previews = false;
   // "cpu", "cuda", "cuda:N" and intra-op threads (<= 0: all).
   std::string device = "cpu";
   int num_threads = -1;

@@ -16,7 +16,10 @@ const std::vector<Command>& Commands() {
        "Validate a workspace; print source views and depth ranges (optionally as pair.txt)."},
       {"dense", RunDense,
        "WT-MVSNet depth/normal/confidence maps for a workspace (replaces patch_match_stereo)."},
-      {"eval", RunEval, "Depth maps against ground-truth depth maps."},
+      {"fusion", RunFusion, "Built-in fusion of the depth and normal maps into fused.ply (+ .vis)."},
+      {"eval", RunEval, "Depth maps or a point cloud against ground truth (accuracy, completeness, F-score)."},
+      {"compare", RunCompare, "Our depth maps against another workspace's (e.g. PatchMatchStereo)."},
+      {"pipeline", RunPipeline, "Images to fused point cloud: COLMAP SfM (CPU), undistortion, dense, fusion."},
       {"train", RunTrain, "Train WT-MVSNet on a BlendedMVS- or DTU-layout dataset."},
   };
   return commands;

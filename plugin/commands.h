@@ -6,7 +6,9 @@
 #include <vector>
 
 #include "colmap_bridge/view_selection.h"
+#include "colmap_bridge/sparse_model.h"
 #include "fusion/depth_evaluation.h"
+#include "fusion/point_cloud_evaluation.h"
 #include "model/synth/synth_workspace.h"
 #include "model/train/train_options.h"
 
@@ -50,11 +52,49 @@ std::vector<bridge::SourceViews> RunViewSelectionImpl(const ViewSelectionCommand
 int RunDense(int argc, char** argv);
 
 // eval: depth maps of a workspace against GT depth maps (coverage, abs-rel,
-// errors relative to each image's sparse depth range). Point-cloud scores
-// come with the fusion issue.
+// errors relative to each image's sparse depth range), or a point cloud
+// against a GT point cloud (fusion/point_cloud_evaluation.h), optionally
+// after aligning the workspace's frame onto the GT cameras.
 int RunEval(int argc, char** argv);
 fusion::DepthErrors RunEvalDepthImpl(const std::string& workspace_path, const std::string& gt_path,
                                      const std::string& input_type);
+struct PointEvalCommandOptions {
+  std::string workspace_path;
+  std::string input_path;  // reconstructed PLY
+  std::string gt_path;     // GT PLY
+  double tau = -1;         // absolute threshold (GT units); <= 0: tau_rel x scene depth
+  double tau_rel = 0.004;  // share of the median depth of the sparse points
+  double outlier_cap = -1;  // <= 0: 10 x tau
+  std::string alignment = "none";  // none or cameras
+  std::string gt_sparse_path;      // GT sparse model (for alignment)
+  std::string bbox_path;
+
+  void Check() const;
+};
+fusion::PointCloudScores RunEvalPointsImpl(const PointEvalCommandOptions& options);
+// Median over all track observations of the sparse points' camera depth.
+double MedianSceneDepth(const bridge::SparseModel& model);
+
+// fusion: the built-in fusion of a workspace's maps (no COLMAP needed).
+int RunFusion(int argc, char** argv);
+
+// compare: our depth maps against another workspace's (e.g. PatchMatchStereo
+// on a CUDA machine): per-image coverage and agreement; with GT, both scored.
+int RunCompare(int argc, char** argv);
+struct CompareRow {
+  std::string name;
+  double coverage = 0, other_coverage = 0;  // share of pixels with depth > 0
+  double agreement = 0;       // of pixels valid in both: |d - o| / o <= 1 %
+  double median_rel_diff = 0;
+  bool has_gt = false;
+  fusion::DepthErrors ours, other;
+};
+std::vector<CompareRow> RunCompareImpl(const std::string& workspace_path, const std::string& other_path,
+                                       const std::string& input_type, const std::string& gt_path);
+
+// pipeline: images -> COLMAP SfM (CPU) -> undistorted workspace -> dense ->
+// fusion (-> mesh), each step skipped when its outputs exist.
+int RunPipeline(int argc, char** argv);
 
 // train: trains WT-MVSNet on an MVSNet-layout dataset.
 int RunTrain(int argc, char** argv);

@@ -5,20 +5,22 @@
 #include "colmap_bridge/file_utils.h"
 #include "model/dense_controller.h"
 #include "plugin/command_util.h"
+#include "plugin/dense_option_args.h"
 #include "plugin/commands.h"
+#include "plugin/fusion_options.h"
 #include "plugin/option_manager.h"
 #include "plugin/view_options.h"
 
 namespace wtmvs::plugin {
 
-int RunDense(int argc, char** argv) {
-  model::DenseOptions options;
-  ViewOptionArgs view_args;
-  std::string image_names;
-  OptionManager manager("dense");
-  manager.AddRequiredOption("workspace_path", &options.workspace_path,
-                            "Undistorted dense workspace (colmap image_undistorter --output_type COLMAP).");
-  manager.AddDefaultOption("WTMVS.checkpoint", &options.checkpoint, "Network weights (colmap-wtmvs checkpoint).");
+void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
+  OptionManager& manager = *manager_ptr;
+  model::DenseOptions& options = args->options;
+  ViewOptionArgs& view_args = args->views;
+  std::string& image_names = args->image_names;
+  FusionOptionArgs& fusion_args = args->fusion;
+  manager.AddDefaultOption("WTMVS.checkpoint", &options.checkpoint, "Network weights (colmap-wtmvs checkpoint); empty: the shipped "
+                           "default, share/colmap-wtmvs/wtmvsnet_synth.ckpt.");
   AddViewOptions(&manager, &view_args);
   manager.AddDefaultOption("WTMVS.max_image_size", &options.max_image_size, "Longest network input side.");
   manager.AddDefaultOption("WTMVS.min_confidence", &options.min_confidence,
@@ -34,35 +36,42 @@ int RunDense(int argc, char** argv) {
   manager.AddDefaultOption("WTMVS.shard_index", &options.shard_index, "This machine's shard (0-based).");
   manager.AddDefaultOption("WTMVS.num_shards", &options.num_shards, "Number of shards sharing the workspace.");
   manager.AddDefaultOption("WTMVS.fusion", &options.fusion,
-                           "auto (colmap stereo_fusion when found), colmap or none; writes WORKSPACE/fused.ply.");
+                           "auto (colmap stereo_fusion when found, else builtin), colmap, builtin or none; "
+                           "writes WORKSPACE/fused.ply.");
   manager.AddDefaultOption("WTMVS.device", &options.device, "cpu, cuda or cuda:N.");
-  // Pass-through to colmap stereo_fusion; "" keeps COLMAP's default.
-  const char* kFusionOptions[] = {"max_reproj_error", "max_depth_error", "max_normal_error", "max_traversal_depth",
-                                  "check_num_images", "num_threads", "use_cache", "cache_size", "max_image_size"};
-  std::map<std::string, std::string> fusion_values;
-  for (const char* name : kFusionOptions) {
-    fusion_values[name] = "";
-    manager.AddDefaultOption(std::string("StereoFusion.") + name, &fusion_values[name],
-                             "Passed to colmap stereo_fusion (\"\": COLMAP's default).");
-  }
-  manager.AddDefaultOption("StereoFusion.min_num_pixels", &options.stereo_fusion.min_num_pixels,
-                           "Passed to colmap stereo_fusion, clamped to the number of images + 1.");
+  manager.AddDefaultOption("WTMVS.poisson_mesh", &options.poisson_mesh,
+                           "Then colmap poisson_mesher into WORKSPACE/meshed-poisson.ply.");
+  manager.AddDefaultOption("WTMVS.write_previews", &options.write_previews,
+                           "Colour-mapped depth and confidence PNGs in stereo/previews/.");
+  AddFusionOptions(&manager, &fusion_args);
   manager.AddDefaultOption("WTMVS.num_threads", &options.num_threads, "CPU threads (<= 0: all).");
+}
+
+void FinishDenseOptions(DenseOptionArgs* args) {
+  model::DenseOptions& options = args->options;
+  ViewOptionArgs& view_args = args->views;
+    FinishViewOptions(&view_args);
+  options.views = view_args.views;
+  options.depth_range = view_args.depth;
+  options.use_patch_match_cfg = view_args.use_patch_match_cfg;
+  std::stringstream names(args->image_names);
+  std::string name;
+  while (std::getline(names, name, ',')) {
+    if (!bridge::Trim(name).empty()) options.image_names.push_back(bridge::Trim(name));
+  }
+  FinishFusionOptions(args->fusion, &options.stereo_fusion, &options.builtin_fusion, &options.poisson_options);
+}
+
+int RunDense(int argc, char** argv) {
+  DenseOptionArgs args;
+  OptionManager manager("dense");
+  manager.AddRequiredOption("workspace_path", &args.options.workspace_path,
+                            "Undistorted dense workspace (colmap image_undistorter --output_type COLMAP).");
+  AddDenseOptions(&manager, &args);
   return RunGuarded([&] {
     if (!manager.Parse(argc, argv)) return;
-    FinishViewOptions(&view_args);
-    options.views = view_args.views;
-    options.depth_range = view_args.depth;
-    options.use_patch_match_cfg = view_args.use_patch_match_cfg;
-    std::stringstream names(image_names);
-    std::string name;
-    while (std::getline(names, name, ',')) {
-      if (!bridge::Trim(name).empty()) options.image_names.push_back(bridge::Trim(name));
-    }
-    for (const auto& [name, value] : fusion_values) {
-      if (!value.empty()) options.stereo_fusion.stereo_fusion_options.emplace_back(name, value);
-    }
-    model::RunDense(options);
+    FinishDenseOptions(&args);
+    model::RunDense(args.options);
   });
 }
 

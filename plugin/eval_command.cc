@@ -1,4 +1,6 @@
+#include <algorithm>
 #include <cstdio>
+#include <stdexcept>
 #include <iostream>
 
 #include "colmap_bridge/errors.h"
@@ -6,6 +8,8 @@
 #include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/view_selection.h"
 #include "colmap_bridge/workspace.h"
+#include "colmap_bridge/ply_io.h"
+#include "fusion/alignment.h"
 #include "fusion/depth_evaluation.h"
 #include "plugin/command_util.h"
 #include "plugin/commands.h"
@@ -40,16 +44,112 @@ fusion::DepthErrors RunEvalDepthImpl(const std::string& workspace_path, const st
   return mean;
 }
 
+double MedianSceneDepth(const bridge::SparseModel& model) {
+  std::vector<double> depths;
+  for (const auto& [id, point] : model.points3D) {
+    for (const auto& el : point.track) {
+      const bridge::Image& image = model.images.at(el.image_id);
+      depths.push_back((image.RotationMatrix() * point.xyz + image.tvec).z());
+    }
+  }
+  if (depths.empty()) return 0;
+  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
+  return depths[depths.size() / 2];
+}
+
+namespace {
+
+std::vector<Eigen::Vector3f> ReadPlyPositions(const std::string& path) {
+  std::vector<Eigen::Vector3f> xyz;
+  for (const auto& p : bridge::ReadPly(path)) xyz.push_back(p.xyz);
+  return xyz;
+}
+
+void ReadBoundingBox(const std::string& path, fusion::PointCloudEvalOptions* options) {
+  std::vector<double> v;
+  for (const auto& line : bridge::ReadTextLines(path)) {
+    for (const auto& token : bridge::SplitWhitespace(line)) v.push_back(std::stod(token));
+  }
+  if (v.size() != 6) bridge::ThrowInputError(path, "expected 6 numbers: min_x min_y min_z max_x max_y max_z");
+  options->use_bbox = true;
+  options->bbox_min = Eigen::Vector3d(v[0], v[1], v[2]);
+  options->bbox_max = Eigen::Vector3d(v[3], v[4], v[5]);
+}
+
+}  // namespace
+
+void PointEvalCommandOptions::Check() const {
+  bridge::CheckOption(alignment == "none" || alignment == "cameras",
+                      "Eval.alignment must be none or cameras, got '" + alignment + "'");
+  bridge::CheckOption(alignment == "none" || !gt_sparse_path.empty(), "Eval.alignment cameras needs Eval.gt_sparse_path");
+  bridge::CheckOption(tau > 0 || tau_rel > 0, "Eval.tau or Eval.tau_rel must be > 0");
+}
+
+fusion::PointCloudScores RunEvalPointsImpl(const PointEvalCommandOptions& options) {
+  options.Check();
+  const bridge::Workspace ws(options.workspace_path);
+  std::vector<Eigen::Vector3f> points = ReadPlyPositions(options.input_path);
+  const std::vector<Eigen::Vector3f> gt = ReadPlyPositions(options.gt_path);
+  if (gt.empty()) bridge::ThrowInputError(options.gt_path, "the GT point cloud is empty");
+  double scale = 1.0;
+  if (options.alignment == "cameras") {
+    const bridge::SparseModel gt_model = bridge::ReadSparseModel(options.gt_sparse_path);
+    const fusion::AlignmentResult a = fusion::AlignModelsByCameraCenters(ws.Model(), gt_model);
+    std::printf("alignment: %zu cameras, %zu inliers, rms %.6g (GT units), scale %.6g\n", a.num_correspondences,
+                a.num_inliers, a.rms_error, a.transform.scale);
+    for (auto& p : points) p = a.transform(p.cast<double>()).cast<float>();
+    scale = a.transform.scale;
+  }
+  const double scene_depth = MedianSceneDepth(ws.Model()) * scale;
+  fusion::PointCloudEvalOptions eval;
+  eval.tau = options.tau > 0 ? options.tau : options.tau_rel * scene_depth;
+  if (!(eval.tau > 0)) bridge::ThrowInputError(ws.SparseDir(), "no sparse points to derive the scene depth from; pass --Eval.tau");
+  eval.outlier_cap = options.outlier_cap > 0 ? std::max(options.outlier_cap, eval.tau) : 10 * eval.tau;
+  if (!options.bbox_path.empty()) ReadBoundingBox(options.bbox_path, &eval);
+  const fusion::PointCloudScores s = fusion::EvaluatePointCloud(points, gt, eval);
+  std::printf("points %zu, GT points %zu, scene depth %.6g, tau %.6g (%.3g%% of the scene depth), cap %.6g\n",
+              s.num_points, s.num_gt_points, scene_depth, eval.tau, 100 * eval.tau / scene_depth, eval.outlier_cap);
+  std::printf("accuracy     mean %.6g  median %.6g\n", s.accuracy_mean, s.accuracy_median);
+  std::printf("completeness mean %.6g  median %.6g\n", s.completeness_mean, s.completeness_median);
+  std::printf("overall      %.6g\n", s.overall);
+  std::printf("precision %.2f%%  recall %.2f%%  F-score %.2f%%\n", 100 * s.precision, 100 * s.recall, 100 * s.fscore);
+  return s;
+}
+
 int RunEval(int argc, char** argv) {
-  std::string workspace_path, gt_path, input_type = "geometric";
+  std::string workspace_path, gt_path, input_type = "geometric", eval_type = "depth";
+  PointEvalCommandOptions points;
   OptionManager manager("eval");
-  manager.AddRequiredOption("workspace_path", &workspace_path, "Workspace with depth maps.");
-  manager.AddDefaultOption("gt_path", &gt_path, "GT depth maps NAME.bin (default WORKSPACE/gt/depth_maps).");
-  manager.AddDefaultOption("input_type", &input_type, "geometric or photometric maps.");
+  manager.AddRequiredOption("workspace_path", &workspace_path, "Workspace with depth maps / its sparse model.");
+  manager.AddDefaultOption("eval_type", &eval_type, "depth (depth maps vs GT maps) or points (PLY vs GT PLY).");
+  manager.AddDefaultOption("gt_path", &gt_path,
+                           "depth: GT maps NAME.bin (default WORKSPACE/gt/depth_maps); points: GT PLY "
+                           "(default WORKSPACE/gt/points.ply).");
+  manager.AddDefaultOption("input_type", &input_type, "depth: geometric or photometric maps.");
+  manager.AddDefaultOption("input_path", &points.input_path, "points: the PLY (default WORKSPACE/fused.ply).");
+  manager.AddDefaultOption("Eval.tau", &points.tau, "points: F-score threshold in GT units (<= 0: use tau_rel).");
+  manager.AddDefaultOption("Eval.tau_rel", &points.tau_rel,
+                           "points: threshold as a share of the median scene depth of the sparse points.");
+  manager.AddDefaultOption("Eval.outlier_cap", &points.outlier_cap, "points: distance cap (<= 0: 10 x tau).");
+  manager.AddDefaultOption("Eval.alignment", &points.alignment,
+                           "points: none, or cameras (similarity from the workspace's camera centres onto "
+                           "Eval.gt_sparse_path's, matched by image name).");
+  manager.AddDefaultOption("Eval.gt_sparse_path", &points.gt_sparse_path, "points: GT sparse model folder.");
+  manager.AddDefaultOption("Eval.bbox_path", &points.bbox_path,
+                           "points: file 'min_x min_y min_z max_x max_y max_z' (GT frame).");
   return RunGuarded([&] {
     if (!manager.Parse(argc, argv)) return;
-    RunEvalDepthImpl(workspace_path, gt_path.empty() ? bridge::JoinPaths(workspace_path, "gt/depth_maps") : gt_path,
-                     input_type);
+    if (eval_type == "depth") {
+      RunEvalDepthImpl(workspace_path,
+                       gt_path.empty() ? bridge::JoinPaths(workspace_path, "gt/depth_maps") : gt_path, input_type);
+    } else if (eval_type == "points") {
+      points.workspace_path = workspace_path;
+      if (points.input_path.empty()) points.input_path = bridge::JoinPaths(workspace_path, "fused.ply");
+      points.gt_path = gt_path.empty() ? bridge::JoinPaths(workspace_path, "gt/points.ply") : gt_path;
+      RunEvalPointsImpl(points);
+    } else {
+      throw std::invalid_argument("eval_type must be depth or points, got '" + eval_type + "'");
+    }
   });
 }
 

@@ -3,7 +3,7 @@ target_link_libraries(wtmvs_test_main PUBLIC GTest::gtest wtmvs_colmap_bridge gl
 target_include_directories(wtmvs_test_main PUBLIC ${PROJECT_SOURCE_DIR})
 
 set(BRIDGE_TESTS camera_models sparse_model sparse_model_colmap mat_io workspace mvs_camera
-                 view_selection image_io file_utils ply_io)
+                 view_selection image_io file_utils ply_io colmap_process)
 foreach(name ${BRIDGE_TESTS})
   wtmvs_add_test(FOLDER colmap_bridge NAME ${name} SRCS colmap_bridge/${name}_test.cc
                  LINK wtmvs_colmap_bridge)
@@ -25,7 +25,8 @@ endforeach()
 wtmvs_add_test(FOLDER model/functional NAME warping SRCS model/functional/warping_test.cc
                LINK wtmvs_model_testing)
 
-foreach(name normals consistency_filter stereo_fusion_runner depth_evaluation)
+foreach(name normals consistency_filter stereo_fusion_runner depth_evaluation nearest_neighbors
+             point_cloud_evaluation alignment builtin_fusion)
   wtmvs_add_test(FOLDER fusion NAME ${name} SRCS fusion/${name}_test.cc LINK wtmvs_fusion wtmvs_synth)
 endforeach()
 
@@ -38,6 +39,12 @@ wtmvs_add_test(FOLDER e2e NAME stereo_fusion_gt SRCS e2e/stereo_fusion_gt_test.c
 wtmvs_add_test(FOLDER e2e NAME colmap_mapper SRCS e2e/colmap_mapper_test.cc
                LINK wtmvs_synth LABELS colmap)
 wtmvs_add_test(FOLDER e2e NAME cli SRCS e2e/cli_test.cc LINK wtmvs_model_testing LABELS colmap)
+wtmvs_add_test(FOLDER e2e NAME dense_cli SRCS e2e/dense_cli_test.cc LINK wtmvs_model_testing LABELS colmap)
+target_compile_definitions(wtmvs_e2e_dense_cli PRIVATE
+                           WTMVS_CLI_PATH="$<TARGET_FILE:colmap-wtmvs>" WTMVS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(wtmvs_e2e_dense_cli colmap-wtmvs)
+wtmvs_add_test(FOLDER e2e NAME shipped_weights SRCS e2e/shipped_weights_test.cc
+               LINK wtmvs_model_testing wtmvs_plugin LABELS colmap)
 target_compile_definitions(wtmvs_e2e_cli PRIVATE
                            WTMVS_CLI_PATH="$<TARGET_FILE:colmap-wtmvs>")
 add_dependencies(wtmvs_e2e_cli colmap-wtmvs)

@@ -12,7 +12,6 @@ namespace {
 
 TEST(StereoFusionRunner, FusesGroundTruthMapsAndReportsThePointCount) {
   WTMVS_REQUIRE_COLMAP_OR_SKIP();
-  EXPECT_EQ(FindColmapBinary(), testing::ColmapBinary());
   const std::string dir = testing::CreateTestDir();
   synth::SynthOptions options;
   options.num_images = 3;

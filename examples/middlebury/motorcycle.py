@@ -1,0 +1,123 @@
+#!/usr/bin/python3
+"""Middlebury 2014 Motorcycle (quarter size, as shipped by Debian's
+python3-skimage) as a two-view COLMAP dense workspace, and scoring of the
+depth maps colmap-wtmvs writes for it.
+
+  motorcycle.py make  WORKSPACE   # images/, sparse/ (TXT), gt/
+  motorcycle.py score WORKSPACE [photometric|geometric]
+
+Calibration (quarter size): f = 994.978, cx0 = 311.193, cy = 254.877,
+doffs = 31.086 (cx1 = cx0 + doffs), baseline = 193.001 mm. Depth in metres:
+Z = f * B / (d + doffs). The sparse points stand in for SfM tracks: 2000
+pixels sampled from the GT disparity, each seen by both views; they only set
+the depth range (COLMAP's rule) and the view pair.
+"""
+import os
+import sys
+
+import imageio
+import numpy as np
+
+DATA = "/usr/lib/python3/dist-packages/skimage/data"
+F, CX0, CY, DOFFS, BASELINE = 994.978, 311.193, 254.877, 31.086, 0.193001
+
+
+def write_mat(path, array):
+    """COLMAP dense map: 'W&H&C&' + float32 planar."""
+    h, w = array.shape[:2]
+    c = 1 if array.ndim == 2 else array.shape[2]
+    planar = array.reshape(h, w, c).transpose(2, 0, 1).astype("<f4")
+    with open(path + ".tmp", "wb") as f:
+        f.write(f"{w}&{h}&{c}&".encode())
+        f.write(planar.tobytes())
+    os.replace(path + ".tmp", path)
+
+
+def read_mat(path):
+    with open(path, "rb") as f:
+        data = f.read()
+    amps = [i for i, ch in enumerate(data[:64]) if ch == ord("&")][:3]
+    w, h, c = (int(x) for x in data[: amps[2]].decode().split("&")[:3])
+    values = np.frombuffer(data[amps[2] + 1 :], dtype="<f4")
+    if values.size != w * h * c:
+        sys.exit(f"{path}: expected {w * h * c} values, found {values.size}")
+    return values.reshape(c, h, w).transpose(1, 2, 0).squeeze(-1)
+
+
+def load():
+    left = imageio.imread(os.path.join(DATA, "motorcycle_left.png"))
+    right = imageio.imread(os.path.join(DATA, "motorcycle_right.png"))
+    disp = np.load(os.path.join(DATA, "motorcycle_disp.npz"))["arr_0"].astype(np.float64)
+    valid = np.isfinite(disp) & (disp > 0)
+    depth = np.zeros_like(disp)
+    depth[valid] = F * BASELINE / (disp[valid] + DOFFS)
+    return left, right, disp, valid, depth
+
+
+def make(ws):
+    left, right, disp, valid, depth = load()
+    h, w = disp.shape
+    for d in ("images", "sparse", "gt/depth_maps", "stereo/depth_maps", "stereo/normal_maps",
+              "stereo/consistency_graphs"):
+        os.makedirs(os.path.join(ws, d), exist_ok=True)
+    imageio.imwrite(os.path.join(ws, "images/left.png"), left)
+    imageio.imwrite(os.path.join(ws, "images/right.png"), right)
+    write_mat(os.path.join(ws, "gt/depth_maps/left.png.bin"), depth.astype(np.float32))
+    rng = np.random.default_rng(0)
+    rows, cols = np.nonzero(valid)
+    pick = rng.choice(rows.size, size=2000, replace=False)
+    with open(os.path.join(ws, "sparse/cameras.txt"), "w") as f:
+        f.write(f"1 PINHOLE {w} {h} {F!r} {F!r} {CX0!r} {CY!r}\n")
+        f.write(f"2 PINHOLE {w} {h} {F!r} {F!r} {CX0 + DOFFS!r} {CY!r}\n")
+    obs_left, obs_right, points = [], [], []
+    for k, i in enumerate(pick):
+        r, c = rows[i], cols[i]
+        z = depth[r, c]
+        x, y = (c - CX0) * z / F, (r - CY) * z / F
+        points.append((k + 1, x, y, z))
+        obs_left.append((c + 0.5, r + 0.5, k + 1))
+        obs_right.append((c - disp[r, c] + 0.5, r + 0.5, k + 1))
+    with open(os.path.join(ws, "sparse/images.txt"), "w") as f:
+        for image_id, cam, tx, name, obs in ((1, 1, 0.0, "left.png", obs_left),
+                                             (2, 2, -BASELINE, "right.png", obs_right)):
+            f.write(f"{image_id} 1 0 0 0 {tx!r} 0 0 {cam} {name}\n")
+            f.write(" ".join(f"{u!r} {v!r} {pid}" for u, v, pid in obs) + "\n")
+    with open(os.path.join(ws, "sparse/points3D.txt"), "w") as f:
+        for k, (pid, x, y, z) in enumerate(points):
+            f.write(f"{pid} {x!r} {y!r} {z!r} 128 128 128 0 1 {k} 2 {k}\n")
+    print(f"Motorcycle workspace in {ws}: {w}x{h}, 2 views, depth {depth[valid].min():.3f}-"
+          f"{depth[valid].max():.3f} m, {valid.sum()} GT pixels")
+
+
+def score(ws, input_type="photometric"):
+    _, _, disp, valid, depth = load()
+    h, w = disp.shape
+    est = read_mat(os.path.join(ws, f"stereo/depth_maps/left.png.{input_type}.bin"))
+    eh, ew = est.shape
+    # At the estimate's pixels; GT at the nearest pixel after scaling (stereo_fusion's convention).
+    rr = np.minimum(h - 1, np.rint(np.arange(eh) * h / eh).astype(int))
+    cc = np.minimum(w - 1, np.rint(np.arange(ew) * w / ew).astype(int))
+    g_disp, g_valid, g_depth = disp[np.ix_(rr, cc)], valid[np.ix_(rr, cc)], depth[np.ix_(rr, cc)]
+    have = g_valid & (est > 0)
+    est_disp = np.zeros_like(est, dtype=np.float64)
+    est_disp[have] = F * BASELINE / est[have] - DOFFS
+    err = np.abs(est_disp - g_disp)
+    n_gt = g_valid.sum()
+    bad1 = ((err > 1) & have).sum() + (g_valid & ~have).sum()
+    bad2 = ((err > 2) & have).sum() + (g_valid & ~have).sum()
+    abs_rel = np.mean(np.abs(est[have] - g_depth[have]) / g_depth[have])
+    print(f"Middlebury 2014 Motorcycle (quarter size), {input_type} map {ew}x{eh}:")
+    print(f"  coverage {100 * have.sum() / n_gt:.1f}% of GT pixels")
+    print(f"  bad-1px {100 * bad1 / n_gt:.1f}%  bad-2px {100 * bad2 / n_gt:.1f}% (missing pixels count as bad)")
+    print(f"  bad-1px {100 * ((err > 1) & have).sum() / have.sum():.1f}%  "
+          f"bad-2px {100 * ((err > 2) & have).sum() / have.sum():.1f}% (of the estimated pixels)")
+    print(f"  abs-rel depth error {abs_rel:.4f}")
+    print(f"abs_rel={abs_rel:.6f} bad1={bad1 / n_gt:.6f} bad2={bad2 / n_gt:.6f}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 3 or sys.argv[1] not in ("make", "score"):
+        sys.exit(__doc__)
+    if not os.path.isdir(DATA) or not os.path.exists(os.path.join(DATA, "motorcycle_disp.npz")):
+        sys.exit(f"{DATA}/motorcycle_*: install Debian's python3-skimage")
+    make(sys.argv[2]) if sys.argv[1] == "make" else score(*sys.argv[2:4])

@@ -1,0 +1,66 @@
+#include "plugin/fusion_options.h"
+
+#include <stdexcept>
+
+namespace wtmvs::plugin {
+
+namespace {
+
+const char* const kStereoFusionOptions[] = {"max_reproj_error", "max_depth_error",  "max_normal_error",
+                                            "max_traversal_depth", "max_num_pixels", "check_num_images",
+                                            "num_threads",      "use_cache",        "cache_size",
+                                            "max_image_size"};
+const char* const kPoissonOptions[] = {"depth", "trim", "point_weight", "color", "num_threads"};
+
+double ParseNumber(const std::string& name, const std::string& value) {
+  try {
+    size_t used = 0;
+    const double v = std::stod(value, &used);
+    if (used == value.size()) return v;
+  } catch (const std::exception&) {
+  }
+  throw std::invalid_argument("--StereoFusion." + name + " must be a number, got '" + value + "'");
+}
+
+}  // namespace
+
+void AddFusionOptions(OptionManager* manager, FusionOptionArgs* args) {
+  for (const char* name : kStereoFusionOptions) {
+    args->stereo_fusion[name] = "";
+    manager->AddDefaultOption(std::string("StereoFusion.") + name, &args->stereo_fusion[name],
+                              "colmap stereo_fusion's option (\"\": COLMAP's default); the built-in fusion "
+                              "reads the error limits, traversal depth, max_num_pixels and check_num_images.");
+  }
+  manager->AddDefaultOption("StereoFusion.min_num_pixels", &args->min_num_pixels,
+                            "Pixels (about: agreeing views) per fused point, clamped to the number of images + 1.");
+  manager->AddDefaultOption("WTMVS.fusion_mode", &args->mode,
+                            "Built-in fusion: standard (COLMAP's traversal) or dynamic (dynamic consistency).");
+  for (const char* name : kPoissonOptions) {
+    args->poisson[name] = "";
+    manager->AddDefaultOption(std::string("PoissonMeshing.") + name, &args->poisson[name],
+                              "Passed to colmap poisson_mesher (\"\": COLMAP's default).");
+  }
+}
+
+void FinishFusionOptions(const FusionOptionArgs& args, fusion::StereoFusionRunnerOptions* colmap,
+                         fusion::BuiltinFusionOptions* builtin,
+                         std::vector<std::pair<std::string, std::string>>* poisson) {
+  colmap->min_num_pixels = args.min_num_pixels;
+  builtin->min_num_pixels = args.min_num_pixels;
+  builtin->mode = args.mode;
+  for (const auto& [name, value] : args.stereo_fusion) {
+    if (value.empty()) continue;
+    colmap->stereo_fusion_options.emplace_back(name, value);
+    if (name == "max_reproj_error") builtin->max_reproj_error = ParseNumber(name, value);
+    if (name == "max_depth_error") builtin->max_depth_error = ParseNumber(name, value);
+    if (name == "max_normal_error") builtin->max_normal_error = ParseNumber(name, value);
+    if (name == "max_traversal_depth") builtin->max_traversal_depth = static_cast<int>(ParseNumber(name, value));
+    if (name == "max_num_pixels") builtin->max_num_pixels = static_cast<int>(ParseNumber(name, value));
+    if (name == "check_num_images") builtin->check_num_images = static_cast<int>(ParseNumber(name, value));
+  }
+  for (const auto& [name, value] : args.poisson) {
+    if (!value.empty()) poisson->emplace_back(name, value);
+  }
+}
+
+}  // namespace wtmvs::plugin

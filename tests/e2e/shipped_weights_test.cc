@@ -1,0 +1,122 @@
+// The shipped default weights on held-out synthesized scenes (seeds never
+// used in training, docs/model-card.md): depth maps well within the range
+// an untrained network cannot reach, and fused point clouds (COLMAP's
+// stereo_fusion and the built-in fusion) on the GT surface.
+#include <gtest/gtest.h>
+
+#include "colmap_bridge/mat_io.h"
+#include "colmap_bridge/ply_io.h"
+#include "colmap_bridge/view_selection.h"
+#include "colmap_bridge/workspace.h"
+#include "fusion/depth_evaluation.h"
+#include "fusion/point_cloud_evaluation.h"
+#include "model/checkpoint.h"
+#include "model/default_weights.h"
+#include "model/dense_controller.h"
+#include "model/synth/synth_workspace.h"
+#include "model/wtmvsnet.h"
+#include "plugin/commands.h"
+#include "tests/testing/testing.h"
+
+namespace wtmvs {
+namespace {
+
+using bridge::InputType;
+
+// Held-out scene 5001: 6 views of 160x128 (the model card's scenes are 320x256).
+std::string MakeScene(const std::string& dir) {
+  synth::SynthOptions options;
+  options.seed = 5001;
+  options.num_images = 6;
+  options.width = 160;
+  options.height = 128;
+  options.arc_deg = 60;
+  synth::SynthesizeWorkspace(dir, options);
+  return dir;
+}
+
+model::DenseOptions Options(const std::string& ws, const std::string& checkpoint) {
+  model::DenseOptions options;
+  options.workspace_path = ws;
+  options.checkpoint = checkpoint;  // "": the shipped weights
+  options.fusion = "none";
+  options.num_threads = 2;
+  return options;
+}
+
+fusion::DepthErrors Score(const std::string& ws, InputType type) {
+  const bridge::Workspace w(ws);
+  const auto ranges = bridge::ComputeDepthRanges(w.Model(), bridge::DepthRangeOptions(), w.SparseDir());
+  std::vector<fusion::DepthErrors> all;
+  for (const auto& [id, image] : w.Model().images) {
+    all.push_back(fusion::CompareDepth(bridge::ReadMat(w.DepthMapPath(image.name, type), bridge::MapKind::kDepth),
+                                       bridge::ReadMat(ws + "/gt/depth_maps/" + image.name + ".bin",
+                                                       bridge::MapKind::kDepth),
+                                       ranges.at(id).min, ranges.at(id).max));
+  }
+  return fusion::MeanErrors(all);
+}
+
+TEST(ShippedWeights, BeatAnUntrainedNetworkOnAHeldOutScene) {
+  const std::string dir = testing::CreateTestDir();
+  const std::string trained_ws = MakeScene(dir + "/trained");
+  model::DenseOptions options = Options(trained_ws, "");
+  options.min_confidence = 0;  // score every pixel
+  model::RunDense(options);
+  const fusion::DepthErrors trained = Score(trained_ws, InputType::kPhotometric);
+
+  // The same architecture with random weights.
+  const model::CheckpointInfo info = model::ReadCheckpointInfo(model::DefaultCheckpointPath());
+  torch::manual_seed(0);
+  model::WtMvsNet net(info.options);
+  model::SaveCheckpoint(dir + "/untrained.ckpt", *net, info.options);
+  const std::string untrained_ws = MakeScene(dir + "/untrained");
+  options = Options(untrained_ws, dir + "/untrained.ckpt");
+  options.min_confidence = 0;
+  model::RunDense(options);
+  const fusion::DepthErrors untrained = Score(untrained_ws, InputType::kPhotometric);
+
+  std::printf("shipped: %.1f%% within 1%% of the range, mae/range %.4f; untrained: %.1f%%, %.4f\n",
+              100 * trained.within_1, trained.mae_over_range, 100 * untrained.within_1, untrained.mae_over_range);
+  EXPECT_GT(trained.within_1, 0.75);
+  EXPECT_LT(trained.mae_over_range, 0.02);
+  EXPECT_LT(untrained.within_1, 0.5);
+  EXPECT_GT(untrained.mae_over_range, 0.05);
+}
+
+TEST(ShippedWeights, FusedCloudsLieOnTheGroundTruthSurface) {
+  const std::string ws = MakeScene(testing::CreateTestDir() + "/ws");
+  model::DenseOptions options = Options(ws, "");
+  options.fusion = "builtin";
+  options.builtin_fusion.mode = "dynamic";
+  model::RunDense(options);
+  const double scene_depth = plugin::MedianSceneDepth(bridge::Workspace(ws).Model());
+  fusion::PointCloudEvalOptions eval;
+  eval.tau = 0.01 * scene_depth;
+  eval.outlier_cap = 10 * eval.tau;
+  std::vector<Eigen::Vector3f> gt;
+  for (const auto& p : bridge::ReadPly(ws + "/gt/points.ply")) gt.push_back(p.xyz);
+  auto score = [&](const std::string& ply) {
+    std::vector<Eigen::Vector3f> points;
+    for (const auto& p : bridge::ReadPly(ply)) points.push_back(p.xyz);
+    return fusion::EvaluatePointCloud(points, gt, eval);
+  };
+  const fusion::PointCloudScores builtin = score(ws + "/fused.ply");
+  std::printf("built-in dynamic fusion: %zu points, precision %.1f%%, recall %.1f%%, F %.1f%%\n", builtin.num_points,
+              100 * builtin.precision, 100 * builtin.recall, 100 * builtin.fscore);
+  EXPECT_GT(builtin.precision, 0.9);
+  EXPECT_GT(builtin.fscore, 0.8);
+
+  if (!testing::ToolsRequired() && testing::ColmapBinary().empty()) GTEST_SKIP() << "colmap is not installed";
+  options.fusion = "colmap";
+  options.stereo_fusion.stereo_fusion_options = {{"num_threads", "1"}};
+  model::RunDense(options);  // maps exist: only fusion runs
+  const fusion::PointCloudScores colmap = score(ws + "/fused.ply");
+  std::printf("colmap stereo_fusion: %zu points, precision %.1f%%, recall %.1f%%, F %.1f%%\n", colmap.num_points,
+              100 * colmap.precision, 100 * colmap.recall, 100 * colmap.fscore);
+  EXPECT_GT(colmap.precision, 0.9);
+  EXPECT_GT(colmap.num_points, 500u);
+}
+
+}  // namespace
+}  // namespace wtmvs
