@@ -24,13 +24,13 @@ fi
 
 echo "== 2-4. COLMAP SfM on the images alone, undistortion, WT-MVSNet dense, colmap stereo_fusion"
 "$CLI" pipeline --image_path "$DEMO/gt/images" --workspace_path "$DEMO/run" \
-  --Pipeline.camera_model PINHOLE --WTMVS.write_previews 1 --WTMVS.fusion colmap
+  --Pipeline.camera_model SIMPLE_PINHOLE --WTMVS.write_previews 1 --WTMVS.fusion colmap
 
 echo "== 5. Scores against the GT point cloud (SfM frame aligned onto the GT cameras)"
 for tau in 0.004 0.01; do
   echo "-- tau = $tau x scene depth"
   "$CLI" eval --workspace_path "$DEMO/run/dense" --eval_type points --input_path "$DEMO/run/dense/fused.ply" \
-    --gt_path "$DEMO/gt/gt/points.ply" --Eval.alignment cameras --Eval.gt_sparse_path "$DEMO/gt/sparse" \
+    --gt_path "$DEMO/gt/gt/points.ply" --Eval.alignment cameras_icp --Eval.gt_sparse_path "$DEMO/gt/sparse" \
     --Eval.tau_rel "$tau" 2>&1 | grep -v "^I[0-9]"
 done
 echo "== Done in $(( $(date +%s) - start )) s: $DEMO/run/dense/fused.ply, previews in $DEMO/run/dense/stereo/previews/"

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include "colmap_bridge/errors.h"
+#include "fusion/nearest_neighbors.h"
 
 namespace wtmvs::fusion {
 
@@ -65,6 +66,33 @@ AlignmentResult AlignPoints(const std::vector<Eigen::Vector3d>& source, const st
   result.num_inliers = inliers.size();
   result.rms_error = std::sqrt(sum_sq / inliers.size());
   return result;
+}
+
+Similarity RefineByIcp(const std::vector<Eigen::Vector3f>& source, const std::vector<Eigen::Vector3f>& target,
+                       const Similarity& init, double max_distance, double min_distance, int iterations) {
+  const PointIndex index(target);
+  Similarity current = init;
+  // At most ~20000 source points per iteration (a fixed stride: deterministic).
+  const size_t stride = std::max<size_t>(1, source.size() / 20000);
+  double distance = max_distance;
+  for (int iter = 0; iter < iterations; ++iter) {
+    std::vector<Eigen::Vector3d> src, dst;
+    for (size_t i = 0; i < source.size(); i += stride) {
+      const Eigen::Vector3d x = current(source[i].cast<double>());
+      double d = 0;
+      const size_t j = index.Nearest(x.cast<float>(), &d);
+      if (d <= distance) {
+        src.push_back(source[i].cast<double>());
+        dst.push_back(index.point(j).cast<double>());
+      }
+    }
+    if (src.size() < 10) break;
+    std::vector<size_t> all(src.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+    current = Umeyama(src, dst, all);
+    distance = std::max(min_distance, 0.7 * distance);
+  }
+  return current;
 }
 
 AlignmentResult AlignModelsByCameraCenters(const bridge::SparseModel& source, const bridge::SparseModel& target) {

@@ -31,6 +31,14 @@ struct AlignmentResult {
 // Needs >= 3 non-collinear correspondences (throws std::invalid_argument).
 AlignmentResult AlignPoints(const std::vector<Eigen::Vector3d>& source, const std::vector<Eigen::Vector3d>& target);
 
+// Refines `init` (source -> target) by similarity ICP of a point cloud onto
+// a target cloud, as Tanks and Temples' evaluation does after its camera
+// alignment: pairs are nearest neighbours within max_distance (target
+// units), halved down to min_distance over the iterations; each step is
+// Umeyama on the pairs. Returns init if too few pairs.
+Similarity RefineByIcp(const std::vector<Eigen::Vector3f>& source, const std::vector<Eigen::Vector3f>& target,
+                       const Similarity& init, double max_distance, double min_distance, int iterations = 30);
+
 // Aligns `source` onto `target` by the centres of images with equal names.
 AlignmentResult AlignModelsByCameraCenters(const bridge::SparseModel& source, const bridge::SparseModel& target);
 

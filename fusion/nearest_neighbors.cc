@@ -41,13 +41,25 @@ PointIndex::~PointIndex() = default;
 
 size_t PointIndex::size() const { return impl_->cloud.points.size(); }
 
-double PointIndex::NearestDistance(const Eigen::Vector3f& query) const {
-  if (impl_->cloud.points.empty()) return std::numeric_limits<double>::infinity();
+size_t PointIndex::Nearest(const Eigen::Vector3f& query, double* distance) const {
+  if (impl_->cloud.points.empty()) {
+    if (distance) *distance = std::numeric_limits<double>::infinity();
+    return 0;
+  }
   size_t index = 0;
   float dist_sq = 0;
   impl_->tree->knnSearch(query.data(), 1, &index, &dist_sq);
   // Exact distance in double (the tree's float accumulation is only used to find the point).
-  return (impl_->cloud.points[index].cast<double>() - query.cast<double>()).norm();
+  if (distance) *distance = (impl_->cloud.points[index].cast<double>() - query.cast<double>()).norm();
+  return index;
+}
+
+const Eigen::Vector3f& PointIndex::point(size_t i) const { return impl_->cloud.points.at(i); }
+
+double PointIndex::NearestDistance(const Eigen::Vector3f& query) const {
+  double d = 0;
+  Nearest(query, &d);
+  return d;
 }
 
 std::vector<double> PointIndex::NearestDistances(const std::vector<Eigen::Vector3f>& queries, int num_threads) const {

@@ -19,6 +19,9 @@ class PointIndex {
   size_t size() const;
   // Euclidean distance from `query` to the nearest point (+inf if empty).
   double NearestDistance(const Eigen::Vector3f& query) const;
+  // Index of the nearest point (size() if empty) and its distance.
+  size_t Nearest(const Eigen::Vector3f& query, double* distance = nullptr) const;
+  const Eigen::Vector3f& point(size_t i) const;
   // Distances for many queries, in parallel over `num_threads` (<= 0: all).
   std::vector<double> NearestDistances(const std::vector<Eigen::Vector3f>& queries, int num_threads = -1) const;
 

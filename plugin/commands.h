@@ -65,7 +65,7 @@ struct PointEvalCommandOptions {
   double tau = -1;         // absolute threshold (GT units); <= 0: tau_rel x scene depth
   double tau_rel = 0.004;  // share of the median depth of the sparse points
   double outlier_cap = -1;  // <= 0: 10 x tau
-  std::string alignment = "none";  // none or cameras
+  std::string alignment = "none";  // none, cameras or cameras_icp
   std::string gt_sparse_path;      // GT sparse model (for alignment)
   std::string bbox_path;
 

@@ -79,8 +79,8 @@ void ReadBoundingBox(const std::string& path, fusion::PointCloudEvalOptions* opt
 }  // namespace
 
 void PointEvalCommandOptions::Check() const {
-  bridge::CheckOption(alignment == "none" || alignment == "cameras",
-                      "Eval.alignment must be none or cameras, got '" + alignment + "'");
+  bridge::CheckOption(alignment == "none" || alignment == "cameras" || alignment == "cameras_icp",
+                      "Eval.alignment must be none, cameras or cameras_icp, got '" + alignment + "'");
   bridge::CheckOption(alignment == "none" || !gt_sparse_path.empty(), "Eval.alignment cameras needs Eval.gt_sparse_path");
   bridge::CheckOption(tau > 0 || tau_rel > 0, "Eval.tau or Eval.tau_rel must be > 0");
 }
@@ -91,18 +91,22 @@ fusion::PointCloudScores RunEvalPointsImpl(const PointEvalCommandOptions& option
   std::vector<Eigen::Vector3f> points = ReadPlyPositions(options.input_path);
   const std::vector<Eigen::Vector3f> gt = ReadPlyPositions(options.gt_path);
   if (gt.empty()) bridge::ThrowInputError(options.gt_path, "the GT point cloud is empty");
-  double scale = 1.0;
-  if (options.alignment == "cameras") {
+  fusion::Similarity transform;
+  if (options.alignment != "none") {
     const bridge::SparseModel gt_model = bridge::ReadSparseModel(options.gt_sparse_path);
     const fusion::AlignmentResult a = fusion::AlignModelsByCameraCenters(ws.Model(), gt_model);
     std::printf("alignment: %zu cameras, %zu inliers, rms %.6g (GT units), scale %.6g\n", a.num_correspondences,
                 a.num_inliers, a.rms_error, a.transform.scale);
-    for (auto& p : points) p = a.transform(p.cast<double>()).cast<float>();
-    scale = a.transform.scale;
+    transform = a.transform;
   }
-  const double scene_depth = MedianSceneDepth(ws.Model()) * scale;
+  const double scene_depth = MedianSceneDepth(ws.Model()) * transform.scale;
   fusion::PointCloudEvalOptions eval;
   eval.tau = options.tau > 0 ? options.tau : options.tau_rel * scene_depth;
+  if (options.alignment == "cameras_icp" && eval.tau > 0) {
+    transform = fusion::RefineByIcp(points, gt, transform, 5 * eval.tau, eval.tau);
+    std::printf("ICP refinement: scale %.6g\n", transform.scale);
+  }
+  for (auto& p : points) p = transform(p.cast<double>()).cast<float>();
   if (!(eval.tau > 0)) bridge::ThrowInputError(ws.SparseDir(), "no sparse points to derive the scene depth from; pass --Eval.tau");
   eval.outlier_cap = options.outlier_cap > 0 ? std::max(options.outlier_cap, eval.tau) : 10 * eval.tau;
   if (!options.bbox_path.empty()) ReadBoundingBox(options.bbox_path, &eval);
@@ -132,8 +136,9 @@ int RunEval(int argc, char** argv) {
                            "points: threshold as a share of the median scene depth of the sparse points.");
   manager.AddDefaultOption("Eval.outlier_cap", &points.outlier_cap, "points: distance cap (<= 0: 10 x tau).");
   manager.AddDefaultOption("Eval.alignment", &points.alignment,
-                           "points: none, or cameras (similarity from the workspace's camera centres onto "
-                           "Eval.gt_sparse_path's, matched by image name).");
+                           "points: none, cameras (similarity from the workspace's camera centres onto "
+                           "Eval.gt_sparse_path's, matched by image name) or cameras_icp (then refined by "
+                           "similarity ICP of the cloud onto the GT cloud, as Tanks and Temples).");
   manager.AddDefaultOption("Eval.gt_sparse_path", &points.gt_sparse_path, "points: GT sparse model folder.");
   manager.AddDefaultOption("Eval.bbox_path", &points.bbox_path,
                            "points: file 'min_x min_y min_z max_x max_y max_z' (GT frame).");

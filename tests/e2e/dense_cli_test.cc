@@ -155,17 +155,17 @@ TEST(DenseCli, PipelineFromImagesWithColmapSfm) {
             0)
       << out;
   const std::string run = kCli + " pipeline --image_path " + dir + "/gt/images --workspace_path " + dir +
-                          "/ws --Pipeline.camera_model PINHOLE --WTMVS.max_image_size 320 --StereoFusion.num_threads 1";
+                          "/ws --Pipeline.camera_model SIMPLE_PINHOLE --WTMVS.max_image_size 320 --StereoFusion.num_threads 1";
   ASSERT_EQ(testing::RunCommand(run, &out), 0) << out;
   EXPECT_TRUE(bridge::FileExists(dir + "/ws/dense/fused.ply")) << out;
   ASSERT_EQ(testing::RunCommand(kCli + " eval --workspace_path " + dir + "/ws/dense --eval_type points --gt_path " +
-                                    dir + "/gt/gt/points.ply --Eval.alignment cameras --Eval.gt_sparse_path " + dir +
+                                    dir + "/gt/gt/points.ply --Eval.alignment cameras_icp --Eval.gt_sparse_path " + dir +
                                     "/gt/sparse --Eval.tau_rel 0.01",
                                 &out),
             0)
       << out;
   const double precision = std::stod(out.substr(out.find("precision ") + 10));
-  EXPECT_GT(precision, 80.0) << out;
+  EXPECT_GT(precision, 95.0) << out;  // 99.8 % measured
   // A rerun skips every step.
   ASSERT_EQ(testing::RunCommand(run, &out), 0) << out;
   EXPECT_NE(out.find("Sparse model exists"), std::string::npos) << out;

@@ -32,7 +32,13 @@ TEST(Alignment, RecoversASimilarityDespiteAnOutlier) {
 }
 
 TEST(Alignment, ModelsAreMatchedByImageName) {
-  const bridge::SparseModel target = testing::MakeGridModel(5, 10);
+  bridge::SparseModel target = testing::MakeGridModel(5, 10);
+  int k = 0;
+  for (auto& [id, image] : target.images) {  // non-collinear centres
+    const Eigen::Vector3d centre(k, k * k * 0.3, 0.1 * k);
+    image.tvec = -image.RotationMatrix() * centre;
+    ++k;
+  }
   bridge::SparseModel source = target;
   // source = target frame scaled by 0.5 and shifted: x_s = 0.5 x_t + c.
   const Eigen::Vector3d c(1, 2, 3);

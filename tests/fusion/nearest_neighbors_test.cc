@@ -18,7 +18,7 @@ TEST(NearestNeighbors, MatchesBruteForce) {
   const std::vector<double> d = index.NearestDistances(queries, 2);
   for (size_t i = 0; i < queries.size(); ++i) {
     double best = 1e9;
-    for (const auto& p : points) best = std::min(best, (p - queries[i]).cast<double>().norm());
+    for (const auto& p : points) best = std::min(best, (p.cast<double>() - queries[i].cast<double>()).norm());
     ASSERT_NEAR(d[i], best, 1e-9);
     ASSERT_EQ(index.NearestDistance(queries[i]), d[i]);
   }
