@@ -20,5 +20,11 @@ awk -v cli="$CLI" '
   skip { skip = /\\$/; next }
   { print }' "$script" > "$script.wtmvs"
 chmod +x "$script.wtmvs"
-( cd "$DENSE" && COLMAP_EXE_PATH="$(dirname "$(command -v colmap)")" bash ./run-colmap-geometric.sh.wtmvs )
+# The script has no `set -e`; its status is delaunay_mesher's, which Debian's
+# COLMAP (built without CGAL) cannot run. Judge by the outputs instead.
+( cd "$DENSE" && COLMAP_EXE_PATH="$(dirname "$(command -v colmap)")" bash ./run-colmap-geometric.sh.wtmvs ) || true
+[ -s "$DENSE/fused.ply" ] || { echo "stereo_fusion wrote no $DENSE/fused.ply" >&2; exit 1; }
 echo "fused: $DENSE/fused.ply"
+for mesh in meshed-poisson meshed-delaunay; do
+  if [ -s "$DENSE/$mesh.ply" ]; then echo "mesh: $DENSE/$mesh.ply"; else echo "no $mesh.ply (see the log above)"; fi
+done

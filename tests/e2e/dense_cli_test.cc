@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "colmap_bridge/file_utils.h"
+#include "colmap_bridge/ply_io.h"
 #include "colmap_bridge/workspace.h"
 #include "model/checkpoint.h"
 #include "model/wtmvsnet.h"
@@ -143,6 +144,22 @@ TEST(DenseCli, MiddleburyMotorcycleWithTwoViews) {
   std::printf("Motorcycle: abs-rel %.4f, bad-2px %.1f%%\n", abs_rel, 100 * bad2);
   EXPECT_LT(abs_rel, 0.12);  // model card: 0.089 at epoch 8
   EXPECT_LT(bad2, 0.45);
+}
+
+TEST(DenseCli, ColmapsOwnGeometricScriptWithTheOneLineSwapped) {
+  WTMVS_REQUIRE_COLMAP_OR_SKIP();
+  const std::string dir = testing::CreateTestDir();
+  const std::string project = Synth(dir + "/project", 6, 160, 128);  // images/ + sparse/ as from SfM
+  std::string out;
+  ASSERT_EQ(testing::RunCommand("CLI=" + kCli + " " + kSource + "/examples/colmap_project.sh " + project +
+                                    "/images " + project + "/sparse " + dir + "/dense",
+                                &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("Number of fused points"), std::string::npos) << out;
+  EXPECT_GT(bridge::ReadPly(dir + "/dense/fused.ply").size(), 100u);
+  EXPECT_TRUE(bridge::FileExists(dir + "/dense/meshed-poisson.ply")) << out;
+  // delaunay_mesher needs CGAL, which Debian's COLMAP 3.8 lacks: not checked.
 }
 
 TEST(DenseCli, PipelineFromImagesWithColmapSfm) {
