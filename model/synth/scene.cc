@@ -317,17 +317,26 @@ Eigen::Vector3d Scene::Albedo(const Hit& hit) const {
   return m.color_a * v + m.color_b * (1 - v);
 }
 
+namespace {
+
+// A light and a dark random colour mixed by noise of base frequency in
+// [frequency_min, frequency_min + frequency_span). Draw order fixed (recipe v0).
+Material RandomMaterial(std::mt19937& rng, double frequency_min, double frequency_span) {
+  std::uniform_real_distribution<double> u(0, 1);
+  Material m;
+  m.color_a = Eigen::Vector3d(0.55 + 0.45 * u(rng), 0.55 + 0.45 * u(rng), 0.55 + 0.45 * u(rng));
+  m.color_b = Eigen::Vector3d(0.35 * u(rng), 0.35 * u(rng), 0.35 * u(rng));
+  m.frequency = frequency_min + frequency_span * u(rng);
+  m.seed = static_cast<uint32_t>(rng());
+  return m;
+}
+
+}  // namespace
+
 Scene MakeObjectScene(uint32_t seed, double extent) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
-  auto random_material = [&]() {
-    Material m;
-    m.color_a = Eigen::Vector3d(0.55 + 0.45 * u(rng), 0.55 + 0.45 * u(rng), 0.55 + 0.45 * u(rng));
-    m.color_b = Eigen::Vector3d(0.35 * u(rng), 0.35 * u(rng), 0.35 * u(rng));
-    m.frequency = 3.0 + 4.0 * u(rng);
-    m.seed = static_cast<uint32_t>(rng());
-    return m;
-  };
+  auto random_material = [&]() { return RandomMaterial(rng, 3.0, 4.0); };
   Scene scene;
   Primitive ground;
   ground.type = Primitive::Type::kGround;
@@ -361,14 +370,7 @@ Scene MakeObjectScene(uint32_t seed, double extent) {
 Scene MakeWalkScene(uint32_t seed, double extent) {
   std::mt19937 rng(seed ^ 0x5A17u);
   std::uniform_real_distribution<double> u(0, 1);
-  auto random_material = [&](double frequency) {
-    Material m;
-    m.color_a = Eigen::Vector3d(0.55 + 0.45 * u(rng), 0.55 + 0.45 * u(rng), 0.55 + 0.45 * u(rng));
-    m.color_b = Eigen::Vector3d(0.35 * u(rng), 0.35 * u(rng), 0.35 * u(rng));
-    m.frequency = frequency * (0.7 + 0.6 * u(rng));
-    m.seed = static_cast<uint32_t>(rng());
-    return m;
-  };
+  auto random_material = [&](double frequency) { return RandomMaterial(rng, 0.7 * frequency, 0.6 * frequency); };
   Scene scene;
   Primitive terrain;
   terrain.type = Primitive::Type::kHeightfield;
