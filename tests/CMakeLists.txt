@@ -30,7 +30,7 @@ foreach(name normals consistency_filter stereo_fusion_runner depth_evaluation ne
   wtmvs_add_test(FOLDER fusion NAME ${name} SRCS fusion/${name}_test.cc LINK wtmvs_fusion wtmvs_synth)
 endforeach()
 
-foreach(name option_manager commands)
+foreach(name option_manager commands fusion_options)
   wtmvs_add_test(FOLDER plugin NAME ${name} SRCS plugin/${name}_test.cc LINK wtmvs_plugin)
 endforeach()
 

@@ -10,15 +10,7 @@
 namespace wtmvs::plugin {
 namespace {
 
-struct Args {
-  explicit Args(std::vector<std::string> a) : strings(std::move(a)) {
-    for (auto& s : strings) ptrs.push_back(s.data());
-  }
-  int argc() { return static_cast<int>(ptrs.size()); }
-  char** argv() { return ptrs.data(); }
-  std::vector<std::string> strings;
-  std::vector<char*> ptrs;
-};
+using Args = testing::Argv;
 
 TEST(OptionManager, DefaultsCommandLineAndProjectFile) {
   const std::string dir = testing::CreateTestDir();

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -31,6 +32,17 @@ void WriteBytes(const std::string& path, const std::vector<uint8_t>& bytes);
 // A small model: cameras of several models, `num_images` images on a line
 // looking at a grid of points with full tracks.
 bridge::SparseModel MakeGridModel(int num_images = 4, int num_points = 50);
+
+// argc / argv for a parser, from strings (argv[0] included).
+struct Argv {
+  explicit Argv(std::vector<std::string> a) : strings(std::move(a)) {
+    for (auto& s : strings) ptrs.push_back(s.data());
+  }
+  int argc() { return static_cast<int>(ptrs.size()); }
+  char** argv() { return ptrs.data(); }
+  std::vector<std::string> strings;
+  std::vector<char*> ptrs;
+};
 
 
 }  // namespace wtmvs::testing
