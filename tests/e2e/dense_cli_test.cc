@@ -150,8 +150,8 @@ TEST(DenseCli, MiddleburyMotorcycleWithTwoViews) {
   const double abs_rel = std::stod(out.substr(at + 8));
   const double bad2 = std::stod(out.substr(out.find("bad2=") + 5));
   std::printf("Motorcycle: abs-rel %.4f, bad-2px %.1f%%\n", abs_rel, 100 * bad2);
-  EXPECT_LT(abs_rel, 0.12);  // model card: 0.089 at epoch 8
-  EXPECT_LT(bad2, 0.45);
+  EXPECT_LT(abs_rel, 0.11);  // model card: 0.080 for the shipped weights
+  EXPECT_LT(bad2, 0.40);  // 0.29
 }
 
 TEST(DenseCli, ColmapsOwnGeometricScriptWithTheOneLineSwapped) {
