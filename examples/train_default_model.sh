@@ -4,7 +4,7 @@
 #
 #   examples/train_default_model.sh PATH/TO/colmap-wtmvs WORK_DIR [threads]
 #
-# Recipe v0 (see docs/model-card.md once the model ships): 64 training scenes,
+# Recipe v0 (docs/model-card.md; the shipped weights): 64 training scenes,
 # seeds 1000-1063, 12 views of 320x256 on a 70-degree arc; 3 views per sample,
 # 128x160 random crops, paper preset, 16 epochs of 500 steps, Adam 1e-3 halved
 # after epochs 6, 8, 12. Validation scenes use seeds >= 5000 (never trained on).
