@@ -7,6 +7,7 @@
 #include <glog/logging.h>
 
 #include "colmap_bridge/errors.h"
+#include "colmap_bridge/math_utils.h"
 #include "colmap_bridge/file_utils.h"
 #include "colmap_bridge/mvs_camera.h"
 
@@ -220,12 +221,7 @@ DepthRange DepthRangeFromDepths(std::vector<double> depths, DepthRangeRule rule)
   return range;
 }
 
-std::map<image_t, DepthRange> ComputeDepthRanges(const SparseModel& model,
-                                                 const DepthRangeOptions& options,
-                                                 const std::string& sparse_dir) {
-  options.Check();
-  std::map<image_t, DepthRange> ranges;
-  std::vector<image_t> missing;
+std::map<image_t, std::vector<double>> TrackPointDepths(const SparseModel& model) {
   // One pass over the points: camera z of every track point, per image.
   std::map<image_t, std::vector<double>> track_depths;
   std::map<image_t, Eigen::Matrix3d> rotations;
@@ -236,11 +232,26 @@ std::map<image_t, DepthRange> ComputeDepthRanges(const SparseModel& model,
     for (const auto& el : point.track) {
       if (std::find(seen.begin(), seen.end(), el.image_id) != seen.end()) continue;
       seen.push_back(el.image_id);
-      const double z = rotations.at(el.image_id).row(2).dot(point.xyz) +
-                       model.images.at(el.image_id).tvec(2);
+      const double z = rotations.at(el.image_id).row(2).dot(point.xyz) + model.images.at(el.image_id).tvec(2);
       if (z > 0) track_depths[el.image_id].push_back(z);
     }
   }
+  return track_depths;
+}
+
+double MedianSceneDepth(const SparseModel& model) {
+  std::vector<double> all;
+  for (const auto& [id, depths] : TrackPointDepths(model)) all.insert(all.end(), depths.begin(), depths.end());
+  return all.empty() ? 0 : Median(std::move(all));
+}
+
+std::map<image_t, DepthRange> ComputeDepthRanges(const SparseModel& model,
+                                                 const DepthRangeOptions& options,
+                                                 const std::string& sparse_dir) {
+  options.Check();
+  std::map<image_t, DepthRange> ranges;
+  std::vector<image_t> missing;
+  std::map<image_t, std::vector<double>> track_depths = TrackPointDepths(model);
   for (const auto& [id, image] : model.images) {
     std::vector<double> depths = std::move(track_depths[id]);
     std::string origin = "track points";
@@ -282,10 +293,9 @@ std::map<image_t, DepthRange> ComputeDepthRanges(const SparseModel& model,
       mins.push_back(range.min);
       maxs.push_back(range.max);
     }
-    std::nth_element(mins.begin(), mins.begin() + mins.size() / 2, mins.end());
-    std::nth_element(maxs.begin(), maxs.begin() + maxs.size() / 2, maxs.end());
+    const double median_min = Median(mins), median_max = Median(maxs);
     for (image_t id : missing) {
-      DepthRange range{mins[mins.size() / 2], maxs[maxs.size() / 2], 0, "median of other images"};
+      DepthRange range{median_min, median_max, 0, "median of other images"};
       LOG(WARNING) << model.images.at(id).name << ": fewer than " << options.min_num_points
                    << " sparse points in view; using the median depth range of the other images ["
                    << range.min << ", " << range.max << "]";

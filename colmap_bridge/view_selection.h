@@ -103,6 +103,14 @@ std::vector<SourceViews> SelectSourceViews(const SparseModel& model,
                                            const std::vector<PatchMatchProblemSpec>* specs = nullptr,
                                            const std::string& specs_path = "");
 
+// Camera z of the track points of every image (positive only, one per
+// point and image), in one pass over the points.
+std::map<image_t, std::vector<double>> TrackPointDepths(const SparseModel& model);
+
+// The median of TrackPointDepths over all images: the scene depth that
+// relative thresholds (eval's tau_rel) refer to; 0 without sparse points.
+double MedianSceneDepth(const SparseModel& model);
+
 // Depth range of every image; see the rules above. `sparse_dir` names the
 // model in errors.
 std::map<image_t, DepthRange> ComputeDepthRanges(const SparseModel& model,

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include "colmap_bridge/errors.h"
+#include "colmap_bridge/math_utils.h"
 #include "fusion/nearest_neighbors.h"
 
 namespace wtmvs::fusion {
@@ -51,9 +52,7 @@ AlignmentResult AlignPoints(const std::vector<Eigen::Vector3d>& source, const st
     result.transform = Umeyama(source, target, inliers);
     std::vector<double> residuals(source.size());
     for (size_t i = 0; i < source.size(); ++i) residuals[i] = (result.transform(source[i]) - target[i]).norm();
-    std::vector<double> sorted = residuals;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double threshold = std::max(3 * sorted[sorted.size() / 2], 1e-9 * (sv(0) / std::sqrt(source.size())));
+    const double threshold = std::max(3 * bridge::Median(residuals), 1e-9 * (sv(0) / std::sqrt(source.size())));
     std::vector<size_t> next;
     for (size_t i = 0; i < source.size(); ++i) {
       if (residuals[i] <= threshold) next.push_back(i);

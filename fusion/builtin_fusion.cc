@@ -12,6 +12,7 @@
 #include "colmap_bridge/errors.h"
 #include "colmap_bridge/file_utils.h"
 #include "colmap_bridge/image_io.h"
+#include "colmap_bridge/math_utils.h"
 #include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/mvs_camera.h"
 #include "colmap_bridge/ply_io.h"
@@ -79,13 +80,9 @@ std::vector<FusionView> LoadViews(const bridge::Workspace& ws, const BuiltinFusi
     FusionView v;
     v.name = name;
     v.model_index = model_index.at(name);
-    v.depth = bridge::ReadMat(ws.DepthMapPath(name, type), bridge::MapKind::kDepth);
-    v.normal = bridge::ReadMat(ws.NormalMapPath(name, type), bridge::MapKind::kNormal);
-    if (v.normal.width != v.depth.width || v.normal.height != v.depth.height) {
-      bridge::ThrowInputError(ws.NormalMapPath(name, type), Str("is ", v.normal.width, "x", v.normal.height,
-                                                               " but its depth map is ", v.depth.width, "x",
-                                                               v.depth.height));
-    }
+    bridge::DepthNormal maps = bridge::ReadDepthAndNormal(ws.DepthMapPath(name, type), ws.NormalMapPath(name, type));
+    v.depth = std::move(maps.depth);
+    v.normal = std::move(maps.normal);
     v.camera = bridge::MakeMvsCamera(model.cameras.at(image.camera_id), image, ws.SparseDir())
                    .Rescaled(v.depth.width, v.depth.height);
     v.image = bridge::ReadRgbImage(ws.ImagePath(name));
@@ -117,22 +114,17 @@ struct FusedPoint {
   std::vector<uint32_t> visibility;  // MVS image indices, ascending
 };
 
-double Median(std::vector<double>* v) {
-  std::nth_element(v->begin(), v->begin() + v->size() / 2, v->end());
-  return (*v)[v->size() / 2];
-}
-
 FusedPoint MakePoint(const std::vector<Eigen::Vector3d>& xyz, const std::vector<Eigen::Vector3d>& normals,
                      const std::vector<std::array<uint8_t, 3>>& colors, std::vector<uint32_t> visibility) {
   FusedPoint p;
   std::vector<double> values(xyz.size());
   for (int a = 0; a < 3; ++a) {
     for (size_t i = 0; i < xyz.size(); ++i) values[i] = xyz[i](a);
-    p.ply.xyz(a) = static_cast<float>(Median(&values));
+    p.ply.xyz(a) = static_cast<float>(bridge::Median(values));
     for (size_t i = 0; i < normals.size(); ++i) values[i] = normals[i](a);
-    p.ply.normal(a) = static_cast<float>(Median(&values));
+    p.ply.normal(a) = static_cast<float>(bridge::Median(values));
     for (size_t i = 0; i < colors.size(); ++i) values[i] = colors[i][a];
-    p.ply.color[a] = static_cast<uint8_t>(std::lround(Median(&values)));
+    p.ply.color[a] = static_cast<uint8_t>(std::lround(bridge::Median(values)));
   }
   const float n = p.ply.normal.norm();
   if (n > 1e-12f) p.ply.normal /= n;

@@ -9,15 +9,12 @@ namespace wtmvs::fusion {
 DepthErrors CompareDepth(const bridge::Mat& estimate, const bridge::Mat& gt, double depth_min, double depth_max) {
   bridge::CheckOption(depth_max > depth_min, "CompareDepth: empty depth range");
   const double range = depth_max - depth_min;
-  const double sx = static_cast<double>(gt.width) / estimate.width, sy = static_cast<double>(gt.height) / estimate.height;
   DepthErrors e;
   double sum_rel = 0, sum_abs = 0;
   long long w05 = 0, w1 = 0, w2 = 0;
   for (int r = 0; r < estimate.height; ++r) {
     for (int c = 0; c < estimate.width; ++c) {
-      const int gr = std::min(gt.height - 1, static_cast<int>(std::lround(r * sy)));
-      const int gc = std::min(gt.width - 1, static_cast<int>(std::lround(c * sx)));
-      const double g = gt.At(gr, gc);
+      const double g = SampleScaled(gt, estimate.width, estimate.height, r, c);
       if (!(g > 0)) continue;
       ++e.num_gt;
       const double d = estimate.At(r, c);

@@ -2,6 +2,8 @@
 // error and errors relative to the image's depth range.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,15 @@ struct DepthErrors {
   double within_1 = 0;
   double within_2 = 0;
 };
+
+// The value of `map` for pixel (row, col) of a width x height grid: the
+// nearest pixel after scaling by map size / grid size (stereo_fusion's
+// convention for maps and images of different sizes).
+inline float SampleScaled(const bridge::Mat& map, int width, int height, int row, int col) {
+  const int r = std::min(map.height - 1, static_cast<int>(std::lround(row * (static_cast<double>(map.height) / height))));
+  const int c = std::min(map.width - 1, static_cast<int>(std::lround(col * (static_cast<double>(map.width) / width))));
+  return map.At(r, c);
+}
 
 // `estimate` may be smaller than `gt` (it is compared at the estimate's
 // pixel centres, GT sampled at the nearest pixel after scaling by

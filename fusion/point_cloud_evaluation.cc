@@ -4,6 +4,7 @@
 #include <numeric>
 
 #include "colmap_bridge/errors.h"
+#include "colmap_bridge/math_utils.h"
 #include "fusion/nearest_neighbors.h"
 
 namespace wtmvs::fusion {
@@ -39,14 +40,14 @@ void Summarize(std::vector<double> d, const PointCloudEvalOptions& options, doub
     return;
   }
   size_t close = 0;
+  const size_t n = d.size();
   for (double& x : d) {
     close += x <= options.tau;
     x = std::min(x, options.outlier_cap);
   }
   *mean = std::accumulate(d.begin(), d.end(), 0.0) / d.size();
-  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
-  *median = d[d.size() / 2];
-  *within = static_cast<double>(close) / d.size();
+  *median = bridge::Median(std::move(d));
+  *within = static_cast<double>(close) / n;
 }
 
 }  // namespace

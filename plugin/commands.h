@@ -6,7 +6,6 @@
 #include <vector>
 
 #include "colmap_bridge/view_selection.h"
-#include "colmap_bridge/sparse_model.h"
 #include "fusion/depth_evaluation.h"
 #include "fusion/point_cloud_evaluation.h"
 #include "model/synth/synth_workspace.h"
@@ -72,8 +71,6 @@ struct PointEvalCommandOptions {
   void Check() const;
 };
 fusion::PointCloudScores RunEvalPointsImpl(const PointEvalCommandOptions& options);
-// Median over all track observations of the sparse points' camera depth.
-double MedianSceneDepth(const bridge::SparseModel& model);
 
 // fusion: the built-in fusion of a workspace's maps (no COLMAP needed).
 int RunFusion(int argc, char** argv);

@@ -5,8 +5,10 @@
 #include "colmap_bridge/errors.h"
 #include "colmap_bridge/file_utils.h"
 #include "colmap_bridge/mat_io.h"
+#include "colmap_bridge/math_utils.h"
 #include "colmap_bridge/view_selection.h"
 #include "colmap_bridge/workspace.h"
+#include "fusion/depth_evaluation.h"
 #include "plugin/command_util.h"
 #include "plugin/commands.h"
 #include "plugin/option_manager.h"
@@ -24,22 +26,18 @@ double Coverage(const bridge::Mat& m) {
 // Agreement at `ours`' pixel centres, `other` sampled at the nearest pixel
 // after scaling by the size ratio (the stereo_fusion convention).
 void Agreement(const bridge::Mat& ours, const bridge::Mat& other, CompareRow* row) {
-  const double sx = static_cast<double>(other.width) / ours.width, sy = static_cast<double>(other.height) / ours.height;
   std::vector<double> rel;
   for (int r = 0; r < ours.height; ++r) {
     for (int c = 0; c < ours.width; ++c) {
       const float d = ours.At(r, c);
-      const int oc = std::min(other.width - 1, static_cast<int>(std::lround(c * sx)));
-      const int orow = std::min(other.height - 1, static_cast<int>(std::lround(r * sy)));
-      const float o = other.At(orow, oc);
+      const float o = fusion::SampleScaled(other, ours.width, ours.height, r, c);
       if (d > 0 && o > 0) rel.push_back(std::abs(d - o) / o);
     }
   }
   if (rel.empty()) return;
   row->agreement = static_cast<double>(std::count_if(rel.begin(), rel.end(), [](double x) { return x <= 0.01; })) /
                    rel.size();
-  std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());
-  row->median_rel_diff = rel[rel.size() / 2];
+  row->median_rel_diff = bridge::Median(std::move(rel));
 }
 
 }  // namespace

@@ -44,19 +44,6 @@ fusion::DepthErrors RunEvalDepthImpl(const std::string& workspace_path, const st
   return mean;
 }
 
-double MedianSceneDepth(const bridge::SparseModel& model) {
-  std::vector<double> depths;
-  for (const auto& [id, point] : model.points3D) {
-    for (const auto& el : point.track) {
-      const bridge::Image& image = model.images.at(el.image_id);
-      depths.push_back((image.RotationMatrix() * point.xyz + image.tvec).z());
-    }
-  }
-  if (depths.empty()) return 0;
-  std::nth_element(depths.begin(), depths.begin() + depths.size() / 2, depths.end());
-  return depths[depths.size() / 2];
-}
-
 namespace {
 
 std::vector<Eigen::Vector3f> ReadPlyPositions(const std::string& path) {
@@ -99,7 +86,7 @@ fusion::PointCloudScores RunEvalPointsImpl(const PointEvalCommandOptions& option
                 a.num_inliers, a.rms_error, a.transform.scale);
     transform = a.transform;
   }
-  const double scene_depth = MedianSceneDepth(ws.Model()) * transform.scale;
+  const double scene_depth = bridge::MedianSceneDepth(ws.Model()) * transform.scale;
   fusion::PointCloudEvalOptions eval;
   eval.tau = options.tau > 0 ? options.tau : options.tau_rel * scene_depth;
   if (options.alignment == "cameras_icp" && eval.tau > 0) {

@@ -15,7 +15,7 @@ int RunFusion(int argc, char** argv) {
   manager.AddRequiredOption("workspace_path", &workspace_path, "Workspace with depth and normal maps.");
   manager.AddDefaultOption("output_path", &output_path, "Output PLY (default WORKSPACE/fused.ply; + .vis).");
   manager.AddDefaultOption("input_type", &options.input_type, "geometric or photometric maps.");
-  AddFusionOptions(&manager, &args);
+  AddFusionOptions(&manager, &args, /*builtin_only=*/true);
   return RunGuarded([&] {
     if (!manager.Parse(argc, argv)) return;
     fusion::StereoFusionRunnerOptions unused_colmap;

@@ -6,10 +6,10 @@ namespace wtmvs::plugin {
 
 namespace {
 
-const char* const kStereoFusionOptions[] = {"max_reproj_error", "max_depth_error",  "max_normal_error",
-                                            "max_traversal_depth", "max_num_pixels", "check_num_images",
-                                            "num_threads",      "use_cache",        "cache_size",
-                                            "max_image_size"};
+// Read by both fusions, then by colmap stereo_fusion only.
+const char* const kSharedFusionOptions[] = {"max_reproj_error",    "max_depth_error", "max_normal_error",
+                                            "max_traversal_depth", "max_num_pixels",  "check_num_images"};
+const char* const kColmapOnlyFusionOptions[] = {"num_threads", "use_cache", "cache_size", "max_image_size"};
 const char* const kPoissonOptions[] = {"depth", "trim", "point_weight", "color", "num_threads"};
 
 double ParseNumber(const std::string& name, const std::string& value) {
@@ -24,17 +24,25 @@ double ParseNumber(const std::string& name, const std::string& value) {
 
 }  // namespace
 
-void AddFusionOptions(OptionManager* manager, FusionOptionArgs* args) {
-  for (const char* name : kStereoFusionOptions) {
+void AddFusionOptions(OptionManager* manager, FusionOptionArgs* args, bool builtin_only) {
+  for (const char* name : kSharedFusionOptions) {
     args->stereo_fusion[name] = "";
     manager->AddDefaultOption(std::string("StereoFusion.") + name, &args->stereo_fusion[name],
-                              "colmap stereo_fusion's option (\"\": COLMAP's default); the built-in fusion "
-                              "reads the error limits, traversal depth, max_num_pixels and check_num_images.");
+                              "colmap stereo_fusion's option, read by the built-in fusion too (\"\": COLMAP's "
+                              "default).");
+  }
+  if (!builtin_only) {
+    for (const char* name : kColmapOnlyFusionOptions) {
+      args->stereo_fusion[name] = "";
+      manager->AddDefaultOption(std::string("StereoFusion.") + name, &args->stereo_fusion[name],
+                                "Passed to colmap stereo_fusion only (\"\": COLMAP's default).");
+    }
   }
   manager->AddDefaultOption("StereoFusion.min_num_pixels", &args->min_num_pixels,
                             "Pixels (about: agreeing views) per fused point, clamped to the number of images + 1.");
   manager->AddDefaultOption("WTMVS.fusion_mode", &args->mode,
                             "Built-in fusion: standard (COLMAP's traversal) or dynamic (dynamic consistency).");
+  if (builtin_only) return;
   for (const char* name : kPoissonOptions) {
     args->poisson[name] = "";
     manager->AddDefaultOption(std::string("PoissonMeshing.") + name, &args->poisson[name],

@@ -22,7 +22,9 @@ struct FusionOptionArgs {
   std::string mode = "standard";
 };
 
-void AddFusionOptions(OptionManager* manager, FusionOptionArgs* args);
+// builtin_only (the `fusion` command): without the options only colmap reads
+// (colmap-only --StereoFusion.*, --PoissonMeshing.*).
+void AddFusionOptions(OptionManager* manager, FusionOptionArgs* args, bool builtin_only = false);
 
 // After parsing: fills both fusions' options (throws std::invalid_argument
 // for a value the built-in fusion cannot read) and the poisson pass-through.

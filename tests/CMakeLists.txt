@@ -44,7 +44,7 @@ target_compile_definitions(wtmvs_e2e_dense_cli PRIVATE
                            WTMVS_CLI_PATH="$<TARGET_FILE:colmap-wtmvs>" WTMVS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(wtmvs_e2e_dense_cli colmap-wtmvs)
 wtmvs_add_test(FOLDER e2e NAME shipped_weights SRCS e2e/shipped_weights_test.cc
-               LINK wtmvs_model_testing wtmvs_plugin LABELS colmap)
+               LINK wtmvs_model_testing LABELS colmap)
 target_compile_definitions(wtmvs_e2e_cli PRIVATE
                            WTMVS_CLI_PATH="$<TARGET_FILE:colmap-wtmvs>")
 add_dependencies(wtmvs_e2e_cli colmap-wtmvs)

@@ -436,14 +436,17 @@ std::vector<bridge::RgbImage> LoadTextures(const std::string& dir, const std::ve
   std::vector<std::string> paths;
   std::error_code ec;
   if (dir.empty() || !std::filesystem::is_directory(dir, ec)) return {};
-  for (const auto& name : names) {
-    if (bridge::FileExists(bridge::JoinPaths(dir, name))) paths.push_back(bridge::JoinPaths(dir, name));
-  }
-  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    if (!names.empty()) break;
-    const std::string ext = entry.path().extension().string();
-    if (entry.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg")) {
-      paths.push_back(entry.path().string());
+  if (!names.empty()) {
+    for (const auto& name : names) {
+      const std::string path = bridge::JoinPaths(dir, name);
+      if (bridge::FileExists(path)) paths.push_back(path);
+    }
+  } else {
+    for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+      const std::string ext = entry.path().extension().string();
+      if (entry.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg")) {
+        paths.push_back(entry.path().string());
+      }
     }
   }
   std::sort(paths.begin(), paths.end());

@@ -83,14 +83,6 @@ TEST(DenseCli, BuiltinFusionEvalCompareAndPreviews) {
   EXPECT_TRUE(bridge::FileExists(ws + "/stereo/previews/view_000.png.confidence.png"));
   ASSERT_EQ(testing::RunCommand(kCli + " eval --workspace_path " + ws + " --eval_type points", &out), 0) << out;
   EXPECT_NE(out.find("F-score"), std::string::npos) << out;
-  if (!testing::ColmapBinary().empty()) {  // the poisson_mesher hand-off after the built-in fusion
-    ASSERT_EQ(testing::RunCommand(kCli + " dense --workspace_path " + ws +
-                                      " --WTMVS.fusion builtin --WTMVS.poisson_mesh 1 --PoissonMeshing.trim 0",
-                                  &out),
-              0)
-        << out;
-    EXPECT_TRUE(bridge::FileExists(ws + "/meshed-poisson.ply")) << out;
-  }
   ASSERT_EQ(testing::RunCommand(kCli + " compare --workspace_path " + ws + " --other_path " + ws + " --gt_path " + ws +
                                     "/gt/depth_maps",
                                 &out),
@@ -102,6 +94,13 @@ TEST(DenseCli, BuiltinFusionEvalCompareAndPreviews) {
                                 &out),
             1);
   EXPECT_NE(out.find(dir + "/nope.ply"), std::string::npos) << out;
+  WTMVS_REQUIRE_COLMAP_OR_SKIP();  // the poisson_mesher hand-off after the built-in fusion
+  ASSERT_EQ(testing::RunCommand(kCli + " dense --workspace_path " + ws +
+                                    " --WTMVS.fusion builtin --WTMVS.poisson_mesh 1 --PoissonMeshing.trim 0",
+                                &out),
+            0)
+      << out;
+  EXPECT_TRUE(bridge::FileExists(ws + "/meshed-poisson.ply")) << out;
 }
 
 TEST(DenseCli, BadWorkspacesGiveClearErrors) {

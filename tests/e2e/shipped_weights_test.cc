@@ -15,7 +15,6 @@
 #include "model/dense_controller.h"
 #include "model/synth/synth_workspace.h"
 #include "model/wtmvsnet.h"
-#include "plugin/commands.h"
 #include "tests/testing/testing.h"
 
 namespace wtmvs {
@@ -92,7 +91,7 @@ TEST(ShippedWeights, FusedCloudsLieOnTheGroundTruthSurface) {
   options.fusion = "builtin";
   options.builtin_fusion.mode = "dynamic";
   model::RunDense(options);
-  const double scene_depth = plugin::MedianSceneDepth(bridge::Workspace(ws).Model());
+  const double scene_depth = bridge::MedianSceneDepth(bridge::Workspace(ws).Model());
   fusion::PointCloudEvalOptions eval;
   eval.tau = 0.01 * scene_depth;
   eval.outlier_cap = 10 * eval.tau;

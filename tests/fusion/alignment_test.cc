@@ -49,7 +49,7 @@ TEST(Alignment, ModelsAreMatchedByImageName) {
   const AlignmentResult a = AlignModelsByCameraCenters(source, target);
   EXPECT_EQ(a.num_correspondences, 5u);
   EXPECT_NEAR(a.transform.scale, 2.0, 1e-9);
-  EXPECT_TRUE(a.transform(c).isApprox(Eigen::Vector3d::Zero(), 1e-9) || a.transform(c).norm() < 1e-9);
+  EXPECT_LT(a.transform(c).norm(), 1e-9);  // source point c is the target origin
 }
 
 TEST(Alignment, RejectsDegenerateInput) {

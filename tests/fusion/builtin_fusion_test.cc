@@ -67,7 +67,7 @@ TEST(BuiltinFusion, StandardFusionOfGroundTruthLiesOnTheSurface) {
   EXPECT_LT(Quantile(result.scene, points, 0.95), 3e-3);
   for (const auto& p : points) ASSERT_NEAR(p.normal.norm(), 1.f, 1e-4);
 
-  if (testing::ColmapBinary().empty()) return;
+  WTMVS_REQUIRE_COLMAP_OR_SKIP();  // the comparison with colmap stereo_fusion
   std::string log;
   ASSERT_EQ(testing::RunCommand(testing::ColmapBinary() + " stereo_fusion --workspace_path " + dir +
                                     " --output_path " + dir + "/colmap.ply --StereoFusion.num_threads 1"

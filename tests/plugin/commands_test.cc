@@ -71,6 +71,37 @@ TEST(EvalCommand, GroundTruthMapsScorePerfectlyAndPerturbedOnesDoNot) {
   EXPECT_THROW(RunEvalDepthImpl(dir, dir + "/gt/depth_maps", "photometric"), bridge::InputError);
 }
 
+TEST(CompareCommand, AWorkspaceAgreesWithItselfAndNotWithAScaledCopy) {
+  const std::string a = testing::CreateTestDir() + "/a";
+  synth::SynthOptions options;
+  options.num_images = 3;
+  options.width = 64;
+  options.height = 48;
+  options.num_points = 500;
+  options.write_gt_as_stereo = true;
+  RunSynthImpl(a, options);
+  const std::string b = testing::CreateTestDir() + "/b";
+  std::filesystem::copy(a, b, std::filesystem::copy_options::recursive);
+  for (const auto& row : RunCompareImpl(a, a, "geometric", a + "/gt/depth_maps")) {
+    EXPECT_EQ(row.agreement, 1.0) << row.name;
+    EXPECT_EQ(row.median_rel_diff, 0.0) << row.name;
+    EXPECT_EQ(row.coverage, row.other_coverage) << row.name;
+    EXPECT_EQ(row.ours.within_05, 1.0) << row.name;
+  }
+  // B's view_001 map 2 % deeper: it disagrees everywhere, and only B's score drops.
+  const std::string path = b + "/stereo/depth_maps/view_001.png.geometric.bin";
+  bridge::Mat d = bridge::ReadMat(path, bridge::MapKind::kDepth);
+  for (float& v : d.data) v *= 1.02f;
+  bridge::WriteMat(path, d, bridge::MapKind::kDepth);
+  const std::vector<CompareRow> rows = RunCompareImpl(a, b, "geometric", a + "/gt/depth_maps");
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows[1].agreement, 0.0);
+  EXPECT_NEAR(rows[1].median_rel_diff, 0.02 / 1.02, 1e-4);
+  EXPECT_EQ(rows[1].ours.within_1, 1.0);
+  EXPECT_LT(rows[1].other.within_1, rows[1].ours.within_1);
+  EXPECT_EQ(rows[0].agreement, 1.0);
+}
+
 TEST(ViewSelectionCommand, BadWorkspacesGiveClearErrors) {
   ViewSelectionCommandOptions options;
   options.workspace_path = SmallWorkspace();

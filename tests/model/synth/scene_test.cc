@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/testing/testing.h"
+
 namespace wtmvs::synth {
 namespace {
 
@@ -149,7 +151,10 @@ TEST(Scene, RichAppearanceUsesPhotographsLowTextureAndGloss) {
 TEST(Scene, LoadsTexturePhotographsFromAFolder) {
   EXPECT_TRUE(LoadTextures("/nonexistent/folder").empty());
   const std::vector<bridge::RgbImage> textures = DefaultTextures();
-  if (textures.empty()) GTEST_SKIP() << "python3-skimage is not installed";
+  if (textures.empty()) {
+    if (testing::ToolsRequired()) FAIL() << "python3-skimage is required (WTMVS_REQUIRE_TOOLS)";
+    GTEST_SKIP() << "python3-skimage is not installed";
+  }
   EXPECT_EQ(textures.size(), 8u);
   for (const auto& t : textures) EXPECT_LE(std::max(t.width, t.height), 256);
 }
