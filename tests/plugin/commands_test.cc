@@ -49,7 +49,8 @@ TEST(ViewSelectionCommand, SelectsSourcesForEveryImageAndWritesPairs) {
   EXPECT_EQ(bridge::ReadTextLines(options.output_path)[0], "5");
 }
 
-TEST(EvalCommand, GroundTruthMapsScorePerfectlyAndPerturbedOnesDoNot) {
+// 3 views with the GT maps written as the geometric maps.
+std::string GtMapsWorkspace() {
   const std::string dir = testing::CreateTestDir() + "/ws";
   synth::SynthOptions options;
   options.num_images = 3;
@@ -58,6 +59,11 @@ TEST(EvalCommand, GroundTruthMapsScorePerfectlyAndPerturbedOnesDoNot) {
   options.num_points = 500;
   options.write_gt_as_stereo = true;
   RunSynthImpl(dir, options);
+  return dir;
+}
+
+TEST(EvalCommand, GroundTruthMapsScorePerfectlyAndPerturbedOnesDoNot) {
+  const std::string dir = GtMapsWorkspace();
   const fusion::DepthErrors exact = RunEvalDepthImpl(dir, dir + "/gt/depth_maps", "geometric");
   EXPECT_EQ(exact.coverage, 1.0);
   EXPECT_EQ(exact.within_05, 1.0);
@@ -72,14 +78,7 @@ TEST(EvalCommand, GroundTruthMapsScorePerfectlyAndPerturbedOnesDoNot) {
 }
 
 TEST(CompareCommand, AWorkspaceAgreesWithItselfAndNotWithAScaledCopy) {
-  const std::string a = testing::CreateTestDir() + "/a";
-  synth::SynthOptions options;
-  options.num_images = 3;
-  options.width = 64;
-  options.height = 48;
-  options.num_points = 500;
-  options.write_gt_as_stereo = true;
-  RunSynthImpl(a, options);
+  const std::string a = GtMapsWorkspace();
   const std::string b = testing::CreateTestDir() + "/b";
   std::filesystem::copy(a, b, std::filesystem::copy_options::recursive);
   for (const auto& row : RunCompareImpl(a, a, "geometric", a + "/gt/depth_maps")) {
