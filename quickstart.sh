@@ -32,10 +32,13 @@ APT_PACKAGES=(
   libtorch-dev libopenblas0-openmp
   python3-venv python3-torch python3-skimage clang libclang-rt-14-dev
 )
+# Only for `test`: the texture pool's photographs (training recipe v1, the
+# out-of-distribution test scene) and the Middlebury Aloe pair.
+APT_TEST_PACKAGES=(opencv-doc mate-backgrounds lomiri-wallpapers-16.04)
 
 install_apt() {
   local missing=()
-  for p in "${APT_PACKAGES[@]}"; do
+  for p in "${APT_PACKAGES[@]}" "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if ((${#missing[@]})); then
@@ -71,6 +74,7 @@ install_wheel() {
 }
 
 # configure_and_build BUILD_DIR TORCH_SOURCE [extra cmake args...]
+# (WTMVS_BUILD_TARGET: build only that target; default all)
 configure_and_build() {
   local dir="$1" source="$2"
   shift 2
@@ -90,12 +94,13 @@ configure_and_build() {
   cmake -S "$ROOT" -B "$dir" "${args[@]}" "$@" > "$dir.configure.log" 2>&1 || {
     cat "$dir.configure.log"; exit 1; }
   grep -E "LibTorch" "$dir.configure.log" || true
-  log "Building $dir"
-  cmake --build "$dir" -j "$JOBS"
+  log "Building $dir${WTMVS_BUILD_TARGET:+ (target $WTMVS_BUILD_TARGET)}"
+  cmake --build "$dir" -j "$JOBS" ${WTMVS_BUILD_TARGET:+--target "$WTMVS_BUILD_TARGET"}
 }
 
+# build_default [extra apt packages...]
 build_default() {
-  install_apt
+  install_apt "$@"
   configure_and_build "$ROOT/build" "$(torch_source)"
 }
 
@@ -122,12 +127,13 @@ case "${1:-}" in
     build_default
     ;;
   demo)
-    build_default
+    # Only the CLI the demo runs (tests, benchmarks and fuzzers are for `test`).
+    WTMVS_BUILD_TARGET=colmap-wtmvs build_default
     "$ROOT/examples/demo.sh" "$ROOT/build/plugin/colmap-wtmvs" "$ROOT/demo"
     ;;
   test)
     start=$(date +%s)
-    build_default
+    build_default "${APT_TEST_PACKAGES[@]}"
     # Both LibTorch variants must compile; the default one runs the tests.
     if [ "$(torch_source)" = wheel ]; then
       configure_and_build "$ROOT/build-debian" debian -DWTMVS_BUILD_TESTS=ON

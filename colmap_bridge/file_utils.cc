@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -132,6 +134,16 @@ std::vector<std::string> SplitWhitespace(const std::string& s) {
     i = j;
   }
   return parts;
+}
+
+double ParseFiniteDouble(const std::string& token, const std::string& path, size_t line_no, const char* what) {
+  errno = 0;
+  char* end = nullptr;
+  const double value = std::strtod(token.c_str(), &end);
+  if (token.empty() || end != token.c_str() + token.size() || errno == ERANGE || !std::isfinite(value)) {
+    ThrowInputError(path, Str("line ", line_no, ": invalid ", what, " '", token, "'"));
+  }
+  return value;
 }
 
 }  // namespace wtmvs::bridge

@@ -45,4 +45,8 @@ std::vector<std::string> Split(const std::string& s, char delim);
 // Splits on runs of spaces and tabs (no empty fields).
 std::vector<std::string> SplitWhitespace(const std::string& s);
 
+// The whole of `token` as a finite double; otherwise throws InputError
+// naming `path`, the 1-based line and the token ("line 3: invalid WHAT 'x'").
+double ParseFiniteDouble(const std::string& token, const std::string& path, size_t line_no, const char* what);
+
 }  // namespace wtmvs::bridge

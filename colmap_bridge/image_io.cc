@@ -103,6 +103,19 @@ void WriteColorMappedPreview(const std::string& path, const Mat& map, double min
   });
 }
 
+RgbImage JpegRoundTrip(const RgbImage& image, int quality) {
+  CheckOption(quality >= 1 && quality <= 100, Str("JPEG quality must be in [1, 100], got ", quality));
+  cv::Mat bgr, bytes8;
+  cv::cvtColor(ToMat(image), bgr, cv::COLOR_RGB2BGR);
+  bgr.convertTo(bytes8, CV_8UC3, 255.0);
+  std::vector<uchar> bytes;
+  cv::imencode(".jpg", bytes8, bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
+  cv::Mat decoded = cv::imdecode(bytes, cv::IMREAD_COLOR), rgb;
+  cv::cvtColor(decoded, rgb, cv::COLOR_BGR2RGB);
+  rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);
+  return FromMat(rgb);
+}
+
 RgbImage ResizeRgbImage(const RgbImage& image, int new_width, int new_height) {
   if (new_width == image.width && new_height == image.height) return image;
   const bool shrink = new_width <= image.width && new_height <= image.height;

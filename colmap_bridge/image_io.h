@@ -24,6 +24,10 @@ RgbImage ReadRgbImage(const std::string& path);
 // Writes an RGB image (values clamped to [0, 1], 8 bit) atomically.
 void WriteRgbImage(const std::string& path, const RgbImage& image);
 
+// Encodes as JPEG at `quality` (1-100) and decodes again: the compression
+// artefacts of a camera's JPEG output.
+RgbImage JpegRoundTrip(const RgbImage& image, int quality);
+
 // Resamples to new_width x new_height (area averaging when shrinking,
 // bilinear when enlarging).
 RgbImage ResizeRgbImage(const RgbImage& image, int new_width, int new_height);

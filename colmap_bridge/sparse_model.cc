@@ -58,14 +58,7 @@ class TextParser {
   }
 
   double Double(const std::string& token, const char* what) const {
-    errno = 0;
-    char* end = nullptr;
-    const double value = std::strtod(token.c_str(), &end);
-    if (token.empty() || end != token.c_str() + token.size() || errno == ERANGE ||
-        !std::isfinite(value)) {
-      Fail(Str("invalid ", what, " '", token, "'"));
-    }
-    return value;
+    return ParseFiniteDouble(token, path_, line_no_, what);
   }
 
   uint64_t UInt(const std::string& token, const char* what, uint64_t max) const {
@@ -519,9 +512,23 @@ SparseModel ReadSparseModel(const std::string& dir) {
   return model;
 }
 
+bool IsSafeImageName(const std::string& name) {
+  if (name.empty() || name.front() == '/') return false;
+  for (const std::string& part : Split(name, '/')) {
+    if (part == "..") return false;
+  }
+  return true;
+}
+
 int ValidateSparseModel(const SparseModel& model, const std::string& dir) {
   for (const auto& [id, camera] : model.cameras) CheckCameraParams(camera, dir);
   for (const auto& [id, image] : model.images) {
+    if (!IsSafeImageName(image.name)) {
+      const std::string file = JoinPaths(dir, FileExists(JoinPaths(dir, "images.bin")) ? "images.bin" : "images.txt");
+      ThrowInputError(file, Str("image ", id, " is named '", image.name,
+                                "': absolute names and '..' components are refused, since the maps of an "
+                                "image are written under its name inside the workspace"));
+    }
     if (model.cameras.count(image.camera_id) == 0) {
       ThrowInputError(dir, Str("image ", id, " '", image.name, "' refers to camera ",
                                image.camera_id, ", which is not in the cameras file"));

@@ -115,9 +115,14 @@ void WriteSparseModelBinary(const std::string& dir, const SparseModel& model);
 void WriteSparseModelText(const std::string& dir, const SparseModel& model);
 
 // Checks that every image's camera exists, that parameter counts match the
-// model and that every track element names an existing image. Track indices
+// model, that image names stay inside the workspace (IsSafeImageName) and
+// that every track element names an existing image. Track indices
 // beyond an image's points2D are tolerated (COLMAP 3.8 does not cross-check
 // them either) and counted in the returned number of warnings.
 int ValidateSparseModel(const SparseModel& model, const std::string& dir);
+
+// False for an empty or absolute image name and for one with a '..'
+// component: such names would put an image's maps outside the workspace.
+bool IsSafeImageName(const std::string& name);
 
 }  // namespace wtmvs::bridge

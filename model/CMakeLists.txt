@@ -7,7 +7,7 @@ wtmvs_add_library(
 
 wtmvs_add_library(
   NAME wtmvs_synth
-  SRCS synth/scene.cc synth/renderer.cc synth/synth_workspace.cc
+  SRCS synth/scene.cc synth/renderer.cc synth/synth_workspace.cc synth/texture_pool.cc
   PUBLIC_LINK wtmvs_colmap_bridge wtmvs_mvsnet_io)
 
 wtmvs_add_library(

@@ -27,7 +27,8 @@ int RunVersion(int argc, char** argv);
 // BlendedMVS training layout or images alone.
 int RunSynth(int argc, char** argv);
 void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options,
-                  const std::string& output_type = "workspace", int num_scenes = 1);
+                  const std::string& output_type = "workspace", int num_scenes = 1,
+                  const std::string& pair_rule = "mvsnet");
 
 // model_converter: sparse model BIN <-> TXT, like `colmap model_converter`.
 int RunModelConverter(int argc, char** argv);

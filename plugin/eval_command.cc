@@ -54,8 +54,11 @@ std::vector<Eigen::Vector3f> ReadPlyPositions(const std::string& path) {
 
 void ReadBoundingBox(const std::string& path, fusion::PointCloudEvalOptions* options) {
   std::vector<double> v;
-  for (const auto& line : bridge::ReadTextLines(path)) {
-    for (const auto& token : bridge::SplitWhitespace(line)) v.push_back(std::stod(token));
+  const std::vector<std::string> lines = bridge::ReadTextLines(path);
+  for (size_t i = 0; i < lines.size(); ++i) {
+    for (const auto& token : bridge::SplitWhitespace(lines[i])) {
+      v.push_back(bridge::ParseFiniteDouble(token, path, i + 1, "bounding-box coordinate"));
+    }
   }
   if (v.size() != 6) bridge::ThrowInputError(path, "expected 6 numbers: min_x min_y min_z max_x max_y max_z");
   options->use_bbox = true;

@@ -10,7 +10,8 @@
 namespace wtmvs::plugin {
 
 void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options,
-                  const std::string& output_type, int num_scenes) {
+                  const std::string& output_type, int num_scenes, const std::string& pair_rule) {
+  const bridge::ViewSelectionRule rule = bridge::ParseViewSelectionRule(pair_rule);
   bridge::CheckOption(num_scenes >= 1, "Synth.num_scenes must be >= 1");
   bridge::CheckOption(output_type == "workspace" || output_type == "blendedmvs" || output_type == "images",
                       "Synth.output_type must be workspace, blendedmvs or images, got '" + output_type + "'");
@@ -19,14 +20,16 @@ void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& 
     scene_options.seed = options.seed + static_cast<uint32_t>(k);
     const std::string name = bridge::Str("scene_", std::string(4 - std::min<size_t>(4, std::to_string(k).size()), '0'), k);
     const std::string dir = num_scenes == 1 ? workspace_path : bridge::JoinPaths(workspace_path, name);
+    synth::SynthResult result = synth::SynthesizeScene(scene_options);
     if (output_type == "blendedmvs") {
-      synth::WriteBlendedMvsScene(workspace_path, name, synth::SynthesizeScene(scene_options));
+      synth::WriteBlendedMvsScene(workspace_path, name, result, 10, rule);
     } else if (output_type == "images") {
-      synth::WriteImages(dir, synth::SynthesizeScene(scene_options));
+      synth::WriteImages(dir, result);
     } else {
-      synth::SynthesizeWorkspace(dir, scene_options);
+      synth::WriteColmapWorkspace(dir, result, scene_options);
     }
-    LOG(INFO) << "Scene " << k + 1 << "/" << num_scenes << " (seed " << scene_options.seed << ") written";
+    LOG(INFO) << "Scene " << k + 1 << "/" << num_scenes << " (seed " << scene_options.seed << ", " << result.rig
+              << ") written";
   }
 }
 
@@ -35,6 +38,7 @@ int RunSynth(int argc, char** argv) {
   synth::SynthOptions options;
   int seed = 0, num_scenes = 1;
   std::string output_type = "workspace";
+  std::string pair_rule = "mvsnet";
   OptionManager manager("synth");
   manager.AddRequiredOption("workspace_path", &workspace_path, "Output folder.");
   manager.AddDefaultOption("Synth.output_type", &output_type,
@@ -42,14 +46,25 @@ int RunSynth(int argc, char** argv) {
   manager.AddDefaultOption("Synth.num_scenes", &num_scenes,
                            "Scenes with seeds seed, seed+1, ... (in scene_NNNN sub-folders when > 1).");
   manager.AddDefaultOption("Synth.seed", &seed, "Random seed of the scene and the noise.");
+  manager.AddDefaultOption("Synth.pair_rule", &pair_rule,
+                           "blendedmvs: source ranking of pair.txt, mvsnet (colmap2mvsnet's score) or colmap "
+                           "(dense's default __auto__ rule).");
   manager.AddDefaultOption("Synth.scene_type", &options.scene_type,
-                           "object (objects on a ground plane, cameras on an arc) or walk (terrain and "
-                           "buildings, cameras on a path).");
+                           "object (objects on a ground plane, cameras on an arc), walk (terrain and "
+                           "buildings, cameras on a path) or clutter (recipe v1: 10-30 floating objects over a "
+                           "room, terrain or buildings, random camera rig).");
   manager.AddDefaultOption("Synth.appearance", &options.appearance,
-                           "basic (training recipe v0) or rich (photographs, low-texture and glossy "
-                           "surfaces, exposure changes, blur).");
+                           "basic (training recipe v0), rich (photographs, low-texture and glossy "
+                           "surfaces, exposure changes, blur) or photo (recipe v1: texture-pool photographs, "
+                           "shadows, random light, white balance, noise, blur, JPEG).");
+  manager.AddDefaultOption("Synth.camera_rig", &options.camera_rig,
+                           "Camera layout: empty (the scene kind's own), arc, walk or random (recipe v1 rigs: "
+                           "orbits, sideways and forward walks, 3-30 deg between neighbours).");
+  manager.AddDefaultOption("Synth.texture_split", &options.texture_split,
+                           "Texture-pool half for rich/photo: train, val (held out from training) or all; "
+                           "empty = rich: skimage's eight, photo: train.");
   manager.AddDefaultOption("Synth.texture_path", &options.texture_path,
-                           "rich: folder of texture photographs (default: python3-skimage's CC0 images).");
+                           "rich/photo: folder of texture photographs instead of the pool.");
   manager.AddDefaultOption("Synth.walk_length", &options.walk_length, "walk: camera path length.");
   manager.AddDefaultOption("Synth.num_images", &options.num_images, "Number of views.");
   manager.AddDefaultOption("Synth.width", &options.width, "Image width in pixels.");
@@ -68,7 +83,7 @@ int RunSynth(int argc, char** argv) {
     if (!manager.Parse(argc, argv)) return;
     if (seed < 0) throw std::invalid_argument("Synth.seed must be >= 0");
     options.seed = static_cast<uint32_t>(seed);
-    RunSynthImpl(workspace_path, options, output_type, num_scenes);
+    RunSynthImpl(workspace_path, options, output_type, num_scenes, pair_rule);
   });
 }
 

@@ -54,6 +54,8 @@ int RunTrain(int argc, char** argv) {
   manager.AddDefaultOption("resume", &options.resume, "Continue from OUTPUT/last.ckpt.");
   manager.AddDefaultOption("init_state_dict", &options.init_state_dict, "PyTorch state dict to start from.");
   manager.AddDefaultOption("init_key_map", &options.init_key_map, "Key map of init_state_dict: identity, transmvsnet.");
+  manager.AddDefaultOption("init_checkpoint", &options.init_checkpoint,
+                           "colmap-wtmvs checkpoint to fine-tune from (its options and weights; epoch 0).");
   manager.AddDefaultOption("WTMVS.preset", &preset, "Network preset: paper or tiny.");
   manager.AddDefaultOption("WTMVS.regularizer", &regularizer, "ct (Cost Transformer) or cnn3d.");
   manager.AddDefaultOption("WTMVS.use_wet", &use_wet, "Window-based Epipolar Transformer on/off.");

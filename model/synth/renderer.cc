@@ -82,17 +82,21 @@ RenderedView Render(const Scene& scene, const bridge::MvsCamera& camera,
             color += options.background;
             continue;
           }
-          const double diffuse = std::max(0.0, hit->normal.dot(light));
+          double diffuse = std::max(0.0, hit->normal.dot(light));
+          if (options.shadows && diffuse > 0) {
+            const auto blocker = scene.Intersect(hit->point + 1e-7 * hit->normal, light, 1e-7);
+            if (blocker && scene.primitives[blocker->primitive].casts_shadow) diffuse = 0;
+          }
           color += scene.Albedo(*hit) * (options.ambient + (1 - options.ambient) * diffuse);
           const Material& material = scene.primitives[hit->primitive].material;
-          if (material.specular > 0) {
+          if (material.specular > 0 && (diffuse > 0 || !options.shadows)) {
             const Eigen::Vector3d half = (light - dir).normalized();
             color += Eigen::Vector3d::Constant(
                 material.specular * std::pow(std::max(0.0, hit->normal.dot(half)), material.shininess));
           }
         }
       }
-      color *= options.exposure / (ss * ss);
+      color = color.cwiseProduct(options.white_balance) * (options.exposure / (ss * ss));
       for (int c = 0; c < 3; ++c) {
         linear[c * plane + static_cast<size_t>(row) * w + col] = color(c);
       }
@@ -110,6 +114,7 @@ RenderedView Render(const Scene& scene, const bridge::MvsCamera& camera,
       }
     }
   }
+  if (options.jpeg_quality > 0) view.image = bridge::JpegRoundTrip(view.image, options.jpeg_quality);
   return view;
 }
 

@@ -1,5 +1,6 @@
 // Renders an analytic Scene into a pinhole view (MVS pixel convention):
-// colour image (Lambertian + Blinn-Phong specular, exposure, blur, noise),
+// colour image (Lambertian + Blinn-Phong specular, optional cast shadows,
+// exposure and white balance, blur, noise, JPEG artefacts),
 // exact depth (camera z, 0 where empty) and exact normals (camera frame,
 // unit, facing the camera, (0,0,0) where empty).
 #pragma once
@@ -28,6 +29,13 @@ struct RenderOptions {
   double blur_sigma = 0.0;
   // Background colour where no surface is hit.
   Eigen::Vector3d background = Eigen::Vector3d(0.5, 0.55, 0.6);
+  // Cast shadows: a point is lit only if the ray towards the light reaches
+  // no primitive with casts_shadow.
+  bool shadows = false;
+  // Per-channel gain (white balance), applied with the exposure.
+  Eigen::Vector3d white_balance = Eigen::Vector3d::Ones();
+  // JPEG round trip at this quality (1-100) after the noise; 0: none.
+  int jpeg_quality = 0;
 };
 
 struct RenderedView {

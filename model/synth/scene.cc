@@ -51,15 +51,60 @@ double ValueNoise(const Eigen::Vector3d& p, uint32_t seed) {
   return v;
 }
 
+// Local frame of a box or cylinder: local = yaw^T * rotation^T * (p - center).
+Eigen::Vector3d ToLocalDir(const Primitive& prim, const Eigen::Vector3d& v) {
+  const Eigen::Vector3d r = prim.rotated ? Eigen::Vector3d(prim.rotation.transpose() * v) : v;
+  const double c = std::cos(prim.yaw), s = std::sin(prim.yaw);
+  return Eigen::Vector3d(c * r.x() + s * r.y(), -s * r.x() + c * r.y(), r.z());
+}
+
 Eigen::Vector3d ToBoxFrame(const Primitive& box, const Eigen::Vector3d& p) {
-  const double c = std::cos(box.yaw), s = std::sin(box.yaw);
-  const Eigen::Vector3d d = p - box.center;
-  return Eigen::Vector3d(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z());
+  return ToLocalDir(box, p - box.center);
 }
 
 Eigen::Vector3d FromBoxFrameDir(const Primitive& box, const Eigen::Vector3d& v) {
   const double c = std::cos(box.yaw), s = std::sin(box.yaw);
-  return Eigen::Vector3d(c * v.x() - s * v.y(), s * v.x() + c * v.y(), v.z());
+  const Eigen::Vector3d r(c * v.x() - s * v.y(), s * v.x() + c * v.y(), v.z());
+  return box.rotated ? Eigen::Vector3d(box.rotation * r) : r;
+}
+
+// Capped cylinder in its local frame (axis z, radius r, half length h).
+bool IntersectCylinder(const Primitive& prim, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                       double* t_out, Eigen::Vector3d* n_out) {
+  const Eigen::Vector3d lo = ToBoxFrame(prim, o), ld = ToLocalDir(prim, d);
+  const double r = prim.size.x(), h = prim.size.z();
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::Vector3d normal;
+  const double a = ld.x() * ld.x() + ld.y() * ld.y();
+  if (a > 1e-15) {
+    const double b = lo.x() * ld.x() + lo.y() * ld.y();
+    const double c = lo.x() * lo.x() + lo.y() * lo.y() - r * r;
+    const double disc = b * b - a * c;
+    if (disc >= 0) {
+      const double sq = std::sqrt(disc);
+      for (const double t : {(-b - sq) / a, (-b + sq) / a}) {
+        const double z = lo.z() + t * ld.z();
+        if (t > t_min && t < best && std::abs(z) <= h) {
+          best = t;
+          normal = Eigen::Vector3d(lo.x() + t * ld.x(), lo.y() + t * ld.y(), 0) / r;
+        }
+      }
+    }
+  }
+  if (std::abs(ld.z()) > 1e-15) {
+    for (const double cap : {-h, h}) {
+      const double t = (cap - lo.z()) / ld.z();
+      const double x = lo.x() + t * ld.x(), y = lo.y() + t * ld.y();
+      if (t > t_min && t < best && x * x + y * y <= r * r) {
+        best = t;
+        normal = Eigen::Vector3d(0, 0, cap > 0 ? 1 : -1);
+      }
+    }
+  }
+  if (!std::isfinite(best)) return false;
+  *t_out = best;
+  *n_out = FromBoxFrameDir(prim, normal);
+  return true;
 }
 
 // Bounds of a heightfield: base +- sum of |amplitude|, and the gradient
@@ -170,8 +215,7 @@ bool IntersectPrimitive(const Primitive& prim, const Eigen::Vector3d& o, const E
     }
     case Primitive::Type::kBox: {
       const Eigen::Vector3d lo = ToBoxFrame(prim, o);
-      const Eigen::Vector3d ld(std::cos(prim.yaw) * d.x() + std::sin(prim.yaw) * d.y(),
-                               -std::sin(prim.yaw) * d.x() + std::cos(prim.yaw) * d.y(), d.z());
+      const Eigen::Vector3d ld = ToLocalDir(prim, d);
       double t0 = -std::numeric_limits<double>::infinity();
       double t1 = std::numeric_limits<double>::infinity();
       int axis0 = -1, axis1 = -1;
@@ -198,6 +242,7 @@ bool IntersectPrimitive(const Primitive& prim, const Eigen::Vector3d& o, const E
       return true;
     }
     case Primitive::Type::kHeightfield: return IntersectHeightfield(prim, o, d, t_min, t_out, n_out);
+    case Primitive::Type::kCylinder: return IntersectCylinder(prim, o, d, t_min, t_out, n_out);
   }
   return false;
 }
@@ -224,6 +269,11 @@ double PrimitiveDistance(const Primitive& prim, const Eigen::Vector3d& p) {
       const double dy = std::max(0.0, std::abs(p.y() - prim.center.y()) - prim.size.y());
       const double vertical = std::abs(dz) / std::sqrt(1.0 + g.squaredNorm());
       return std::sqrt(dx * dx + dy * dy + vertical * vertical);
+    }
+    case Primitive::Type::kCylinder: {
+      const Eigen::Vector3d q = ToBoxFrame(prim, p);
+      const Eigen::Vector2d e(std::hypot(q.x(), q.y()) - prim.size.x(), std::abs(q.z()) - prim.size.z());
+      return std::abs(std::min(e.maxCoeff(), 0.0) + e.cwiseMax(0.0).norm());
     }
   }
   return std::numeric_limits<double>::infinity();
@@ -299,7 +349,7 @@ Eigen::Vector3d Scene::Albedo(const Hit& hit) const {
       u = p.x();
       v = p.z();
     }
-    const Eigen::Vector3d c = SampleTexture(textures[m.texture], u * scale, v * scale);
+    const Eigen::Vector3d c = SampleTexture(textures[m.texture], u * scale, v * scale).cwiseProduct(m.tint);
     return m.contrast == 1.0 ? c : Eigen::Vector3d((c.array() - 0.5) * m.contrast + 0.5);
   }
   double v = 0, amplitude = 0.5, total = 0;
@@ -329,6 +379,23 @@ Material RandomMaterial(std::mt19937& rng, double frequency_min, double frequenc
   m.frequency = frequency_min + frequency_span * u(rng);
   m.seed = static_cast<uint32_t>(rng());
   return m;
+}
+
+// Rolling terrain of half size `extent`: four sine waves, wave number
+// (k_min + k_span * u) * (i + 1), amplitude `amplitude` / (i + 1) * (0.5 + u).
+// Draw order fixed (walk scenes).
+Primitive RandomTerrain(std::mt19937& rng, double extent, double k_min, double k_span, double amplitude) {
+  std::uniform_real_distribution<double> u(0, 1);
+  Primitive terrain;
+  terrain.type = Primitive::Type::kHeightfield;
+  terrain.size = Eigen::Vector3d(extent, extent, 0);
+  for (int i = 0; i < 4; ++i) {
+    const double k = (k_min + k_span * u(rng)) * (i + 1);
+    const double angle = 2 * M_PI * u(rng);
+    terrain.waves.emplace_back(k * std::cos(angle), k * std::sin(angle), 2 * M_PI * u(rng),
+                               amplitude / (i + 1) * (0.5 + u(rng)));
+  }
+  return terrain;
 }
 
 }  // namespace
@@ -372,15 +439,7 @@ Scene MakeWalkScene(uint32_t seed, double extent) {
   std::uniform_real_distribution<double> u(0, 1);
   auto random_material = [&](double frequency) { return RandomMaterial(rng, 0.7 * frequency, 0.6 * frequency); };
   Scene scene;
-  Primitive terrain;
-  terrain.type = Primitive::Type::kHeightfield;
-  terrain.size = Eigen::Vector3d(extent, extent, 0);
-  for (int i = 0; i < 4; ++i) {
-    const double k = (0.15 + 0.35 * u(rng)) * (i + 1);
-    const double angle = 2 * M_PI * u(rng);
-    terrain.waves.emplace_back(k * std::cos(angle), k * std::sin(angle), 2 * M_PI * u(rng),
-                               0.25 / (i + 1) * (0.5 + u(rng)));
-  }
+  Primitive terrain = RandomTerrain(rng, extent, 0.15, 0.35, 0.25);
   terrain.material = random_material(2.0);
   scene.primitives.push_back(terrain);
   // Buildings along the street (their base sunk below the terrain).
@@ -411,28 +470,140 @@ Scene MakeWalkScene(uint32_t seed, double extent) {
   return scene;
 }
 
-void ApplyRichAppearance(uint32_t seed, std::vector<bridge::RgbImage> textures, Scene* scene) {
+namespace {
+
+// A uniformly distributed random rotation (from a normalised Gaussian quaternion).
+Eigen::Matrix3d RandomRotation(std::mt19937& rng) {
+  std::normal_distribution<double> g(0, 1);
+  Eigen::Quaterniond q(g(rng), g(rng), g(rng), g(rng));
+  if (q.norm() < 1e-9) q = Eigen::Quaterniond::Identity();
+  return q.normalized().toRotationMatrix();
+}
+
+// One floating object of the v1 cluster at `center`.
+Primitive RandomFloatingObject(std::mt19937& rng, const Eigen::Vector3d& center) {
+  std::uniform_real_distribution<double> u(0, 1);
+  Primitive prim;
+  prim.center = center;
+  const double kind = u(rng);
+  if (kind < 0.35) {
+    prim.type = Primitive::Type::kBox;
+    prim.size = Eigen::Vector3d(0.08 + 0.45 * u(rng), 0.08 + 0.45 * u(rng), 0.08 + 0.45 * u(rng));
+  } else if (kind < 0.6) {
+    prim.type = Primitive::Type::kSphere;
+    const double r = 0.1 + 0.45 * u(rng);
+    prim.size = Eigen::Vector3d(r, r, r);
+  } else if (kind < 0.85) {
+    prim.type = Primitive::Type::kCylinder;  // cylinders and discs
+    prim.size = Eigen::Vector3d(0.1 + 0.4 * u(rng), 0, 0.04 + 0.5 * u(rng));
+  } else {
+    prim.type = Primitive::Type::kCylinder;  // thin rods
+    prim.size = Eigen::Vector3d(0.02 + 0.05 * u(rng), 0, 0.4 + 0.8 * u(rng));
+  }
+  if (prim.type != Primitive::Type::kSphere) {
+    prim.rotated = true;
+    prim.rotation = RandomRotation(rng);
+  }
+  return prim;
+}
+
+}  // namespace
+
+Scene MakeClutterScene(uint32_t seed, int* background) {
+  std::mt19937 rng(seed * 747796405u + 2891336453u);
+  std::uniform_real_distribution<double> u(0, 1);
+  auto random_material = [&](double frequency) { return RandomMaterial(rng, 0.6 * frequency, 0.8 * frequency); };
+  Scene scene;
+  const double pick = u(rng);
+  const int kind = pick < 0.45 ? 0 : (pick < 0.8 ? 1 : 2);
+  if (background) *background = kind;
+  if (kind == 0) {  // a room seen from inside; the floor is z = 0
+    Primitive room;
+    room.type = Primitive::Type::kBox;
+    room.size = Eigen::Vector3d(7.5 + 3.5 * u(rng), 7.5 + 3.5 * u(rng), 3.6 + 2.0 * u(rng));
+    room.center = Eigen::Vector3d(0, 0, room.size.z());
+    room.yaw = 2 * M_PI * u(rng);
+    room.casts_shadow = false;
+    room.material = random_material(2.0);
+    scene.primitives.push_back(room);
+  } else if (kind == 1) {  // rolling terrain under the sky
+    Primitive terrain = RandomTerrain(rng, 20.0, 0.1, 0.3, 0.2);
+    terrain.material = random_material(1.5);
+    scene.primitives.push_back(terrain);
+  } else {  // a ground plane ringed by buildings
+    Primitive ground;
+    ground.type = Primitive::Type::kGround;
+    ground.size = Eigen::Vector3d(20, 20, 0);
+    ground.material = random_material(2.0);
+    scene.primitives.push_back(ground);
+    const int num_buildings = 6 + static_cast<int>(rng() % 6);
+    for (int i = 0; i < num_buildings; ++i) {
+      Primitive box;
+      box.type = Primitive::Type::kBox;
+      const double phi = 2 * M_PI * (i + 0.8 * u(rng)) / num_buildings;
+      const double dist = 9.0 + 5.0 * u(rng);
+      box.size = Eigen::Vector3d(0.8 + 1.5 * u(rng), 0.8 + 1.5 * u(rng), 1.0 + 3.0 * u(rng));
+      box.center = Eigen::Vector3d(dist * std::cos(phi), dist * std::sin(phi), box.size.z());
+      box.yaw = 2 * M_PI * u(rng);
+      box.material = random_material(2.5);
+      scene.primitives.push_back(box);
+    }
+  }
+  const int num_objects = 10 + static_cast<int>(rng() % 21);
+  for (int i = 0; i < num_objects; ++i) {
+    const double r = 2.2 * std::sqrt(u(rng)), phi = 2 * M_PI * u(rng);
+    const Eigen::Vector3d center(r * std::cos(phi), r * std::sin(phi), 0.15 + 2.2 * u(rng));
+    Primitive prim = RandomFloatingObject(rng, center);
+    prim.material = random_material(3.0 + 5.0 * u(rng));
+    scene.primitives.push_back(prim);
+  }
+  return scene;
+}
+
+AppearanceMix RichMix() { return AppearanceMix(); }
+
+AppearanceMix PhotoMix() {
+  AppearanceMix mix;
+  mix.photo_share = 0.5;
+  mix.low_texture_share = 0.12;
+  mix.gloss_share = 0.25;
+  mix.scale_range = 3.0;
+  mix.tint = 0.15;
+  return mix;
+}
+
+void ApplyRichAppearance(uint32_t seed, std::vector<bridge::RgbImage> textures, Scene* scene,
+                         const AppearanceMix& mix) {
   std::mt19937 rng(seed * 2654435761u + 99u);
+  // Draws of the v1 extras come from a second stream, so that the rich
+  // appearance keeps its v0 draws.
+  std::mt19937 extra(seed * 40503u + 7u);
   std::uniform_real_distribution<double> u(0, 1);
   scene->textures = std::move(textures);
   const int num_textures = static_cast<int>(scene->textures.size());
+  const double low_texture_end = mix.photo_share + mix.low_texture_share;
   for (size_t i = 0; i < scene->primitives.size(); ++i) {
     Material& m = scene->primitives[i].material;
     const double kind = u(rng);
     const double pick = u(rng), gloss = u(rng), shininess = u(rng);
-    if (kind < 0.4 && num_textures > 0) {
+    if (kind < mix.photo_share && num_textures > 0) {
       m.texture = std::min(num_textures - 1, static_cast<int>(pick * num_textures));
-    } else if (kind < 0.55 && i > 0) {
+      if (mix.scale_range > 1.0) m.frequency *= std::pow(mix.scale_range, 2 * u(extra) - 1);
+      if (mix.tint > 0) {
+        for (int c = 0; c < 3; ++c) m.tint(c) = 1.0 + mix.tint * (2 * u(extra) - 1);
+      }
+    } else if (kind < low_texture_end && i > 0) {
       m.contrast = 0.06;  // nearly uniform paint: little to match on
     }
-    if (gloss < 0.3) {
-      m.specular = 0.25 + 0.5 * gloss / 0.3;  // glossy / reflective
+    if (gloss < mix.gloss_share) {
+      m.specular = 0.25 + 0.5 * gloss / mix.gloss_share;  // glossy / reflective
       m.shininess = 20.0 + 80.0 * shininess;
     }
   }
 }
 
-std::vector<bridge::RgbImage> LoadTextures(const std::string& dir, const std::vector<std::string>& names) {
+std::vector<bridge::RgbImage> LoadTextures(const std::string& dir, const std::vector<std::string>& names,
+                                           int long_side_max) {
   std::vector<std::string> paths;
   std::error_code ec;
   if (dir.empty() || !std::filesystem::is_directory(dir, ec)) return {};
@@ -455,8 +626,8 @@ std::vector<bridge::RgbImage> LoadTextures(const std::string& dir, const std::ve
     bridge::RgbImage image = bridge::ReadRgbImage(path);
     const int long_side = std::max(image.width, image.height);
     if (long_side < 32) continue;
-    if (long_side > 256) {
-      const double s = 256.0 / long_side;
+    if (long_side > long_side_max) {
+      const double s = static_cast<double>(long_side_max) / long_side;
       image = bridge::ResizeRgbImage(image, std::max(8, static_cast<int>(image.width * s)),
                                      std::max(8, static_cast<int>(image.height * s)));
     }

@@ -14,6 +14,7 @@
 #include "colmap_bridge/ply_io.h"
 #include "colmap_bridge/view_selection.h"
 #include "model/synth/renderer.h"
+#include "model/synth/texture_pool.h"
 #include "model/train/mvsnet_io.h"
 
 namespace wtmvs::synth {
@@ -29,10 +30,13 @@ void SynthOptions::Check() const {
   bridge::CheckOption(arc_deg > 0 && arc_deg <= 360, "arc_deg must be in (0, 360]");
   bridge::CheckOption(num_points >= 0, "num_points must be >= 0");
   bridge::CheckOption(noise_sigma >= 0, "noise_sigma must be >= 0");
-  bridge::CheckOption(scene_type == "object" || scene_type == "walk",
-                      Str("scene_type must be object or walk, got '", scene_type, "'"));
-  bridge::CheckOption(appearance == "basic" || appearance == "rich",
-                      Str("appearance must be basic or rich, got '", appearance, "'"));
+  bridge::CheckOption(scene_type == "object" || scene_type == "walk" || scene_type == "clutter",
+                      Str("scene_type must be object, walk or clutter, got '", scene_type, "'"));
+  bridge::CheckOption(appearance == "basic" || appearance == "rich" || appearance == "photo",
+                      Str("appearance must be basic, rich or photo, got '", appearance, "'"));
+  bridge::CheckOption(camera_rig.empty() || camera_rig == "arc" || camera_rig == "walk" || camera_rig == "random",
+                      Str("camera_rig must be empty, arc, walk or random, got '", camera_rig, "'"));
+  if (!texture_split.empty()) ParseTextureSplit(texture_split);
   bridge::CheckOption(texture_path.empty() || bridge::DirExists(texture_path),
                       Str("texture_path '", texture_path, "' is not a folder"));
   bridge::CheckOption(walk_length > 0, "walk_length must be > 0");
@@ -41,14 +45,19 @@ void SynthOptions::Check() const {
 namespace {
 
 bridge::MvsCamera LookAt(const SynthOptions& options, const Eigen::Vector3d& center,
-                         const Eigen::Vector3d& target) {
+                         const Eigen::Vector3d& target, double roll = 0, double focal_factor = -1) {
   const Eigen::Vector3d z = (target - center).normalized();
-  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
-  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  Eigen::Vector3d y = z.cross(x);
+  if (roll != 0) {
+    const Eigen::Vector3d xr = std::cos(roll) * x + std::sin(roll) * y;
+    y = z.cross(xr);
+    x = xr;
+  }
   bridge::MvsCamera camera;
   camera.width = options.width;
   camera.height = options.height;
-  const double f = options.focal_factor * options.width;
+  const double f = (focal_factor > 0 ? focal_factor : options.focal_factor) * options.width;
   camera.K << f, 0, options.width / 2.0, 0, f, options.height / 2.0, 0, 0, 1;
   camera.R.row(0) = x;
   camera.R.row(1) = y;
@@ -84,6 +93,82 @@ std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options) {
                                                   std::sin(elevation));
     cameras.push_back(LookAt(options, center, target));
   }
+  return cameras;
+}
+
+
+namespace {
+
+// Height of the scene's floor under (x, y): its heightfield, else z = 0.
+double GroundHeight(const Scene& scene, double x, double y) {
+  for (const auto& prim : scene.primitives) {
+    if (prim.type == Primitive::Type::kHeightfield) return HeightfieldHeight(prim, x, y);
+  }
+  return 0.0;
+}
+
+}  // namespace
+
+std::vector<bridge::MvsCamera> MakeRandomRigCameras(const SynthOptions& options, const Scene& scene,
+                                                    std::string* description) {
+  std::mt19937 rng(options.seed * 2246822519u + 3266489917u);
+  std::uniform_real_distribution<double> u(0, 1);
+  const Eigen::Vector3d cluster(0, 0, 1.2);
+  const int n = options.num_images;
+  const double kind = u(rng);
+  const double spacing = 3.0 * std::pow(10.0, u(rng)) * M_PI / 180.0;  // 3-30 degrees, log-uniform
+  const double focal = 0.6 + 0.9 * u(rng);
+  const double azimuth0 = 2 * M_PI * u(rng);
+  std::vector<Eigen::Vector3d> centers;
+  std::vector<Eigen::Vector3d> targets;
+  std::string what;
+  if (kind < 0.55) {  // orbit: arc or ring
+    const double radius = 4.0 + 2.5 * u(rng);
+    const double elevation = (5.0 + 45.0 * u(rng)) * M_PI / 180.0;
+    const bool ring = spacing * n >= 2 * M_PI;
+    const double step = ring ? 2 * M_PI / n : spacing;
+    for (int i = 0; i < n; ++i) {
+      const double a = azimuth0 + step * i;
+      centers.push_back(cluster + radius * Eigen::Vector3d(std::cos(elevation) * std::cos(a),
+                                                           std::cos(elevation) * std::sin(a), std::sin(elevation)));
+      targets.push_back(cluster);
+    }
+    what = Str(ring ? "ring " : "arc ", step * 180 / M_PI, " deg");
+  } else if (kind < 0.8) {  // sideways walk, looking at the cluster's side
+    const double dist = 3.8 + 1.7 * u(rng);
+    const double half_max = std::sqrt(6.8 * 6.8 - dist * dist);
+    const double step = std::min(2 * dist * std::tan(spacing / 2), 2 * half_max / std::max(1, n - 1));
+    const Eigen::Vector3d back(std::cos(azimuth0), std::sin(azimuth0), 0), side(-back.y(), back.x(), 0);
+    const double height = 0.6 + 1.8 * u(rng);
+    for (int i = 0; i < n; ++i) {
+      const double offset = step * (i - 0.5 * (n - 1));
+      const Eigen::Vector3d c = dist * back + offset * side + Eigen::Vector3d(0, 0, height);
+      centers.push_back(c);
+      targets.push_back(c - back * dist + Eigen::Vector3d(0, 0, cluster.z() - height));
+    }
+    what = Str("sideways walk ", 2 * std::atan(step / (2 * dist)) * 180 / M_PI, " deg");
+  } else {  // forward walk towards the cluster
+    const double start = 5.5 + 1.3 * u(rng);
+    const double end = 3.6 + (start - 4.1) * u(rng);
+    const double height = 0.6 + 1.8 * u(rng);
+    const Eigen::Vector3d back(std::cos(azimuth0), std::sin(azimuth0), 0);
+    for (int i = 0; i < n; ++i) {
+      const double dist = start + (end - start) * i / std::max(1, n - 1);
+      centers.push_back(dist * back + Eigen::Vector3d(0, 0, height));
+      targets.push_back(cluster);
+    }
+    what = Str("forward walk ", (start - end) / std::max(1, n - 1), " units");
+  }
+  std::vector<bridge::MvsCamera> cameras;
+  for (int i = 0; i < n; ++i) {
+    Eigen::Vector3d c = centers[i] + 0.1 * Eigen::Vector3d(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+    c.z() = std::max(c.z(), GroundHeight(scene, c.x(), c.y()) + 0.3);
+    const Eigen::Vector3d target =
+        targets[i] + 0.4 * Eigen::Vector3d(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+    const double roll = (10.0 * M_PI / 180.0) * (2 * u(rng) - 1);
+    cameras.push_back(LookAt(options, c, target, roll, focal));
+  }
+  if (description) *description = Str(what, ", focal ", focal, " x width");
   return cameras;
 }
 
@@ -147,18 +232,65 @@ void AddSparsePoints(const Scene& scene, const std::vector<bridge::MvsCamera>& c
 
 }  // namespace
 
-SynthResult SynthesizeScene(const SynthOptions& options) {
-  options.Check();
-  SynthResult result;
+namespace {
+
+Scene MakeScene(const SynthOptions& options) {
+  if (options.scene_type == "walk") return MakeWalkScene(options.seed);
+  if (options.scene_type == "clutter") return MakeClutterScene(options.seed);
+  return MakeObjectScene(options.seed);
+}
+
+std::vector<bridge::MvsCamera> MakeCameras(const SynthOptions& options, const Scene& scene, std::string* rig) {
+  std::string kind = options.camera_rig;
+  if (kind.empty()) kind = options.scene_type == "walk" ? "walk" : (options.scene_type == "clutter" ? "random" : "arc");
+  if (kind == "random") return MakeRandomRigCameras(options, scene, rig);
+  *rig = kind == "walk" ? Str("walk ", options.walk_length, " units") : Str("arc ", options.arc_deg, " deg");
+  return kind == "walk" ? MakeWalkCameras(options) : MakeArcCameras(options);
+}
+
+void ApplyAppearance(const SynthOptions& options, Scene* scene) {
+  if (options.appearance == "basic") return;
+  const bool photo = options.appearance == "photo";
+  std::vector<bridge::RgbImage> textures;
+  if (!options.texture_path.empty()) {
+    textures = LoadTextures(options.texture_path);
+  } else if (!options.texture_split.empty() || photo) {
+    textures = TexturePool(ParseTextureSplit(options.texture_split.empty() ? "train" : options.texture_split));
+  } else {
+    textures = DefaultTextures();
+  }
+  ApplyRichAppearance(options.seed, std::move(textures), scene, photo ? PhotoMix() : RichMix());
+}
+
+// Per-view rendering settings: v0 (basic), rich, or recipe v1 (photo: random
+// light, shadows, exposure, white balance, noise, blur, JPEG per seed/view).
+std::vector<RenderOptions> MakeRenderOptions(const SynthOptions& options) {
   const bool walk = options.scene_type == "walk";
   const bool rich = options.appearance == "rich";
-  result.scene = walk ? MakeWalkScene(options.seed) : MakeObjectScene(options.seed);
-  if (rich) {
-    ApplyRichAppearance(options.seed,
-                        options.texture_path.empty() ? DefaultTextures() : LoadTextures(options.texture_path),
-                        &result.scene);
+  std::vector<RenderOptions> renders;
+  if (options.appearance == "photo") {
+    std::mt19937 rng(options.seed * 1597334677u + 12345u);
+    std::uniform_real_distribution<double> u(0, 1);
+    RenderOptions base;
+    const double elevation = (25.0 + 55.0 * u(rng)) * M_PI / 180.0, azimuth = 2 * M_PI * u(rng);
+    base.light_dir = Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
+                                     std::sin(elevation));
+    base.ambient = 0.2 + 0.3 * u(rng);
+    base.shadows = true;
+    base.noise_sigma = 0.003 + 0.017 * u(rng);
+    const double sky = u(rng);
+    base.background = Eigen::Vector3d(0.45 + 0.3 * sky, 0.55 + 0.25 * sky, 0.7 + 0.25 * u(rng));
+    for (int i = 0; i < options.num_images; ++i) {
+      RenderOptions render = base;
+      render.exposure = 0.8 + 0.4 * u(rng);
+      for (int c = 0; c < 3; ++c) render.white_balance(c) = 0.93 + 0.14 * u(rng);
+      render.blur_sigma = u(rng) < 0.5 ? 0.0 : 0.3 + 0.7 * u(rng);
+      render.jpeg_quality = u(rng) < 0.7 ? 50 + static_cast<int>(45 * u(rng)) : 0;
+      render.noise_seed = options.seed * 1000u + static_cast<uint32_t>(i);
+      renders.push_back(render);
+    }
+    return renders;
   }
-  result.cameras = walk ? MakeWalkCameras(options) : MakeArcCameras(options);
   for (int i = 0; i < options.num_images; ++i) {
     RenderOptions render;
     render.exposure = 1.0 + (rich ? 0.18 : 0.08) * std::sin(1.7 * i + options.seed);
@@ -166,7 +298,22 @@ SynthResult SynthesizeScene(const SynthOptions& options) {
     render.noise_seed = options.seed * 1000u + static_cast<uint32_t>(i);
     if (rich) render.blur_sigma = 0.3 + 0.4 * (0.5 + 0.5 * std::sin(2.3 * i + 0.7 * options.seed));
     if (walk) render.background = Eigen::Vector3d(0.62, 0.72, 0.85);  // sky
-    result.views.push_back(Render(result.scene, result.cameras[i], render));
+    renders.push_back(render);
+  }
+  return renders;
+}
+
+}  // namespace
+
+SynthResult SynthesizeScene(const SynthOptions& options) {
+  options.Check();
+  SynthResult result;
+  result.scene = MakeScene(options);
+  ApplyAppearance(options, &result.scene);
+  result.cameras = MakeCameras(options, result.scene, &result.rig);
+  const std::vector<RenderOptions> renders = MakeRenderOptions(options);
+  for (int i = 0; i < options.num_images; ++i) {
+    result.views.push_back(Render(result.scene, result.cameras[i], renders[i]));
     result.names.push_back(Str("view_", i < 10 ? "00" : (i < 100 ? "0" : ""), i, ".png"));
   }
   bridge::Camera camera;
@@ -229,12 +376,12 @@ void WriteImages(const std::string& dir, const SynthResult& result) {
 }
 
 void WriteBlendedMvsScene(const std::string& root, const std::string& scene, const SynthResult& result,
-                          int num_src_images) {
+                          int num_src_images, bridge::ViewSelectionRule rule) {
   const std::string dir = bridge::JoinPaths(root, scene);
   bridge::DepthRangeOptions depth_options;
   const auto ranges = bridge::ComputeDepthRanges(result.model, depth_options, dir);
   bridge::ViewSelectionOptions view_options;
-  view_options.rule = bridge::ViewSelectionRule::kMvsnet;
+  view_options.rule = rule;
   view_options.num_src_images = num_src_images;
   bridge::WritePairFile(bridge::JoinPaths(dir, "cams/pair.txt"), result.model,
                         bridge::SelectSourceViews(result.model, view_options));

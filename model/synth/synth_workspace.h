@@ -12,13 +12,17 @@
 //   DIR/stereo/{patch-match.cfg,fusion.cfg} and empty map folders
 //   DIR/gt/depth_maps/NAME.bin, DIR/gt/normal_maps/NAME.bin   exact GT maps
 //
-// Two scene kinds: "object" (objects on a ground plane, cameras on an arc of
-// a sphere cap looking at them, like DTU) and "walk" (terrain and a street of
+// Three scene kinds: "object" (objects on a ground plane, cameras on an arc of
+// a sphere cap looking at them, like DTU), "walk" (terrain and a street of
 // buildings, cameras walking past at eye height, larger depth ranges, like
-// Tanks and Temples). Appearance "basic" is training recipe v0 (procedural
-// textures, Lambertian, small exposure changes, noise); "rich" adds
-// photographs, low-texture and glossy surfaces, stronger exposure changes and
-// blur.
+// Tanks and Temples) and "clutter" (recipe v1: 10-30 floating objects over a
+// room, terrain or buildings, with a camera rig drawn per seed). Appearance
+// "basic" is training recipe v0 (procedural textures, Lambertian, small
+// exposure changes, noise); "rich" adds photographs, low-texture and glossy
+// surfaces, stronger exposure changes and blur; "photo" is recipe v1's
+// (photographs of the texture pool mixed with procedural, uniform and glossy
+// materials, cast shadows, random light, per-view exposure, white balance,
+// noise, blur and JPEG artefacts).
 #pragma once
 
 #include <cstdint>
@@ -27,6 +31,7 @@
 
 #include "colmap_bridge/mvs_camera.h"
 #include "colmap_bridge/sparse_model.h"
+#include "colmap_bridge/view_selection.h"
 #include "model/synth/renderer.h"
 #include "model/synth/scene.h"
 
@@ -34,8 +39,15 @@ namespace wtmvs::synth {
 
 struct SynthOptions {
   uint32_t seed = 0;
-  std::string scene_type = "object";  // object or walk
-  std::string appearance = "basic";   // basic (recipe v0) or rich
+  std::string scene_type = "object";  // object, walk or clutter
+  std::string appearance = "basic";   // basic (recipe v0), rich or photo (recipe v1)
+  // Camera layout: "" (the scene kind's own: object arc, walk path, clutter
+  // random), "arc" (MakeArcCameras), "walk" (MakeWalkCameras) or "random"
+  // (MakeRandomRigCameras).
+  std::string camera_rig;
+  // Photographs from the texture pool's half (train, val or all; see
+  // texture_pool.h). "" = rich: skimage's default eight, photo: train.
+  std::string texture_split;
   // rich: folder of texture photographs ("" = the CC0 / public-domain images
   // of python3-skimage when installed, else procedural textures only).
   std::string texture_path;
@@ -66,6 +78,7 @@ struct SynthResult {
   std::vector<bridge::MvsCamera> cameras;
   std::vector<RenderedView> views;
   bridge::SparseModel model;
+  std::string rig;  // the camera rig, in words (random rigs: kind and spacing)
 };
 
 // Cameras on the arc, looking at the scene centre.
@@ -73,6 +86,16 @@ std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options);
 // Cameras on a path along x at y = -5, 1.8 units up, looking across the
 // street (towards +y) with the view direction panning along the path.
 std::vector<bridge::MvsCamera> MakeWalkCameras(const SynthOptions& options);
+
+// Recipe v1 rigs as users shoot them, drawn from `options.seed` around the
+// clutter cluster at (0, 0, 1.2): an orbit (arc, or a full ring when the arc
+// reaches 360 degrees) of radius 4-6.5 with 3-30 degrees between neighbours
+// (log-uniform), a sideways walk with the same angular steps, or a forward
+// walk towards the cluster; focal length 0.6-1.5 x width, hand-held jitter
+// of position and aim, roll up to 10 degrees. `scene` gives the ground height.
+// `*description` (if given) receives e.g. "orbit 12.3 deg".
+std::vector<bridge::MvsCamera> MakeRandomRigCameras(const SynthOptions& options, const Scene& scene,
+                                                    std::string* description = nullptr);
 
 // Renders the views and builds the sparse model; writes nothing.
 SynthResult SynthesizeScene(const SynthOptions& options);
@@ -85,7 +108,8 @@ SynthResult SynthesizeWorkspace(const std::string& dir, const SynthOptions& opti
 // pair.txt (colmap2mvsnet's score) and per-view depth ranges from the sparse
 // points (COLMAP's rule), as they would come from a real reconstruction.
 void WriteBlendedMvsScene(const std::string& root, const std::string& scene, const SynthResult& result,
-                          int num_src_images = 10);
+                          int num_src_images = 10,
+                          bridge::ViewSelectionRule rule = bridge::ViewSelectionRule::kMvsnet);
 
 // Form (3): DIR/NAME for every view.
 void WriteImages(const std::string& dir, const SynthResult& result);

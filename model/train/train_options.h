@@ -48,6 +48,10 @@ struct TrainOptions {
   // ("identity", "transmvsnet"); keys that do not fit are skipped and logged.
   std::string init_state_dict;
   std::string init_key_map = "identity";
+  // Optional initial weights from one of our checkpoints (fine-tuning): the
+  // network options and weights are taken from it, the epoch and step start
+  // at 0. Ignored when resuming from OUTPUT/last.ckpt.
+  std::string init_checkpoint;
 
   void Check() const;  // throws std::invalid_argument
 };

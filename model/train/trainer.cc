@@ -20,9 +20,12 @@
 
 namespace wtmvs::train {
 
+using bridge::Str;
+
 namespace {
 
 std::atomic<bool> g_stop{false};
+
 
 std::string CheckpointName(int64_t epoch) {
   char name[32];
@@ -52,6 +55,10 @@ void TrainOptions::Check() const {
   bridge::CheckOption(num_epochs >= 1, "num_epochs must be >= 1");
   bridge::CheckOption(learning_rate > 0 && lr_gamma > 0, "learning_rate and lr_gamma must be > 0");
   bridge::CheckOption(max_steps_per_epoch >= 0 && log_every >= 1, "max_steps_per_epoch >= 0 and log_every >= 1");
+  bridge::CheckOption(init_state_dict.empty() || init_checkpoint.empty(),
+                      "set init_state_dict or init_checkpoint, not both");
+  bridge::CheckOption(init_checkpoint.empty() || bridge::FileExists(init_checkpoint),
+                      Str("init_checkpoint '", init_checkpoint, "' does not exist"));
   data.Check();
   network.Check();
   loss.Check(network.NumStages());
@@ -77,11 +84,18 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
   model::WtMvsNetOptions network = options.network;
   model::TrainingState state;
   const std::string last = bridge::JoinPaths(options.output_path, "last.ckpt");
-  if (options.resume && bridge::FileExists(last)) {
+  const bool resuming = options.resume && bridge::FileExists(last);
+  if (resuming) {
     network = model::ReadCheckpointInfo(last).options;
+  } else if (!options.init_checkpoint.empty()) {
+    network = model::ReadCheckpointInfo(options.init_checkpoint).options;
   }
   model::WtMvsNet net(network);
-  if (!options.init_state_dict.empty() && !(options.resume && bridge::FileExists(last))) {
+  if (!resuming && !options.init_checkpoint.empty()) {
+    model::LoadCheckpoint(options.init_checkpoint, *net);
+    LOG(INFO) << "Fine-tuning from " << options.init_checkpoint;
+  }
+  if (!options.init_state_dict.empty() && !resuming) {
     const model::ImportReport report = model::ImportStateDict(
         options.init_state_dict, *net, model::KeyMapByName(options.init_key_map), /*strict=*/false);
     LOG(INFO) << "Initialised " << report.loaded.size() << " tensors from " << options.init_state_dict << " ("
@@ -92,7 +106,7 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
   net->to(device);
   torch::optim::Adam adam(net->parameters(),
                           torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));
-  if (options.resume && bridge::FileExists(last)) {
+  if (resuming) {
     state = model::LoadCheckpoint(last, *net).state;
     const std::string optim = bridge::JoinPaths(options.output_path, "last.optim");
     if (bridge::FileExists(optim)) {

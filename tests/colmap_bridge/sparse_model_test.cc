@@ -222,6 +222,26 @@ TEST(SparseModel, DanglingReferencesAreErrors) {
   ExpectInputError([&] { ValidateSparseModel(model, dir); }, dir, "for image 77");
 }
 
+TEST(SparseModel, ImageNamesOutsideTheWorkspaceAreRefused) {
+  EXPECT_TRUE(IsSafeImageName("a.png"));
+  EXPECT_TRUE(IsSafeImageName("sub/dir/a..b.png"));
+  EXPECT_FALSE(IsSafeImageName(""));
+  EXPECT_FALSE(IsSafeImageName("/abs/a.png"));
+  EXPECT_FALSE(IsSafeImageName("../a.png"));
+  EXPECT_FALSE(IsSafeImageName("sub/../../a.png"));
+  EXPECT_FALSE(IsSafeImageName("sub/.."));
+  const std::string dir = testing::CreateTestDir();
+  for (const std::string name : {"../../outside_000.png", "/tmp/x.png"}) {
+    SparseModel model = testing::MakeGridModel(3, 5);
+    model.images.at(2).name = name;
+    WriteSparseModelText(dir, model);
+    ExpectInputError([&] { ReadSparseModel(dir); }, dir + "/images.txt", "'" + name + "'");
+    WriteSparseModelBinary(dir, model);
+    ExpectInputError([&] { ReadSparseModel(dir); }, dir + "/images.bin", "'" + name + "'");
+    for (const char* f : {"cameras.bin", "images.bin", "points3D.bin"}) std::remove((dir + "/" + f).c_str());
+  }
+}
+
 TEST(SparseModel, GeometryHelpers) {
   Image image;
   const Eigen::Matrix3d R = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();

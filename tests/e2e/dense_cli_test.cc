@@ -134,6 +134,21 @@ TEST(DenseCli, BadWorkspacesGiveClearErrors) {
                                 &out),
             0);
   EXPECT_NE(out.find("depth_m"), std::string::npos) << out;
+  // An image name that climbs out of the workspace: refused before anything is written.
+  const std::string escape = Synth(dir + "/escape/ws", 3, 64, 48);
+  model = bridge::ReadSparseModel(escape + "/sparse");
+  const std::string old_name = model.images.begin()->second.name;
+  model.images.begin()->second.name = "../../outside_000.png";
+  bridge::WriteSparseModelBinary(escape + "/sparse", model);
+  std::filesystem::copy_file(escape + "/images/" + old_name, dir + "/outside_000.png");
+  const auto before = StereoFiles(escape);
+  EXPECT_EQ(testing::RunCommand(kCli + " dense --workspace_path " + escape + " --WTMVS.fusion none", &out), 1);
+  EXPECT_NE(out.find(escape + "/sparse/images.bin"), std::string::npos) << out;
+  EXPECT_NE(out.find("../../outside_000.png"), std::string::npos) << out;
+  EXPECT_EQ(StereoFiles(escape), before);
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    EXPECT_EQ(e.path().string().find("outside_000.png."), std::string::npos) << e.path();
+  }
 }
 
 TEST(DenseCli, MiddleburyMotorcycleWithTwoViews) {

@@ -38,7 +38,7 @@ TEST(Normals, PlaneNormalsMatchTheAnalyticNormal) {
   }
 }
 
-TEST(Normals, InvalidAndIsolatedPixelsGetZeroAndNothingIsNaN) {
+TEST(Normals, InvalidPixelsGetZeroIsolatedOnesFaceTheCameraNothingIsNaN) {
   bridge::MvsCamera camera = TiltedCamera();
   bridge::Mat depth(64, 48, 1, 0.f);
   depth.At(10, 10) = 3;  // isolated
@@ -47,12 +47,43 @@ TEST(Normals, InvalidAndIsolatedPixelsGetZeroAndNothingIsNaN) {
   depth.At(25, 25) = std::nanf("");                  // garbage in
   const bridge::Mat n = NormalsFromDepth(depth, camera);
   for (float v : n.data) EXPECT_TRUE(std::isfinite(v));
-  EXPECT_EQ(n.At(10, 10, 2), 0.f);
+  // Isolated: the reversed viewing ray.
+  const Eigen::Vector3d ray = camera.K.inverse() * Eigen::Vector3d(10, 10, 1);
+  const Eigen::Vector3d iso(n.At(10, 10, 0), n.At(10, 10, 1), n.At(10, 10, 2));
+  EXPECT_TRUE(iso.isApprox(-ray.normalized(), 1e-6)) << iso.transpose();
   EXPECT_EQ(n.At(0, 0, 2), 0.f);
+  EXPECT_EQ(n.At(25, 25, 2), 0.f);  // NaN depth is no depth
   EXPECT_NEAR(n.At(22, 22, 2), -1.f, 1e-6);  // facing the camera
   const double norm = std::sqrt(n.At(29, 29, 0) * n.At(29, 29, 0) + n.At(29, 29, 1) * n.At(29, 29, 1) +
                                 n.At(29, 29, 2) * n.At(29, 29, 2));
   EXPECT_NEAR(norm, 1.0, 1e-6);
+}
+
+TEST(Normals, EveryPixelWithDepthHasAUnitNormalFacingTheCamera) {
+  bridge::MvsCamera camera = TiltedCamera();
+  bridge::Mat depth(64, 48, 1, 0.f);
+  // Sparse, speckled depth as a filtered map leaves it: gaps of 1-2 pixels.
+  for (int r = 0; r < 48; ++r) {
+    for (int c = 0; c < 64; ++c) {
+      if ((r * 7 + c * 13) % 5 < 2) depth.At(r, c) = 2.0f + 0.01f * c + 0.02f * ((r * c) % 3);
+    }
+  }
+  const bridge::Mat n = NormalsFromDepth(depth, camera);
+  int with_plane = 0;
+  for (int r = 0; r < 48; ++r) {
+    for (int c = 0; c < 64; ++c) {
+      const Eigen::Vector3d v(n.At(r, c, 0), n.At(r, c, 1), n.At(r, c, 2));
+      if (!(depth.At(r, c) > 0)) {
+        ASSERT_EQ(v, Eigen::Vector3d::Zero());
+        continue;
+      }
+      ASSERT_NEAR(v.norm(), 1.0, 1e-6) << r << "," << c;
+      const Eigen::Vector3d ray = camera.K.inverse() * Eigen::Vector3d(c, r, 1);
+      ASSERT_LE(v.dot(ray), 0) << r << "," << c;
+      with_plane += !v.isApprox(-ray.normalized(), 1e-4);
+    }
+  }
+  EXPECT_GT(with_plane, 500);  // most pixels find a plane within the fallback radius
 }
 
 TEST(Normals, DepthEdgesAreNotSmoothedAcross) {

@@ -52,6 +52,42 @@ DenseOptions Options(const Fixture& f) {
   return options;
 }
 
+// COLMAP's contract for every depth/normal pair dense writes: a unit normal
+// facing the camera wherever depth > 0, (0, 0, 0) wherever depth is 0.
+TEST(Dense, EveryWrittenNormalMapKeepsColmapsContract) {
+  const Fixture f = Make();
+  RunDense(Options(f));
+  const bridge::Workspace ws(f.ws);
+  int checked = 0;
+  long long with_depth = 0;
+  for (const std::string& name : f.names) {
+    for (const InputType type : {InputType::kPhotometric, InputType::kGeometric}) {
+      const bridge::DepthNormal maps = bridge::ReadDepthAndNormal(ws.DepthMapPath(name, type), ws.NormalMapPath(name, type));
+      const bridge::Mat& depth = maps.depth;
+      const bridge::Mat& normal = maps.normal;
+      const bridge::MvsCamera camera =
+          bridge::MakeMvsCamera(ws.Model().cameras.at(1), ws.Model().images.at(ws.Model().ImageIdByName(name, "")),
+                                f.ws)
+              .Rescaled(depth.width, depth.height);
+      for (int r = 0; r < depth.height; ++r) {
+        for (int c = 0; c < depth.width; ++c) {
+          const Eigen::Vector3d n(normal.At(r, c, 0), normal.At(r, c, 1), normal.At(r, c, 2));
+          if (!(depth.At(r, c) > 0)) {
+            ASSERT_EQ(n, Eigen::Vector3d::Zero()) << name;
+            continue;
+          }
+          ++with_depth;
+          ASSERT_NEAR(n.norm(), 1.0, 1e-5) << name << " " << r << "," << c;
+          ASSERT_LE(n.dot(camera.K.inverse() * Eigen::Vector3d(c, r, 1)), 0) << name << " " << r << "," << c;
+        }
+      }
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 10);
+  EXPECT_GT(with_depth, 10000);
+}
+
 TEST(Dense, WritesColmapMapsAndResumes) {
   const Fixture f = Make();
   const DenseSummary first = RunDense(Options(f));

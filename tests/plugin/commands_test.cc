@@ -77,6 +77,29 @@ TEST(EvalCommand, GroundTruthMapsScorePerfectlyAndPerturbedOnesDoNot) {
   EXPECT_THROW(RunEvalDepthImpl(dir, dir + "/gt/depth_maps", "photometric"), bridge::InputError);
 }
 
+TEST(EvalCommand, ABadBoundingBoxFileIsNamedWithLineAndValue) {
+  const std::string dir = GtMapsWorkspace();
+  PointEvalCommandOptions options;
+  options.workspace_path = dir;
+  options.input_path = options.gt_path = dir + "/gt/points.ply";
+  options.bbox_path = dir + "/bbox.txt";
+  auto write = [&](const std::string& text) { testing::WriteBytes(options.bbox_path, {text.begin(), text.end()}); };
+  write("-1 -1 -1\n1 1 1.5x\n");
+  try {
+    RunEvalPointsImpl(options);
+    ADD_FAILURE() << "no error for a malformed bounding box";
+  } catch (const bridge::InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(options.bbox_path), std::string::npos) << what;
+    EXPECT_NE(what.find("line 2"), std::string::npos) << what;
+    EXPECT_NE(what.find("'1.5x'"), std::string::npos) << what;
+  }
+  write("-1 -1 -1 1 1\n");
+  EXPECT_THROW(RunEvalPointsImpl(options), bridge::InputError);
+  write("-10 -10 -10\n10 10 10\n");
+  EXPECT_GT(RunEvalPointsImpl(options).fscore, 0.99);
+}
+
 TEST(CompareCommand, AWorkspaceAgreesWithItselfAndNotWithAScaledCopy) {
   const std::string a = GtMapsWorkspace();
   const std::string b = testing::CreateTestDir() + "/b";

@@ -1,6 +1,10 @@
 #include "model/synth/scene.h"
 
+#include <set>
+
 #include <gtest/gtest.h>
+
+#include "model/synth/texture_pool.h"
 
 #include "tests/testing/testing.h"
 
@@ -157,6 +161,112 @@ TEST(Scene, LoadsTexturePhotographsFromAFolder) {
   }
   EXPECT_EQ(textures.size(), 8u);
   for (const auto& t : textures) EXPECT_LE(std::max(t.width, t.height), 256);
+}
+
+TEST(Scene, RotatedCylindersAndBoxesHitExactly) {
+  Scene scene;
+  Primitive cylinder;
+  cylinder.type = Primitive::Type::kCylinder;
+  cylinder.center = Eigen::Vector3d(0, 0, 1);
+  cylinder.size = Eigen::Vector3d(0.5, 0, 2);  // radius 0.5, half length 2
+  cylinder.rotated = true;                     // axis along world x
+  cylinder.rotation = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  scene.primitives = {cylinder};
+  // From above: the side at z = 1.5, normal up.
+  const auto side = scene.Intersect(Eigen::Vector3d(1.0, 0, 5), Eigen::Vector3d(0, 0, -1));
+  ASSERT_TRUE(side);
+  EXPECT_NEAR(side->t, 3.5, 1e-12);
+  EXPECT_TRUE(side->normal.isApprox(Eigen::Vector3d::UnitZ(), 1e-12));
+  // Along the axis: the cap at x = 2.
+  const auto cap = scene.Intersect(Eigen::Vector3d(6, 0.1, 1), Eigen::Vector3d(-1, 0, 0));
+  ASSERT_TRUE(cap);
+  EXPECT_NEAR(cap->t, 4, 1e-12);
+  EXPECT_TRUE(cap->normal.isApprox(Eigen::Vector3d::UnitX(), 1e-12));
+  // Beyond the cap along x, and past the radius.
+  EXPECT_FALSE(scene.Intersect(Eigen::Vector3d(2.2, 0, 5), Eigen::Vector3d(0, 0, -1)));
+  EXPECT_FALSE(scene.Intersect(Eigen::Vector3d(0, 0.6, 5), Eigen::Vector3d(0, 0, -1)));
+  EXPECT_NEAR(scene.Distance(Eigen::Vector3d(0, 0, 1.5)), 0, 1e-12);
+  EXPECT_NEAR(scene.Distance(Eigen::Vector3d(0, 0, 2.0)), 0.5, 1e-12);
+  EXPECT_NEAR(scene.Distance(Eigen::Vector3d(2.3, 0, 1)), 0.3, 1e-12);
+  // Hits of random rays on a tilted box lie on its surface.
+  Primitive box;
+  box.type = Primitive::Type::kBox;
+  box.center = Eigen::Vector3d(0.2, -0.1, 0.3);
+  box.size = Eigen::Vector3d(0.4, 0.3, 0.2);
+  box.yaw = 0.3;
+  box.rotated = true;
+  box.rotation = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  scene.primitives = {box, cylinder};
+  int hits = 0;
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3d origin(3 * std::cos(i), 3 * std::sin(i), 2);
+    const Eigen::Vector3d dir = (Eigen::Vector3d(0.1 * std::sin(3 * i), 0.1 * std::cos(5 * i), 0.3) - origin).normalized();
+    const auto hit = scene.Intersect(origin, dir);
+    if (!hit) continue;
+    ++hits;
+    EXPECT_NEAR(scene.Distance(hit->point), 0, 1e-9);
+    EXPECT_LT(hit->normal.dot(dir), 0);
+  }
+  EXPECT_GT(hits, 50);
+}
+
+TEST(Scene, ClutterScenesFloatTenToThirtyObjectsOverABackground) {
+  int kinds[3] = {0, 0, 0};
+  for (uint32_t seed = 0; seed < 30; ++seed) {
+    int background = -1;
+    const Scene a = MakeClutterScene(seed, &background), b = MakeClutterScene(seed);
+    ASSERT_GE(background, 0);
+    ASSERT_LE(background, 2);
+    ++kinds[background];
+    ASSERT_EQ(a.primitives.size(), b.primitives.size());
+    EXPECT_EQ(a.primitives.back().center, b.primitives.back().center);
+    int floating = 0, rotated = 0;
+    for (const auto& prim : a.primitives) {
+      const double r = std::hypot(prim.center.x(), prim.center.y());
+      if (r < 2.3 && prim.center.z() > 0.1 && prim.type != Primitive::Type::kGround &&
+          prim.type != Primitive::Type::kHeightfield && prim.casts_shadow) {
+        ++floating;
+        rotated += prim.rotated;
+      }
+    }
+    EXPECT_GE(floating, 10);
+    EXPECT_LE(floating, 31);
+    EXPECT_GT(rotated, 0);
+    // The room encloses the cameras' region: a ray from inside hits a wall.
+    if (background == 0) {
+      EXPECT_FALSE(a.primitives[0].casts_shadow);
+      const auto hit = a.Intersect(Eigen::Vector3d(5, 0, 1), Eigen::Vector3d(0, 0, 1));
+      ASSERT_TRUE(hit);
+    }
+  }
+  EXPECT_GT(kinds[0], 0);
+  EXPECT_GT(kinds[1], 0);
+  EXPECT_GT(kinds[2], 0);
+}
+
+TEST(Scene, TexturePoolHalvesAreDisjointAndExcludeEvaluationImages) {
+  EXPECT_THROW(ParseTextureSplit("test"), std::invalid_argument);
+  const auto& manifest = TexturePoolManifest();
+  int validation = 0;
+  std::set<std::string> names;
+  for (const auto& t : manifest) {
+    EXPECT_TRUE(names.insert(t.dir + "/" + t.name).second) << t.name;
+    EXPECT_EQ(t.name.find("motorcycle"), std::string::npos);
+    EXPECT_EQ(t.name.find("aloe"), std::string::npos);
+    EXPECT_FALSE(t.licence.empty());
+    validation += t.validation;
+  }
+  EXPECT_GE(validation, static_cast<int>(manifest.size()) / 2 - 2);
+  EXPECT_LE(validation, static_cast<int>(manifest.size()) / 2 + 2);
+  const auto& train = TexturePool(TextureSplit::kTrain);
+  const auto& val = TexturePool(TextureSplit::kValidation);
+  if (train.empty() || val.empty()) {
+    if (testing::ToolsRequired()) FAIL() << "python3-skimage is required (WTMVS_REQUIRE_TOOLS)";
+    GTEST_SKIP() << "no texture package is installed";
+  }
+  for (const auto& t : train) EXPECT_LE(std::max(t.width, t.height), 384);
+  // Loaded once: the same object on the second call.
+  EXPECT_EQ(&TexturePool(TextureSplit::kTrain), &train);
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 #include "model/synth/synth_workspace.h"
 
+#include <set>
+
 #include <gtest/gtest.h>
 
 #include "colmap_bridge/image_io.h"
@@ -159,6 +161,54 @@ TEST(SynthWorkspace, OptionsAreChecked) {
   options = SynthOptions();
   options.texture_path = "/nonexistent";
   EXPECT_THROW(options.Check(), std::invalid_argument);
+}
+
+TEST(SynthWorkspace, RecipeV1ScenesAreExactDeterministicAndVaried) {
+  SynthOptions options;
+  options.scene_type = "clutter";
+  options.appearance = "photo";
+  options.num_images = 5;
+  options.width = 80;
+  options.height = 64;
+  options.num_points = 300;
+  options.seed = 21;
+  const SynthResult a = SynthesizeScene(options), b = SynthesizeScene(options);
+  EXPECT_EQ(a.views[2].image.data, b.views[2].image.data);
+  EXPECT_EQ(a.rig, b.rig);
+  EXPECT_GT(a.model.points3D.size(), 30u);
+  int valid = 0;
+  for (size_t v = 0; v < a.views.size(); ++v) {
+    const bridge::Mat& depth = a.views[v].depth;
+    for (int r = 0; r < depth.height; r += 4) {
+      for (int c = 0; c < depth.width; c += 4) {
+        if (depth.At(r, c) <= 0) continue;
+        ++valid;
+        ASSERT_LT(a.scene.Distance(a.cameras[v].Unproject(c, r, depth.At(r, c))), 1e-5);
+      }
+    }
+  }
+  EXPECT_GT(valid, 500);
+  // Rigs vary with the seed: orbits, walks; spacing and focal length.
+  std::set<std::string> rigs;
+  std::set<double> focals;
+  for (uint32_t seed = 0; seed < 12; ++seed) {
+    options.seed = seed;
+    const Scene scene = MakeClutterScene(seed);
+    std::string rig;
+    const auto cameras = MakeRandomRigCameras(options, scene, &rig);
+    ASSERT_EQ(cameras.size(), 5u);
+    rigs.insert(rig.substr(0, rig.find(' ')));
+    focals.insert(cameras[0].K(0, 0));
+    for (const auto& camera : cameras) {
+      // The cluster centre is in front of every camera and near the image.
+      const Eigen::Vector3d p = camera.Project(Eigen::Vector3d(0, 0, 1.2));
+      EXPECT_GT(p.z(), 2.0);
+      EXPECT_GT(p.x(), -0.5 * options.width);
+      EXPECT_LT(p.x(), 1.5 * options.width);
+    }
+  }
+  EXPECT_GE(rigs.size(), 2u);
+  EXPECT_GE(focals.size(), 10u);
 }
 
 }  // namespace
