@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -67,40 +70,99 @@ RgbImage ReadRgbImage(const std::string& path) {
   return FromMat(rgb);
 }
 
-void WriteRgbImage(const std::string& path, const RgbImage& image) {
-  cv::Mat bgr, out;
-  cv::cvtColor(ToMat(image), bgr, cv::COLOR_RGB2BGR);
-  bgr.convertTo(out, CV_8UC3, 255.0);
+namespace {
+
+// Encodes an 8-bit BGR image by the extension of `path` (PNG without one)
+// and writes it atomically.
+void WriteEncoded(const std::string& path, const cv::Mat& bgr8) {
+  const size_t dot = path.find_last_of('.');
+  const std::string ext = dot == std::string::npos ? ".png" : path.substr(dot);
   std::vector<uchar> bytes;
-  const std::string ext = path.substr(path.find_last_of('.') == std::string::npos ? path.size()
-                                                                                 : path.find_last_of('.'));
-  if (!cv::imencode(ext.empty() ? ".png" : ext, out, bytes)) {
-    ThrowInputError(path, "cannot encode image (unknown extension?)");
-  }
+  if (!cv::imencode(ext, bgr8, bytes)) ThrowInputError(path, "cannot encode image (unknown extension?)");
   WriteFileAtomically(path, [&](std::ostream& stream) {
     stream.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
   });
 }
 
-void WriteColorMappedPreview(const std::string& path, const Mat& map, double min_value, double max_value) {
-  const double span = max_value > min_value ? max_value - min_value : 1.0;
+}  // namespace
+
+void WriteRgbImage(const std::string& path, const RgbImage& image) {
+  cv::Mat bgr, out;
+  cv::cvtColor(ToMat(image), bgr, cv::COLOR_RGB2BGR);
+  bgr.convertTo(out, CV_8UC3, 255.0);
+  WriteEncoded(path, out);
+}
+
+namespace {
+
+// Turbo-coloured first channel of `map` over [lo, hi]; black where `map` <= 0
+// if black_invalid.
+cv::Mat ColourMap(const Mat& map, double lo, double hi, bool black_invalid) {
+  const double span = hi > lo ? hi - lo : 1.0;
   cv::Mat grey(map.height, map.width, CV_8U), invalid(map.height, map.width, CV_8U);
   for (int r = 0; r < map.height; ++r) {
     for (int c = 0; c < map.width; ++c) {
       const float v = map.At(r, c);
-      invalid.at<uchar>(r, c) = !(v > 0);
-      grey.at<uchar>(r, c) =
-          static_cast<uchar>(std::lround(255 * std::clamp((v - min_value) / span, 0.0, 1.0)));
+      invalid.at<uchar>(r, c) = black_invalid && !(v > 0);
+      grey.at<uchar>(r, c) = static_cast<uchar>(std::lround(255 * std::clamp((v - lo) / span, 0.0, 1.0)));
     }
   }
   cv::Mat colour;
   cv::applyColorMap(grey, colour, cv::COLORMAP_TURBO);
   colour.setTo(cv::Scalar(0, 0, 0), invalid);
-  std::vector<uchar> bytes;
-  if (!cv::imencode(".png", colour, bytes)) ThrowInputError(path, "cannot encode the preview");
-  WriteFileAtomically(path, [&](std::ostream& stream) {
-    stream.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  });
+  return colour;
+}
+
+// A width x 30 strip: a turbo bar with the values at its ends.
+cv::Mat ColourBar(int width, double lo, double hi, int precision) {
+  cv::Mat strip(30, width, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat ramp(1, width, CV_8U);
+  for (int c = 0; c < width; ++c) ramp.at<uchar>(0, c) = static_cast<uchar>(255 * c / std::max(1, width - 1));
+  cv::Mat bar;
+  cv::applyColorMap(ramp, bar, cv::COLORMAP_TURBO);
+  cv::resize(bar, bar, cv::Size(width, 10), 0, 0, cv::INTER_NEAREST);
+  bar.copyTo(strip(cv::Rect(0, 0, width, 10)));
+  auto label = [&](double v) {
+    char text[32];
+    std::snprintf(text, sizeof(text), "%.*f", precision, v);
+    return std::string(text);
+  };
+  const std::string right = label(hi);
+  int baseline = 0;
+  const cv::Size size = cv::getTextSize(right, cv::FONT_HERSHEY_SIMPLEX, 0.4, 1, &baseline);
+  cv::putText(strip, label(lo), cv::Point(1, 25), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(strip, right, cv::Point(std::max(0, width - size.width - 1), 25), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  return strip;
+}
+
+}  // namespace
+
+void WriteDepthPreviewPanel(const std::string& path, const RgbImage& image, const Mat& depth,
+                            const Mat& confidence) {
+  const int w = depth.width, h = depth.height;
+  std::vector<float> valid;
+  for (const float v : depth.data) {
+    if (v > 0) valid.push_back(v);
+  }
+  double lo = 0, hi = 1;
+  if (!valid.empty()) {
+    std::sort(valid.begin(), valid.end());
+    lo = valid[static_cast<size_t>(0.02 * (valid.size() - 1))];
+    hi = valid[static_cast<size_t>(0.98 * (valid.size() - 1))];
+  }
+  cv::Mat photo;
+  cv::cvtColor(ToMat(ResizeRgbImage(image, w, h)), photo, cv::COLOR_RGB2BGR);
+  photo.convertTo(photo, CV_8UC3, 255.0);
+  const int precision = hi - lo >= 10 ? 1 : (hi - lo >= 1 ? 2 : 3);
+  cv::Mat depth_panel, confidence_panel, image_panel;
+  cv::vconcat(ColourMap(depth, lo, hi, true), ColourBar(w, lo, hi, precision), depth_panel);
+  cv::vconcat(ColourMap(confidence, 0.0, 1.0, false), ColourBar(w, 0.0, 1.0, 1), confidence_panel);
+  cv::vconcat(photo, cv::Mat(30, w, CV_8UC3, cv::Scalar(255, 255, 255)), image_panel);
+  const cv::Mat gap(h + 30, 4, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat panel;
+  cv::hconcat(std::vector<cv::Mat>{image_panel, gap, depth_panel, gap, confidence_panel}, panel);
+  WriteEncoded(path, panel);
 }
 
 RgbImage JpegRoundTrip(const RgbImage& image, int quality) {

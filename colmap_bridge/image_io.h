@@ -32,10 +32,12 @@ RgbImage JpegRoundTrip(const RgbImage& image, int quality);
 // bilinear when enlarging).
 RgbImage ResizeRgbImage(const RgbImage& image, int new_width, int new_height);
 
-// A colour-mapped preview (turbo colour map) of the first channel of `map`:
-// values in [min_value, max_value] span the map, values <= 0 (invalid) are
-// black. PNG, written atomically.
-void WriteColorMappedPreview(const std::string& path, const Mat& map, double min_value, double max_value);
+// One PNG a person reads, written atomically: `image` (resized to the map
+// size) | depth coloured (turbo) over the 2nd-98th percentile of its own
+// valid values | confidence over [0, 1]; black where depth <= 0, and a
+// colour bar with its values under each map.
+void WriteDepthPreviewPanel(const std::string& path, const RgbImage& image, const Mat& depth,
+                            const Mat& confidence);
 
 struct NetworkSizeOptions {
   // Longest side after resizing; <= 0 keeps the image size.

@@ -8,7 +8,7 @@
 #   examples/demo.sh [PATH/TO/colmap-wtmvs] [DEMO_DIR]
 #
 # Leaves DEMO_DIR/run/dense/fused.ply (open it in `colmap gui` or MeshLab) and
-# colour-mapped depth and confidence previews in DEMO_DIR/run/dense/stereo/previews/.
+# three-panel previews (image | depth | confidence) in DEMO_DIR/run/dense/stereo/previews/.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 CLI="${1:-$HERE/../build/plugin/colmap-wtmvs}"

@@ -14,8 +14,8 @@
 #     0.6-1.5 x width, jitter, roll); exposure, white balance, noise, blur,
 #     JPEG; 10 views of 384x320; pair.txt by dense's own rule (colmap);
 #   - 24 recipe-v0 scenes (seeds 1000-1023) so that narrow arcs stay learnt;
-# 3 views per sample, 256x320 random crops, 6 epochs of 250 steps, Adam 5e-4
-# halved after epochs 3 and 5. Validation data never enters: seeds >= 5000,
+# 3 views per sample, 256x320 random crops, 4 epochs of 250 steps, Adam 5e-4
+# halved after epochs 2 and 3. Validation data never enters: seeds >= 5000,
 # the texture pool's validation half, Middlebury, the temple ring.
 #
 # Recipe v0 (the first shipped weights): WTMVS_RECIPE=v0, see the model card.
@@ -63,5 +63,5 @@ fi
 "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints" --resume 1 \
   --init_checkpoint "$HERE/../model/weights/wtmvsnet_synth_v0.ckpt" --WTMVS.num_threads "$THREADS" \
   --Train.num_views 3 --Train.height 256 --Train.width 320 --Train.learning_rate 5e-4 \
-  --Train.num_epochs 6 --Train.lr_milestones 3,5 --Train.max_steps_per_epoch 250 --Train.log_every 25 \
+  --Train.num_epochs 4 --Train.lr_milestones 2,3 --Train.max_steps_per_epoch 250 --Train.log_every 25 \
   --Train.seed 1

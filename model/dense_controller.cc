@@ -146,6 +146,7 @@ DenseSummary RunDense(const DenseOptions& options) {
     std::vector<bridge::image_t> ids = {problem.ref_id};
     ids.insert(ids.end(), problem.src_ids.begin(), problem.src_ids.end());
     std::vector<torch::Tensor> images, Ks, Es;
+    bridge::RgbImage reference_image;
     for (bridge::image_t id : ids) {
       const std::string path = ws.ImagePath(model.images.at(id).name);
       bridge::RgbImage image = bridge::ReadRgbImage(path);
@@ -154,6 +155,7 @@ DenseSummary RunDense(const DenseOptions& options) {
         bridge::ThrowInputError(path, Str("image is ", image.width, "x", image.height, " but its camera is ",
                                           camera.width, "x", camera.height));
       }
+      if (id == problem.ref_id) reference_image = image;
       images.push_back(ImageToTensor(bridge::ResizeRgbImage(image, w, h)));
       const bridge::MvsCamera scaled = camera.Rescaled(w, h);
       Ks.push_back(IntrinsicsTensor(scaled));
@@ -179,8 +181,7 @@ DenseSummary RunDense(const DenseOptions& options) {
     if (options.write_previews) {
       const std::string dir = bridge::JoinPaths(ws.StereoDir(), "previews");
       bridge::CreateDirs(dir);
-      bridge::WriteColorMappedPreview(bridge::JoinPaths(dir, name + ".depth.png"), depth, range.min, range.max);
-      bridge::WriteColorMappedPreview(bridge::JoinPaths(dir, name + ".confidence.png"), confidence, 0.0, 1.0);
+      bridge::WriteDepthPreviewPanel(bridge::JoinPaths(dir, name + ".png"), reference_image, depth, confidence);
     }
     summary.processed.push_back(name);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

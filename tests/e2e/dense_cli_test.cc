@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "colmap_bridge/file_utils.h"
+#include "colmap_bridge/image_io.h"
 #include "colmap_bridge/ply_io.h"
 #include "colmap_bridge/workspace.h"
 #include "model/checkpoint.h"
@@ -79,8 +80,11 @@ TEST(DenseCli, BuiltinFusionEvalCompareAndPreviews) {
       << out;
   EXPECT_NE(out.find("Built-in fusion"), std::string::npos) << out;
   EXPECT_TRUE(bridge::FileExists(ws + "/fused.ply.vis"));
-  EXPECT_TRUE(bridge::FileExists(ws + "/stereo/previews/view_000.png.depth.png"));
-  EXPECT_TRUE(bridge::FileExists(ws + "/stereo/previews/view_000.png.confidence.png"));
+  // One three-panel preview per image: image | depth | confidence, with colour bars below.
+  const bridge::RgbImage preview = bridge::ReadRgbImage(ws + "/stereo/previews/view_000.png.png");
+  const bridge::Mat map = bridge::ReadMat(ws + "/stereo/depth_maps/view_000.png.photometric.bin", bridge::MapKind::kDepth);
+  EXPECT_EQ(preview.width, 3 * map.width + 8);
+  EXPECT_EQ(preview.height, map.height + 30);
   ASSERT_EQ(testing::RunCommand(kCli + " eval --workspace_path " + ws + " --eval_type points", &out), 0) << out;
   EXPECT_NE(out.find("F-score"), std::string::npos) << out;
   ASSERT_EQ(testing::RunCommand(kCli + " compare --workspace_path " + ws + " --other_path " + ws + " --gt_path " + ws +
@@ -164,8 +168,8 @@ TEST(DenseCli, MiddleburyMotorcycleWithTwoViews) {
   const double abs_rel = std::stod(out.substr(at + 8));
   const double bad2 = std::stod(out.substr(out.find("bad2=") + 5));
   std::printf("Motorcycle: abs-rel %.4f, bad-2px %.1f%%\n", abs_rel, 100 * bad2);
-  EXPECT_LT(abs_rel, 0.11);  // model card: 0.080 for the shipped weights
-  EXPECT_LT(bad2, 0.40);  // 0.29
+  EXPECT_LT(abs_rel, 0.045);  // model card: 0.031 for the shipped weights (v1; v0: 0.080)
+  EXPECT_LT(bad2, 0.18);  // 0.139 (v0: 0.290)
 }
 
 TEST(DenseCli, ColmapsOwnGeometricScriptWithTheOneLineSwapped) {

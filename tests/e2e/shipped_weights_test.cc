@@ -1,7 +1,8 @@
 // The shipped default weights on held-out synthesized scenes (seeds never
 // used in training, docs/model-card.md): depth maps well within the range
-// an untrained network cannot reach, and fused point clouds (COLMAP's
-// stereo_fusion and the built-in fusion) on the GT surface.
+// an untrained network cannot reach, depth that holds up on a 360-degree
+// ring textured with the texture pool's held-out half, and fused point
+// clouds (COLMAP's stereo_fusion and the built-in fusion) on the GT surface.
 #include <gtest/gtest.h>
 
 #include "colmap_bridge/mat_io.h"
@@ -14,6 +15,7 @@
 #include "model/default_weights.h"
 #include "model/dense_controller.h"
 #include "model/synth/synth_workspace.h"
+#include "model/synth/texture_pool.h"
 #include "model/wtmvsnet.h"
 #include "tests/testing/testing.h"
 
@@ -77,12 +79,43 @@ TEST(ShippedWeights, BeatAnUntrainedNetworkOnAHeldOutScene) {
 
   std::printf("shipped: %.1f%% within 1%% of the range, mae/range %.4f; untrained: %.1f%%, %.4f\n",
               100 * trained.within_1, trained.mae_over_range, 100 * untrained.within_1, untrained.mae_over_range);
-  // At 160x128 (half the training size) the shipped model reaches ~75 % (docs/model-card.md);
+  // At 160x128 the shipped model reaches ~82 % (v0: ~75 %; docs/model-card.md);
   // random weights ~3 %.
   EXPECT_GT(trained.within_1, 0.6);
   EXPECT_LT(trained.mae_over_range, 0.03);
   EXPECT_LT(untrained.within_1, 0.3);
   EXPECT_GT(untrained.mae_over_range, 0.08);
+}
+
+// Out of the training distribution of recipe v0 (the issue that recipe v1
+// answers): 20 views on a full ring (18 degrees apart), photographs of the
+// texture pool's validation half. docs/model-card.md gives the measured
+// figures; the floors sit a few points under them.
+TEST(ShippedWeights, HoldUpOnAHeldOutRingWithHeldOutTextures) {
+  if (synth::TexturePool(synth::TextureSplit::kValidation).empty()) {
+    if (testing::ToolsRequired()) FAIL() << "the texture pool's packages are required (WTMVS_REQUIRE_TOOLS)";
+    GTEST_SKIP() << "no texture package is installed";
+  }
+  const std::string ws = testing::CreateTestDir() + "/ring";
+  synth::SynthOptions synth;
+  synth.seed = 5200;
+  synth.num_images = 20;
+  synth.width = 160;
+  synth.height = 128;
+  synth.arc_deg = 360;
+  synth.appearance = "rich";
+  synth.texture_split = "val";
+  synth::SynthesizeWorkspace(ws, synth);
+  model::DenseOptions options = Options(ws, "");
+  options.min_confidence = 0;  // score every pixel
+  model::RunDense(options);
+  const fusion::DepthErrors photometric = Score(ws, InputType::kPhotometric);
+  const fusion::DepthErrors geometric = Score(ws, InputType::kGeometric);
+  std::printf("held-out ring: photometric %.1f%% within 1%% of the range; geometric coverage %.1f%%, %.1f%% within 1%%\n",
+              100 * photometric.within_1, 100 * geometric.coverage, 100 * geometric.within_1);
+  EXPECT_GT(photometric.within_1, 0.74);  // measured 0.780 (v1 weights; v0: see the model card)
+  EXPECT_GT(geometric.coverage, 0.65);    // measured 0.698
+  EXPECT_GT(geometric.within_1, 0.9);      // measured 0.932
 }
 
 TEST(ShippedWeights, FusedCloudsLieOnTheGroundTruthSurface) {
