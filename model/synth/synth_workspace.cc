@@ -96,7 +96,6 @@ std::vector<bridge::MvsCamera> MakeArcCameras(const SynthOptions& options) {
   return cameras;
 }
 
-
 namespace {
 
 // Height of the scene's floor under (x, y): its heightfield, else z = 0.
