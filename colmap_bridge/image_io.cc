@@ -44,6 +44,15 @@ cv::Mat ToMat(const RgbImage& image) {
   return rgb;
 }
 
+// The 8-bit BGR image OpenCV encodes (values clamped to [0, 1] first by the
+// conversion's saturation).
+cv::Mat ToBgr8(const RgbImage& image) {
+  cv::Mat bgr, out;
+  cv::cvtColor(ToMat(image), bgr, cv::COLOR_RGB2BGR);
+  bgr.convertTo(out, CV_8UC3, 255.0);
+  return out;
+}
+
 }  // namespace
 
 RgbImage ReadRgbImage(const std::string& path) {
@@ -86,12 +95,7 @@ void WriteEncoded(const std::string& path, const cv::Mat& bgr8) {
 
 }  // namespace
 
-void WriteRgbImage(const std::string& path, const RgbImage& image) {
-  cv::Mat bgr, out;
-  cv::cvtColor(ToMat(image), bgr, cv::COLOR_RGB2BGR);
-  bgr.convertTo(out, CV_8UC3, 255.0);
-  WriteEncoded(path, out);
-}
+void WriteRgbImage(const std::string& path, const RgbImage& image) { WriteEncoded(path, ToBgr8(image)); }
 
 namespace {
 
@@ -151,9 +155,7 @@ void WriteDepthPreviewPanel(const std::string& path, const RgbImage& image, cons
     lo = valid[static_cast<size_t>(0.02 * (valid.size() - 1))];
     hi = valid[static_cast<size_t>(0.98 * (valid.size() - 1))];
   }
-  cv::Mat photo;
-  cv::cvtColor(ToMat(ResizeRgbImage(image, w, h)), photo, cv::COLOR_RGB2BGR);
-  photo.convertTo(photo, CV_8UC3, 255.0);
+  const cv::Mat photo = ToBgr8(ResizeRgbImage(image, w, h));
   const int precision = hi - lo >= 10 ? 1 : (hi - lo >= 1 ? 2 : 3);
   cv::Mat depth_panel, confidence_panel, image_panel;
   cv::vconcat(ColourMap(depth, lo, hi, true), ColourBar(w, lo, hi, precision), depth_panel);
@@ -167,11 +169,8 @@ void WriteDepthPreviewPanel(const std::string& path, const RgbImage& image, cons
 
 RgbImage JpegRoundTrip(const RgbImage& image, int quality) {
   CheckOption(quality >= 1 && quality <= 100, Str("JPEG quality must be in [1, 100], got ", quality));
-  cv::Mat bgr, bytes8;
-  cv::cvtColor(ToMat(image), bgr, cv::COLOR_RGB2BGR);
-  bgr.convertTo(bytes8, CV_8UC3, 255.0);
   std::vector<uchar> bytes;
-  cv::imencode(".jpg", bytes8, bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
+  cv::imencode(".jpg", ToBgr8(image), bytes, {cv::IMWRITE_JPEG_QUALITY, quality});
   cv::Mat decoded = cv::imdecode(bytes, cv::IMREAD_COLOR), rgb;
   cv::cvtColor(decoded, rgb, cv::COLOR_BGR2RGB);
   rgb.convertTo(rgb, CV_32FC3, 1.0 / 255.0);

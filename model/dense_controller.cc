@@ -146,7 +146,7 @@ DenseSummary RunDense(const DenseOptions& options) {
     std::vector<bridge::image_t> ids = {problem.ref_id};
     ids.insert(ids.end(), problem.src_ids.begin(), problem.src_ids.end());
     std::vector<torch::Tensor> images, Ks, Es;
-    bridge::RgbImage reference_image;
+    bridge::RgbImage reference_image;  // kept for the preview only
     for (bridge::image_t id : ids) {
       const std::string path = ws.ImagePath(model.images.at(id).name);
       bridge::RgbImage image = bridge::ReadRgbImage(path);
@@ -155,7 +155,7 @@ DenseSummary RunDense(const DenseOptions& options) {
         bridge::ThrowInputError(path, Str("image is ", image.width, "x", image.height, " but its camera is ",
                                           camera.width, "x", camera.height));
       }
-      if (id == problem.ref_id) reference_image = image;
+      if (options.write_previews && id == problem.ref_id) reference_image = image;
       images.push_back(ImageToTensor(bridge::ResizeRgbImage(image, w, h)));
       const bridge::MvsCamera scaled = camera.Rescaled(w, h);
       Ks.push_back(IntrinsicsTensor(scaled));

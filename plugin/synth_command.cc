@@ -78,7 +78,8 @@ int RunSynth(int argc, char** argv) {
   manager.AddDefaultOption("Synth.arc_deg", &options.arc_deg, "Angular span of the camera arc.");
   manager.AddDefaultOption("Synth.num_points", &options.num_points,
                            "Surface samples tried for sparse points.");
-  manager.AddDefaultOption("Synth.noise_sigma", &options.noise_sigma, "Sensor noise (0-1 units).");
+  manager.AddDefaultOption("Synth.noise_sigma", &options.noise_sigma,
+                           "Sensor noise (0-1 units); photo draws its own (0.003-0.02 per scene).");
   manager.AddDefaultOption("Synth.write_gt_as_stereo", &options.write_gt_as_stereo,
                            "Also write the GT maps as stereo/*/NAME.geometric.bin.");
   return RunGuarded([&] {

@@ -27,6 +27,9 @@ import sys
 import imageio
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from colmap_maps import read_mat, write_mat  # noqa: E402
+
 SKIMAGE = "/usr/lib/python3/dist-packages/skimage/data"
 OPENCV = "/usr/share/doc/opencv-doc/examples/data"
 # name -> (files, package, title, f, cx0, cy, doffs, baseline); cx/cy None = centre
@@ -37,28 +40,6 @@ PAIRS = {
     "aloe": ((OPENCV, "aloeL.jpg", "aloeR.jpg", "aloeGT.png"), "opencv-doc",
              "Middlebury 2006 Aloe (half size)", 1000.0, None, None, 0.0, 0.1),
 }
-
-
-def write_mat(path, array):
-    """COLMAP dense map: 'W&H&C&' + float32 planar."""
-    h, w = array.shape[:2]
-    c = 1 if array.ndim == 2 else array.shape[2]
-    planar = array.reshape(h, w, c).transpose(2, 0, 1).astype("<f4")
-    with open(path + ".tmp", "wb") as f:
-        f.write(f"{w}&{h}&{c}&".encode())
-        f.write(planar.tobytes())
-    os.replace(path + ".tmp", path)
-
-
-def read_mat(path):
-    with open(path, "rb") as f:
-        data = f.read()
-    amps = [i for i, ch in enumerate(data[:64]) if ch == ord("&")][:3]
-    w, h, c = (int(x) for x in data[: amps[2]].decode().split("&")[:3])
-    values = np.frombuffer(data[amps[2] + 1 :], dtype="<f4")
-    if values.size != w * h * c:
-        sys.exit(f"{path}: expected {w * h * c} values, found {values.size}")
-    return values.reshape(c, h, w).transpose(1, 2, 0).squeeze(-1)
 
 
 def half(image):
@@ -164,6 +145,5 @@ if __name__ == "__main__":
     if len(sys.argv) < 3 or sys.argv[1] not in ("make", "score"):
         sys.exit(__doc__)
     args = sys.argv[2:]
-    pair = args[-1] if args[-1] in PAIRS else "motorcycle"
-    args = [a for a in args if a not in PAIRS]
+    pair = args.pop() if len(args) > 1 and args[-1] in PAIRS else "motorcycle"  # the last, optional
     make(args[0], pair) if sys.argv[1] == "make" else score(*args[:2], pair=pair)

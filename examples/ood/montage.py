@@ -13,13 +13,8 @@ import sys
 import imageio
 import numpy as np
 
-
-def read_mat(path):
-    with open(path, "rb") as f:
-        data = f.read()
-    amps = [i for i, ch in enumerate(data[:64]) if ch == ord("&")][:3]
-    w, h, c = (int(x) for x in data[: amps[2]].decode().split("&")[:3])
-    return np.frombuffer(data[amps[2] + 1:], dtype="<f4").reshape(c, h, w).transpose(1, 2, 0)[:, :, 0]
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from colmap_maps import read_mat  # noqa: E402
 
 
 def colour(v):

@@ -28,6 +28,9 @@ import sys
 import imageio
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from colmap_maps import read_mat  # noqa: E402
+
 BBOX = np.array([[-0.073568, 0.021728, -0.012445], [0.028855, 0.181892, 0.062736]])
 
 
@@ -73,14 +76,6 @@ def make_model(data_dir, out_dir, database):
             fi.write(f"{image_id} {q[0]!r} {q[1]!r} {q[2]!r} {q[3]!r} {t[0]!r} {t[1]!r} {t[2]!r} {camera_id} {name}\n\n")
     open(os.path.join(sparse, "points3D.txt"), "w").close()
     print(f"GT model of {len(rows)} images in {sparse}")
-
-
-def read_mat(path):
-    with open(path, "rb") as f:
-        data = f.read()
-    amps = [i for i, ch in enumerate(data[:64]) if ch == ord("&")][:3]
-    w, h, c = (int(x) for x in data[: amps[2]].decode().split("&")[:3])
-    return np.frombuffer(data[amps[2] + 1:], dtype="<f4").reshape(c, h, w).transpose(1, 2, 0)
 
 
 def read_sparse_cameras(sparse):
@@ -147,7 +142,7 @@ def score(ws, gt_frame=True):
         path = os.path.join(ws, "stereo/depth_maps", f"{name}.{kind}.bin")
         if not os.path.exists(path):
             continue
-        depth = read_mat(path)[:, :, 0]
+        depth = read_mat(path)
         image = imageio.imread(os.path.join(ws, "images", name))
         grey = image.max(axis=2) if image.ndim == 3 else image
         dh, dw = depth.shape

@@ -65,7 +65,7 @@ struct SynthOptions {
   double arc_deg = 90.0;
   // Surface samples tried for sparse points (kept if seen by >= 2 views).
   int num_points = 3000;
-  double noise_sigma = 0.01;
+  double noise_sigma = 0.01;  // basic and rich; photo draws its own per scene
   // Also write the GT maps as stereo/{depth,normal}_maps/NAME.geometric.bin.
   bool write_gt_as_stereo = false;
 

@@ -26,7 +26,6 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 
-
 std::string CheckpointName(int64_t epoch) {
   char name[32];
   std::snprintf(name, sizeof(name), "model_%06lld.ckpt", static_cast<long long>(epoch));
