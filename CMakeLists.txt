@@ -32,6 +32,8 @@ if(WTMVS_BUILD_FUZZERS)
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -g)
   add_link_options(-fsanitize=address,undefined)
   add_subdirectory(colmap_bridge)
+  add_subdirectory(model)   # only wtmvs_mvsnet_io
+  add_subdirectory(fusion)  # only wtmvs_bounding_box
   add_subdirectory(tests/fuzz)
   return()
 endif()

@@ -146,4 +146,17 @@ double ParseFiniteDouble(const std::string& token, const std::string& path, size
   return value;
 }
 
+int64_t ParseBoundedInt(const std::string& token, const std::string& path, size_t line_no, const char* what,
+                        int64_t min_value, int64_t max_value) {
+  errno = 0;
+  char* end = nullptr;
+  const long long value = std::strtoll(token.c_str(), &end, 10);
+  if (token.empty() || end != token.c_str() + token.size() || errno == ERANGE || value < min_value ||
+      value > max_value) {
+    ThrowInputError(path, Str("line ", line_no, ": invalid ", what, " '", token, "' (an integer in [", min_value,
+                              ", ", max_value, "])"));
+  }
+  return value;
+}
+
 }  // namespace wtmvs::bridge

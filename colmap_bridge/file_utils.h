@@ -49,4 +49,9 @@ std::vector<std::string> SplitWhitespace(const std::string& s);
 // naming `path`, the 1-based line and the token ("line 3: invalid WHAT 'x'").
 double ParseFiniteDouble(const std::string& token, const std::string& path, size_t line_no, const char* what);
 
+// The whole of `token` as a base-10 integer in [min_value, max_value];
+// otherwise throws InputError like ParseFiniteDouble.
+int64_t ParseBoundedInt(const std::string& token, const std::string& path, size_t line_no, const char* what,
+                        int64_t min_value, int64_t max_value);
+
 }  // namespace wtmvs::bridge

@@ -1,5 +1,6 @@
 #include "colmap_bridge/ply_io.h"
 
+#include <algorithm>
 #include <cstring>
 #include <map>
 
@@ -21,16 +22,18 @@ void WritePly(const std::string& path, const std::vector<PlyPoint>& points) {
   });
 }
 
-std::vector<PlyPoint> ReadPly(const std::string& path) {
-  const std::vector<uint8_t> bytes = ReadFileBytes(path);
+std::vector<PlyPoint> ReadPly(const std::string& path) { return ParsePly(ReadFileBytes(path), path); }
+
+std::vector<PlyPoint> ParsePly(const std::vector<uint8_t>& bytes, const std::string& path) {
   const std::string text(bytes.begin(), bytes.begin() + std::min<size_t>(bytes.size(), 4096));
   const size_t end = text.find("end_header\n");
   if (text.rfind("ply\n", 0) != 0 || end == std::string::npos) ThrowInputError(path, "not a PLY file");
   size_t count = 0, stride = 0;
   bool in_vertex = false, seen_vertex = false;
   std::map<std::string, std::pair<size_t, char>> props;  // name -> (offset, 'f' | 'u')
-  for (const auto& raw : Split(text.substr(0, end), '\n')) {
-    const std::vector<std::string> t = SplitWhitespace(raw);
+  const std::vector<std::string> header = Split(text.substr(0, end), '\n');
+  for (size_t line = 0; line < header.size(); ++line) {
+    const std::vector<std::string> t = SplitWhitespace(header[line]);
     if (t.empty()) continue;
     if (t[0] == "format" && (t.size() < 2 || t[1] != "binary_little_endian")) {
       ThrowInputError(path, "only binary_little_endian PLY files are supported");
@@ -40,14 +43,15 @@ std::vector<PlyPoint> ReadPly(const std::string& path) {
       in_vertex = t.size() == 3 && t[1] == "vertex";
       if (!in_vertex && !seen_vertex) ThrowInputError(path, "the vertex element must come first");
       if (in_vertex) {
-        count = std::stoull(t[2]);
+        if (seen_vertex) ThrowInputError(path, Str("line ", line + 1, ": a second vertex element"));
+        count = static_cast<size_t>(ParseBoundedInt(t[2], path, line + 1, "vertex count", 0, int64_t{1} << 40));
         seen_vertex = true;
       }
     }
-    if (t[0] == "property" && in_vertex && t.size() == 3) {
-      const std::string& type = t[1];
+    if (t[0] == "property" && in_vertex) {
+      const std::string& type = t.size() == 3 ? t[1] : "";
       const size_t size = (type == "float" || type == "float32") ? 4 : (type == "uchar" || type == "uint8") ? 1 : 0;
-      if (size == 0) ThrowInputError(path, "unsupported vertex property type '" + type + "'");
+      if (size == 0) ThrowInputError(path, Str("line ", line + 1, ": unsupported vertex property '", header[line], "'"));
       props[t[2]] = {stride, size == 4 ? 'f' : 'u'};
       stride += size;
     }
@@ -56,8 +60,9 @@ std::vector<PlyPoint> ReadPly(const std::string& path) {
     if (!props.count(axis) || props[axis].second != 'f') ThrowInputError(path, "vertex has no float x, y, z");
   }
   const size_t data = end + std::strlen("end_header\n");
-  if (bytes.size() < data + count * stride) {
-    ThrowInputError(path, Str("PLY data truncated: ", count, " vertices need ", count * stride, " bytes"));
+  if ((bytes.size() - data) / stride < count) {
+    ThrowInputError(path, Str("PLY data truncated: ", count, " vertices need ", count * stride, " bytes, ",
+                              bytes.size() - data, " follow the header"));
   }
   auto get_float = [&](size_t i, const char* name, float fallback) {
     const auto it = props.find(name);
@@ -74,7 +79,9 @@ std::vector<PlyPoint> ReadPly(const std::string& path) {
   std::vector<PlyPoint> points(count);
   for (size_t i = 0; i < count; ++i) {
     points[i].xyz = Eigen::Vector3f(get_float(i, "x", 0), get_float(i, "y", 0), get_float(i, "z", 0));
+    if (!points[i].xyz.allFinite()) ThrowInputError(path, Str("vertex ", i, " has a non-finite coordinate"));
     points[i].normal = Eigen::Vector3f(get_float(i, "nx", 0), get_float(i, "ny", 0), get_float(i, "nz", 0));
+    if (!points[i].normal.allFinite()) points[i].normal.setZero();
     points[i].color = {get_byte(i, "red"), get_byte(i, "green"), get_byte(i, "blue")};
   }
   return points;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -22,5 +23,7 @@ void WritePly(const std::string& path, const std::vector<PlyPoint>& points);
 // Throws InputError naming the file for anything but binary little-endian
 // vertex data with float coordinates.
 std::vector<PlyPoint> ReadPly(const std::string& path);
+// ReadPly on the bytes of a file; `path` names it in errors.
+std::vector<PlyPoint> ParsePly(const std::vector<uint8_t>& bytes, const std::string& path);
 
 }  // namespace wtmvs::bridge

@@ -1,10 +1,19 @@
 #!/usr/bin/env bash
 # Trains the default model on synthesized BlendedMVS-layout scenes. Resumable:
-# rerun the same command to continue from OUT/last.ckpt (Ctrl-C checkpoints).
+# rerun the same command to continue from OUT/last.ckpt (Ctrl-C checkpoints);
+# each data set is synthesized once (its .complete marker).
 #
 #   examples/train_default_model.sh PATH/TO/colmap-wtmvs WORK_DIR [threads] [recipe]
 #
-# Recipe v1 (default; docs/model-card.md): fine-tunes the v0 weights
+# Recipe v2 (default; docs/model-card.md): fine-tunes the v1 weights
+# (model/weights/wtmvsnet_synth_v1.ckpt) on recipe v1's data plus
+#   - 120 clutter scenes (seeds 11000-11119) like v1's but with 6-45 deg
+#     between neighbouring views (v1: 3-30);
+# 3 views per sample whose 2 sources are drawn from pair.txt's best 4
+# (v1: always the best 2), 256x320 random crops, 5 epochs of 250 steps, Adam
+# 3e-4 halved after epochs 3 and 4.
+#
+# Recipe v1 (WTMVS_RECIPE=v1): fine-tunes the v0 weights
 # (model/weights/wtmvsnet_synth_v0.ckpt) on
 #   - 120 clutter scenes (seeds 10000-10119): 10-30 floating boxes, spheres,
 #     cylinders, discs and rods over a room, terrain or buildings; photo
@@ -15,26 +24,43 @@
 #     JPEG; 10 views of 384x320; pair.txt by dense's own rule (colmap);
 #   - 24 recipe-v0 scenes (seeds 1000-1023) so that narrow arcs stay learnt;
 # 3 views per sample, 256x320 random crops, 4 epochs of 250 steps, Adam 5e-4
-# halved after epochs 2 and 3. Validation data never enters: seeds >= 5000,
-# the texture pool's validation half, Middlebury, the temple ring.
+# halved after epochs 2 and 3.
 #
 # Recipe v0 (the first shipped weights): WTMVS_RECIPE=v0, see the model card.
+#
+# Validation data never enters any recipe: seeds >= 5000 and < 10000, the
+# texture pool's validation half, Middlebury, the temple ring.
 set -euo pipefail
 HERE="$(cd "$(dirname "$0")" && pwd)"
 CLI="${1:?path to colmap-wtmvs}"
 WORK="${2:?work folder}"
 THREADS="${3:-0}"
-RECIPE="${4:-${WTMVS_RECIPE:-v1}}"
+RECIPE="${4:-${WTMVS_RECIPE:-v2}}"
 DATA="$WORK/train_data"
+WEIGHTS="$HERE/../model/weights"
 
 synth_v0() {  # ROOT SEED COUNT
   "$CLI" synth --workspace_path "$1" --Synth.output_type blendedmvs --Synth.num_scenes "$3" \
     --Synth.seed "$2" --Synth.num_images 12 --Synth.width 320 --Synth.height 256 --Synth.arc_deg 70
 }
-synth_v1() {  # ROOT SEED COUNT
+synth_clutter() {  # ROOT SEED COUNT MIN_SPACING_DEG MAX_SPACING_DEG
   "$CLI" synth --workspace_path "$1" --Synth.output_type blendedmvs --Synth.num_scenes "$3" \
     --Synth.seed "$2" --Synth.scene_type clutter --Synth.appearance photo --Synth.pair_rule colmap \
-    --Synth.num_images 10 --Synth.width 384 --Synth.height 320
+    --Synth.num_images 10 --Synth.width 384 --Synth.height 320 \
+    --Synth.rig_min_spacing_deg "$4" --Synth.rig_max_spacing_deg "$5"
+}
+# Synthesizes one data set into DATA/NAME unless it is complete.
+synth_set() {  # NAME KIND SEED COUNT [spacing...]
+  local name="$1" kind="$2"
+  shift 2
+  [ -f "$DATA/$name/.complete" ] && return 0
+  rm -rf "${DATA:?}/$name"
+  "synth_$kind" "$DATA/$name" "$@" > "$WORK/synth_$name.log" 2>&1
+  touch "$DATA/$name/.complete"
+}
+# Lists the scenes of the named sets in DATA/list.txt.
+write_list() {
+  (cd "$DATA" && for set in "$@"; do ls -d "$set"/scene_*; done) > "$DATA/list.txt"
 }
 
 if [ "$RECIPE" = v0 ]; then
@@ -49,19 +75,27 @@ if [ "$RECIPE" = v0 ]; then
     --Train.num_epochs 16 --Train.max_steps_per_epoch 500 --Train.log_every 25 --Train.seed 0
 fi
 
-if [ ! -f "$DATA/.complete" ]; then
-  rm -rf "$DATA"
-  mkdir -p "$DATA"
-  # Two processes (one per core); the scenes do not depend on each other.
-  synth_v1 "$DATA/v1_a" 10000 60 > "$WORK/synth_a.log" 2>&1 &
-  synth_v1 "$DATA/v1_b" 10060 60 > "$WORK/synth_b.log" 2>&1 &
-  synth_v0 "$DATA/v0" 1000 24 > "$WORK/synth_v0.log" 2>&1
-  wait
-  (cd "$DATA" && ls -d v1_a/scene_* v1_b/scene_* v0/scene_*) > "$DATA/list.txt"
-  touch "$DATA/.complete"
+mkdir -p "$DATA"
+# Two processes at a time (one per core); the scenes do not depend on each other.
+synth_set v1_a clutter 10000 60 3 30 &
+synth_set v1_b clutter 10060 60 3 30 &
+synth_set v0 v0 1000 24
+wait
+if [ "$RECIPE" = v1 ]; then
+  write_list v1_a v1_b v0
+  exec "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints" --resume 1 \
+    --init_checkpoint "$WEIGHTS/wtmvsnet_synth_v0.ckpt" --WTMVS.num_threads "$THREADS" \
+    --Train.num_views 3 --Train.height 256 --Train.width 320 --Train.learning_rate 5e-4 \
+    --Train.num_epochs 4 --Train.lr_milestones 2,3 --Train.max_steps_per_epoch 250 --Train.log_every 25 \
+    --Train.seed 1
 fi
+
+synth_set v2_a clutter 11000 60 6 45 &
+synth_set v2_b clutter 11060 60 6 45 &
+wait
+write_list v1_a v1_b v2_a v2_b v0
 "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints" --resume 1 \
-  --init_checkpoint "$HERE/../model/weights/wtmvsnet_synth_v0.ckpt" --WTMVS.num_threads "$THREADS" \
-  --Train.num_views 3 --Train.height 256 --Train.width 320 --Train.learning_rate 5e-4 \
-  --Train.num_epochs 4 --Train.lr_milestones 2,3 --Train.max_steps_per_epoch 250 --Train.log_every 25 \
-  --Train.seed 1
+  --init_checkpoint "$WEIGHTS/wtmvsnet_synth_v1.ckpt" --WTMVS.num_threads "$THREADS" \
+  --Train.num_views 3 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 3e-4 \
+  --Train.num_epochs 5 --Train.lr_milestones 3,4 --Train.max_steps_per_epoch 250 --Train.log_every 25 \
+  --Train.seed 2

@@ -4,6 +4,9 @@ wtmvs_add_library(
   NAME wtmvs_mvsnet_io
   SRCS train/mvsnet_io.cc
   PUBLIC_LINK wtmvs_colmap_bridge)
+if(WTMVS_BUILD_FUZZERS)
+  return()  # the fuzz build needs only the parsers above
+endif()
 
 wtmvs_add_library(
   NAME wtmvs_synth

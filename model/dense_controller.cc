@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <utility>
 
 #include <torch/torch.h>
 
@@ -81,42 +82,52 @@ void WriteDepthAndNormals(const bridge::Workspace& ws, const std::string& name, 
   bridge::WriteMat(ws.DepthMapPath(name, type), depth, bridge::MapKind::kDepth);
 }
 
-}  // namespace
+// What one `dense` run works on: the workspace, its cameras and this shard's
+// reference images with their sources and depth ranges.
+struct DenseJob {
+  explicit DenseJob(const std::string& path) : ws(path), model(ws.Model()) {}
+  DenseJob(const DenseJob&) = delete;  // `model` refers into `ws`
+  DenseJob& operator=(const DenseJob&) = delete;
+  bridge::Workspace ws;
+  const bridge::SparseModel& model;
+  std::map<bridge::image_t, bridge::MvsCamera> cameras;
+  std::map<bridge::image_t, bridge::DepthRange> ranges;
+  std::vector<bridge::SourceViews> problems;  // this shard's, in order
 
-DenseSummary RunDense(const DenseOptions& options) {
-  options.Check();
-  RuntimeOptions runtime;
-  runtime.device = options.device;
-  runtime.num_threads = options.num_threads;
-  const torch::Device device = ConfigureRuntime(runtime);
-  const bridge::Workspace ws(options.workspace_path);
-  const bridge::SparseModel& model = ws.Model();
+  const std::string& Name(bridge::image_t id) const { return model.images.at(id).name; }
+};
+
+// Reads the model, picks sources (patch-match.cfg or the automatic rule) and
+// depth ranges, keeps WTMVS.image_names and this shard's share.
+void PlanDenseJob(const DenseOptions& options, DenseJob* job) {
+  const bridge::Workspace& ws = job->ws;
+  const bridge::SparseModel& model = job->model;
   ws.CheckImagesExist();
   ws.CreateStereoDirs();
-  std::map<bridge::image_t, bridge::MvsCamera> cameras;
   for (const auto& [id, image] : model.images) {
-    cameras[id] = bridge::MakeMvsCamera(model.cameras.at(image.camera_id), image, ws.SparseDir());
+    job->cameras[id] = bridge::MakeMvsCamera(model.cameras.at(image.camera_id), image, ws.SparseDir());
   }
   std::vector<bridge::PatchMatchProblemSpec> specs;
   const bool use_cfg = options.use_patch_match_cfg && bridge::FileExists(ws.PatchMatchConfigPath());
   if (use_cfg) specs = bridge::ReadPatchMatchConfig(ws.PatchMatchConfigPath());
   std::vector<bridge::SourceViews> problems =
       bridge::SelectSourceViews(model, options.views, use_cfg ? &specs : nullptr, ws.PatchMatchConfigPath());
-  const auto ranges = bridge::ComputeDepthRanges(model, options.depth_range, ws.SparseDir());
+  job->ranges = bridge::ComputeDepthRanges(model, options.depth_range, ws.SparseDir());
   if (!options.image_names.empty()) {
     for (const auto& name : options.image_names) model.ImageIdByName(name, "WTMVS.image_names");
     problems.erase(std::remove_if(problems.begin(), problems.end(),
                                   [&](const bridge::SourceViews& p) {
                                     return std::find(options.image_names.begin(), options.image_names.end(),
-                                                     model.images.at(p.ref_id).name) == options.image_names.end();
+                                                     job->Name(p.ref_id)) == options.image_names.end();
                                   }),
                    problems.end());
   }
-  std::vector<bridge::SourceViews> mine;
   for (size_t i = 0; i < problems.size(); ++i) {
-    if (static_cast<int>(i % options.num_shards) == options.shard_index) mine.push_back(problems[i]);
+    if (static_cast<int>(i % options.num_shards) == options.shard_index) job->problems.push_back(problems[i]);
   }
+}
 
+WtMvsNet LoadNetwork(const DenseOptions& options, const torch::Device& device, size_t num_references) {
   const std::string checkpoint = ResolveCheckpoint(options.checkpoint);
   const CheckpointInfo info = ReadCheckpointInfo(checkpoint);
   WtMvsNet net(info.options);
@@ -124,108 +135,146 @@ DenseSummary RunDense(const DenseOptions& options) {
   net->to(device);
   net->eval();
   LOG(INFO) << DescribeRuntime() << "; network " << RegularizerName(info.options.regularizer)
-            << (info.options.use_wet ? " + WET" : "") << " from " << checkpoint << "; " << mine.size()
+            << (info.options.use_wet ? " + WET" : "") << " from " << checkpoint << "; " << num_references
             << " reference images";
+  return net;
+}
 
-  DenseSummary summary;
+// The reference and its sources at the reference's network size.
+struct NetworkInputs {
+  int width = 0, height = 0;
+  torch::Tensor images;  // [1, V, 3, H, W]
+  torch::Tensor K;       // [1, V, 3, 3], scaled per axis
+  torch::Tensor E;       // [1, V, 4, 4]
+  bridge::RgbImage reference_image;  // full size; read only for previews
+};
+
+NetworkInputs ReadNetworkInputs(const DenseJob& job, const bridge::SourceViews& problem, int max_image_size,
+                                bool keep_reference_image) {
+  NetworkInputs in;
   bridge::NetworkSizeOptions size_options;
-  size_options.max_image_size = options.max_image_size;
+  size_options.max_image_size = max_image_size;
   size_options.size_multiple = kSizeMultiple;
+  const bridge::MvsCamera& ref_camera = job.cameras.at(problem.ref_id);
+  bridge::ComputeNetworkSize(ref_camera.width, ref_camera.height, size_options, &in.width, &in.height);
+  std::vector<bridge::image_t> ids = {problem.ref_id};
+  ids.insert(ids.end(), problem.src_ids.begin(), problem.src_ids.end());
+  std::vector<torch::Tensor> images, Ks, Es;
+  for (bridge::image_t id : ids) {
+    const std::string path = job.ws.ImagePath(job.Name(id));
+    bridge::RgbImage image = bridge::ReadRgbImage(path);
+    const bridge::MvsCamera& camera = job.cameras.at(id);
+    if (image.width != camera.width || image.height != camera.height) {
+      bridge::ThrowInputError(path, Str("image is ", image.width, "x", image.height, " but its camera is ",
+                                        camera.width, "x", camera.height));
+    }
+    if (keep_reference_image && id == problem.ref_id) in.reference_image = image;
+    images.push_back(ImageToTensor(bridge::ResizeRgbImage(image, in.width, in.height)));
+    const bridge::MvsCamera scaled = camera.Rescaled(in.width, in.height);
+    Ks.push_back(IntrinsicsTensor(scaled));
+    Es.push_back(ExtrinsicsTensor(scaled));
+  }
+  in.images = torch::stack(images).unsqueeze(0);
+  in.K = torch::stack(Ks).unsqueeze(0);
+  in.E = torch::stack(Es).unsqueeze(0);
+  return in;
+}
+
+// One reference: network, confidence threshold, maps (and preview) written.
+// Returns the network input size {width, height}.
+std::pair<int, int> ComputePhotometricMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
+                            const torch::Device& device, WtMvsNet& net) {
+  const std::string& name = job.Name(problem.ref_id);
+  const NetworkInputs in = ReadNetworkInputs(job, problem, options.max_image_size, options.write_previews);
+  const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
+  WtMvsNetOutput out;
+  {
+    torch::NoGradGuard no_grad;
+    out = net->forward(in.images.to(device), in.K.to(device), in.E.to(device),
+                       torch::tensor({static_cast<float>(range.min)}).to(device),
+                       torch::tensor({static_cast<float>(range.max)}).to(device));
+  }
+  const bridge::Mat confidence = TensorToMap(out.confidence[0]);
+  bridge::Mat depth = TensorToMap(out.depth[0]);
+  for (size_t k = 0; k < depth.data.size(); ++k) {
+    if (confidence.data[k] < options.min_confidence) depth.data[k] = 0;
+  }
+  const bridge::Workspace& ws = job.ws;
+  bridge::WriteMat(ws.ConfidenceMapPath(name), confidence, bridge::MapKind::kConfidence);
+  WriteDepthAndNormals(ws, name, InputType::kPhotometric, depth,
+                       job.cameras.at(problem.ref_id).Rescaled(in.width, in.height));
+  if (options.write_previews) {
+    const std::string dir = bridge::JoinPaths(ws.StereoDir(), "previews");
+    bridge::CreateDirs(dir);
+    bridge::WriteDepthPreviewPanel(bridge::JoinPaths(dir, name + ".png"), in.reference_image, depth, confidence);
+  }
+  return {in.width, in.height};
+}
+
+// Photometric maps of every reference whose outputs are missing (or all with
+// overwrite), with progress and ETA.
+void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const torch::Device& device,
+                        WtMvsNet& net, DenseSummary* summary) {
   const auto start = std::chrono::steady_clock::now();
-  for (size_t i = 0; i < mine.size(); ++i) {
-    const bridge::SourceViews& problem = mine[i];
-    const std::string& name = model.images.at(problem.ref_id).name;
-    if (!options.overwrite && OutputsExist(ws, name, InputType::kPhotometric)) {
-      summary.skipped.push_back(name);
+  const size_t total = job.problems.size();
+  for (size_t i = 0; i < total; ++i) {
+    const bridge::SourceViews& problem = job.problems[i];
+    const std::string& name = job.Name(problem.ref_id);
+    if (!options.overwrite && OutputsExist(job.ws, name, InputType::kPhotometric)) {
+      summary->skipped.push_back(name);
       continue;
     }
-    // Every view at the reference's network size, K scaled per axis.
-    const bridge::MvsCamera& ref_camera = cameras.at(problem.ref_id);
-    int w = 0, h = 0;
-    bridge::ComputeNetworkSize(ref_camera.width, ref_camera.height, size_options, &w, &h);
-    std::vector<bridge::image_t> ids = {problem.ref_id};
-    ids.insert(ids.end(), problem.src_ids.begin(), problem.src_ids.end());
-    std::vector<torch::Tensor> images, Ks, Es;
-    bridge::RgbImage reference_image;  // kept for the preview only
-    for (bridge::image_t id : ids) {
-      const std::string path = ws.ImagePath(model.images.at(id).name);
-      bridge::RgbImage image = bridge::ReadRgbImage(path);
-      const bridge::MvsCamera& camera = cameras.at(id);
-      if (image.width != camera.width || image.height != camera.height) {
-        bridge::ThrowInputError(path, Str("image is ", image.width, "x", image.height, " but its camera is ",
-                                          camera.width, "x", camera.height));
-      }
-      if (options.write_previews && id == problem.ref_id) reference_image = image;
-      images.push_back(ImageToTensor(bridge::ResizeRgbImage(image, w, h)));
-      const bridge::MvsCamera scaled = camera.Rescaled(w, h);
-      Ks.push_back(IntrinsicsTensor(scaled));
-      Es.push_back(ExtrinsicsTensor(scaled));
-    }
-    const bridge::DepthRange& range = ranges.at(problem.ref_id);
     const auto t0 = std::chrono::steady_clock::now();
-    WtMvsNetOutput out;
-    {
-      torch::NoGradGuard no_grad;
-      out = net->forward(torch::stack(images).unsqueeze(0).to(device), torch::stack(Ks).unsqueeze(0).to(device),
-                         torch::stack(Es).unsqueeze(0).to(device),
-                         torch::tensor({static_cast<float>(range.min)}).to(device),
-                         torch::tensor({static_cast<float>(range.max)}).to(device));
-    }
-    const bridge::Mat confidence = TensorToMap(out.confidence[0]);
-    bridge::Mat depth = TensorToMap(out.depth[0]);
-    for (size_t k = 0; k < depth.data.size(); ++k) {
-      if (confidence.data[k] < options.min_confidence) depth.data[k] = 0;
-    }
-    bridge::WriteMat(ws.ConfidenceMapPath(name), confidence, bridge::MapKind::kConfidence);
-    WriteDepthAndNormals(ws, name, InputType::kPhotometric, depth, ref_camera.Rescaled(w, h));
-    if (options.write_previews) {
-      const std::string dir = bridge::JoinPaths(ws.StereoDir(), "previews");
-      bridge::CreateDirs(dir);
-      bridge::WriteDepthPreviewPanel(bridge::JoinPaths(dir, name + ".png"), reference_image, depth, confidence);
-    }
-    summary.processed.push_back(name);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const auto [w, h] = ComputePhotometricMaps(options, job, problem, device, net);
+    summary->processed.push_back(name);
+    const auto now = std::chrono::steady_clock::now();
+    const double seconds = std::chrono::duration<double>(now - t0).count();
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
     std::string sources;
-    for (bridge::image_t id : problem.src_ids) sources += " " + model.images.at(id).name;
-    LOG(INFO) << "[" << i + 1 << "/" << mine.size() << "] " << name << " " << w << "x" << h << " depth ["
-              << range.min << ", " << range.max << "] (" << range.origin << ") sources:" << sources << "; "
-              << seconds << " s, ETA "
-              << static_cast<int64_t>(elapsed / summary.processed.size() *
-                                      (mine.size() - i - 1))
-              << " s";
+    for (bridge::image_t id : problem.src_ids) sources += " " + job.Name(id);
+    LOG(INFO) << "[" << i + 1 << "/" << total << "] " << name << " " << w << "x" << h << " depth [" << range.min
+              << ", " << range.max << "] (" << range.origin << ") sources:" << sources << "; " << seconds
+              << " s, ETA " << static_cast<int64_t>(elapsed / summary->processed.size() * (total - i - 1)) << " s";
   }
+}
 
-  // Geometric pass over the photometric maps of this shard's references.
+// Geometric maps: each reference's photometric depth filtered for agreement
+// with its sources' (recomputed when missing or stale).
+void RunGeometricPass(const DenseOptions& options, const DenseJob& job, DenseSummary* summary) {
   std::map<bridge::image_t, bridge::Mat> maps;
   auto load = [&](bridge::image_t id) -> const bridge::Mat* {
     auto it = maps.find(id);
     if (it != maps.end()) return &it->second;
-    const std::string path = ws.DepthMapPath(model.images.at(id).name, InputType::kPhotometric);
+    const std::string path = job.ws.DepthMapPath(job.Name(id), InputType::kPhotometric);
     if (!bridge::FileExists(path)) return nullptr;
     return &maps.emplace(id, bridge::ReadMat(path, bridge::MapKind::kDepth)).first->second;
   };
-  for (const bridge::SourceViews& problem : mine) {
-    const std::string& name = model.images.at(problem.ref_id).name;
-    if (!options.overwrite && !GeometricStale(ws, model, problem)) continue;
+  for (const bridge::SourceViews& problem : job.problems) {
+    const std::string& name = job.Name(problem.ref_id);
+    if (!options.overwrite && !GeometricStale(job.ws, job.model, problem)) continue;
     const bridge::Mat* ref_depth = load(problem.ref_id);
     if (ref_depth == nullptr) continue;
-    std::vector<fusion::DepthView> views = {{ref_depth, cameras.at(problem.ref_id).Rescaled(ref_depth->width, ref_depth->height)}};
+    std::vector<fusion::DepthView> views = {
+        {ref_depth, job.cameras.at(problem.ref_id).Rescaled(ref_depth->width, ref_depth->height)}};
     std::vector<size_t> neighbours;
     for (bridge::image_t id : problem.src_ids) {
       if (const bridge::Mat* d = load(id)) {
-        views.push_back({d, cameras.at(id).Rescaled(d->width, d->height)});
+        views.push_back({d, job.cameras.at(id).Rescaled(d->width, d->height)});
         neighbours.push_back(views.size() - 1);
       }
     }
     fusion::ConsistencyFilterOptions geometric = options.geometric;
     geometric.min_num_consistent = std::min<int>(geometric.min_num_consistent, std::max<size_t>(1, neighbours.size()));
     const bridge::Mat filtered = fusion::FilterDepthMap(0, views, neighbours, geometric);
-    WriteDepthAndNormals(ws, name, InputType::kGeometric, filtered, views[0].camera);
-    summary.filtered.push_back(name);
+    WriteDepthAndNormals(job.ws, name, InputType::kGeometric, filtered, views[0].camera);
+    summary->filtered.push_back(name);
   }
+}
 
-  // fusion.cfg: every image with geometric maps; patch-match.cfg for COLMAP's tools.
+// fusion.cfg lists every image with geometric maps (all shards'); a missing
+// patch-match.cfg is written for COLMAP's tools. Returns fusion.cfg's images.
+std::vector<std::string> WriteStereoConfigs(const bridge::Workspace& ws) {
   std::vector<std::string> fused;
   for (const auto& image_name : ws.ImageNames()) {
     if (OutputsExist(ws, image_name, InputType::kGeometric)) fused.push_back(image_name);
@@ -238,22 +287,27 @@ DenseSummary RunDense(const DenseOptions& options) {
     }
     bridge::WritePatchMatchConfig(ws.PatchMatchConfigPath(), auto_specs);
   }
+  return fused;
+}
+
+// WTMVS.fusion (auto: colmap stereo_fusion when installed, else built-in) and
+// the optional Poisson mesh.
+void RunFusionAndMeshing(const DenseOptions& options, const bridge::Workspace& ws, int num_images,
+                         DenseSummary* summary) {
   const bool have_colmap = !bridge::FindColmapBinary().empty() || !options.stereo_fusion.colmap_binary.empty();
-  const std::string method =
-      options.fusion == "auto" ? (have_colmap ? "colmap" : "builtin") : options.fusion;
+  const std::string method = options.fusion == "auto" ? (have_colmap ? "colmap" : "builtin") : options.fusion;
   const std::string output = bridge::JoinPaths(ws.path(), "fused.ply");
   if (method == "colmap") {
-    const fusion::StereoFusionResult result =
-        fusion::RunStereoFusion(ws.path(), output, static_cast<int>(fused.size()), options.stereo_fusion);
+    const fusion::StereoFusionResult result = fusion::RunStereoFusion(ws.path(), output, num_images, options.stereo_fusion);
     if (result.exit_code != 0) {
       bridge::ThrowInputError(output, Str("colmap stereo_fusion failed (exit ", result.exit_code, "), see ",
                                           result.log_path));
     }
-    summary.fused_points = result.num_points;
+    summary->fused_points = result.num_points;
     LOG(INFO) << "colmap stereo_fusion: " << result.num_points << " points in " << output;
   } else if (method == "builtin") {
     if (options.fusion == "auto") LOG(INFO) << "colmap not found: using the built-in fusion";
-    summary.fused_points =
+    summary->fused_points =
         static_cast<long long>(fusion::RunBuiltinFusion(ws.path(), output, options.builtin_fusion).num_points);
   }
   if (options.poisson_mesh) {
@@ -261,6 +315,24 @@ DenseSummary RunDense(const DenseOptions& options) {
     fusion::RunPoissonMesher(output, mesh, options.poisson_options, options.stereo_fusion.colmap_binary);
     LOG(INFO) << "colmap poisson_mesher: " << mesh;
   }
+}
+
+}  // namespace
+
+DenseSummary RunDense(const DenseOptions& options) {
+  options.Check();
+  RuntimeOptions runtime;
+  runtime.device = options.device;
+  runtime.num_threads = options.num_threads;
+  const torch::Device device = ConfigureRuntime(runtime);
+  DenseJob job(options.workspace_path);
+  PlanDenseJob(options, &job);
+  WtMvsNet net = LoadNetwork(options, device, job.problems.size());
+  DenseSummary summary;
+  RunPhotometricPass(options, job, device, net, &summary);
+  RunGeometricPass(options, job, &summary);
+  const std::vector<std::string> fused = WriteStereoConfigs(job.ws);
+  RunFusionAndMeshing(options, job.ws, static_cast<int>(fused.size()), &summary);
   LOG(INFO) << "Dense: " << summary.processed.size() << " computed, " << summary.skipped.size() << " skipped, "
             << summary.filtered.size() << " filtered; fusion.cfg lists " << fused.size() << " images";
   return summary;

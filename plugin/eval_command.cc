@@ -10,6 +10,7 @@
 #include "colmap_bridge/workspace.h"
 #include "colmap_bridge/ply_io.h"
 #include "fusion/alignment.h"
+#include "fusion/bounding_box.h"
 #include "fusion/depth_evaluation.h"
 #include "plugin/command_util.h"
 #include "plugin/commands.h"
@@ -52,20 +53,6 @@ std::vector<Eigen::Vector3f> ReadPlyPositions(const std::string& path) {
   return xyz;
 }
 
-void ReadBoundingBox(const std::string& path, fusion::PointCloudEvalOptions* options) {
-  std::vector<double> v;
-  const std::vector<std::string> lines = bridge::ReadTextLines(path);
-  for (size_t i = 0; i < lines.size(); ++i) {
-    for (const auto& token : bridge::SplitWhitespace(lines[i])) {
-      v.push_back(bridge::ParseFiniteDouble(token, path, i + 1, "bounding-box coordinate"));
-    }
-  }
-  if (v.size() != 6) bridge::ThrowInputError(path, "expected 6 numbers: min_x min_y min_z max_x max_y max_z");
-  options->use_bbox = true;
-  options->bbox_min = Eigen::Vector3d(v[0], v[1], v[2]);
-  options->bbox_max = Eigen::Vector3d(v[3], v[4], v[5]);
-}
-
 }  // namespace
 
 void PointEvalCommandOptions::Check() const {
@@ -99,7 +86,12 @@ fusion::PointCloudScores RunEvalPointsImpl(const PointEvalCommandOptions& option
   for (auto& p : points) p = transform(p.cast<double>()).cast<float>();
   if (!(eval.tau > 0)) bridge::ThrowInputError(ws.SparseDir(), "no sparse points to derive the scene depth from; pass --Eval.tau");
   eval.outlier_cap = options.outlier_cap > 0 ? std::max(options.outlier_cap, eval.tau) : 10 * eval.tau;
-  if (!options.bbox_path.empty()) ReadBoundingBox(options.bbox_path, &eval);
+  if (!options.bbox_path.empty()) {
+    const fusion::BoundingBox box = fusion::ReadBoundingBox(options.bbox_path);
+    eval.use_bbox = true;
+    eval.bbox_min = box.min;
+    eval.bbox_max = box.max;
+  }
   const fusion::PointCloudScores s = fusion::EvaluatePointCloud(points, gt, eval);
   std::printf("points %zu, GT points %zu, scene depth %.6g, tau %.6g (%.3g%% of the scene depth), cap %.6g\n",
               s.num_points, s.num_gt_points, scene_depth, eval.tau, 100 * eval.tau / scene_depth, eval.outlier_cap);

@@ -59,9 +59,13 @@ int RunSynth(int argc, char** argv) {
                            "shadows, random light, white balance, noise, blur, JPEG).");
   manager.AddDefaultOption("Synth.camera_rig", &options.camera_rig,
                            "Camera layout: empty (the scene kind's own), arc, walk or random (recipe v1 rigs: "
-                           "orbits, sideways and forward walks, 3-30 deg between neighbours; it draws its own radius, "
+                           "orbits, sideways and forward walks, rig_min/max_spacing_deg between neighbours; it draws its own radius, "
                            "elevation and focal length, so arc_deg, radius, elevation_deg and focal_factor do not "
                            "apply).");
+  manager.AddDefaultOption("Synth.rig_min_spacing_deg", &options.rig_min_spacing_deg,
+                           "random rig: smallest angle between neighbouring views (log-uniform draw).");
+  manager.AddDefaultOption("Synth.rig_max_spacing_deg", &options.rig_max_spacing_deg,
+                           "random rig: largest angle between neighbouring views.");
   manager.AddDefaultOption("Synth.texture_split", &options.texture_split,
                            "Texture-pool half for rich/photo: train, val (held out from training) or all; "
                            "empty = rich: skimage's eight, photo: train.");

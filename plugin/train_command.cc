@@ -73,6 +73,9 @@ int RunTrain(int argc, char** argv) {
   manager.AddDefaultOption("Train.width", &options.data.width, "Crop width (<= 0: full image).");
   manager.AddDefaultOption("Train.random_crop", &options.data.random_crop, "Random crop position.");
   manager.AddDefaultOption("Train.lighting", &options.data.lighting, "DTU lighting 0-6, -1 random.");
+  manager.AddDefaultOption("Train.source_pool", &options.data.source_pool,
+                           "Draw the num_views - 1 sources at random from pair.txt's best source_pool "
+                           "(0: always the best ones).");
   int seed = 0;
   manager.AddDefaultOption("Train.seed", &seed, "Random seed (weights, order, crops).");
   manager.AddDefaultOption("Loss.ce_weight", &options.loss.ce_weight, "lambda_1 of the CE loss.");

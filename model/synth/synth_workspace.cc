@@ -36,6 +36,10 @@ void SynthOptions::Check() const {
                       Str("appearance must be basic, rich or photo, got '", appearance, "'"));
   bridge::CheckOption(camera_rig.empty() || camera_rig == "arc" || camera_rig == "walk" || camera_rig == "random",
                       Str("camera_rig must be empty, arc, walk or random, got '", camera_rig, "'"));
+  bridge::CheckOption(rig_min_spacing_deg > 0 && rig_min_spacing_deg <= rig_max_spacing_deg &&
+                          rig_max_spacing_deg <= 120,
+                      Str("rig spacing must satisfy 0 < min <= max <= 120 deg, got ", rig_min_spacing_deg, " and ",
+                          rig_max_spacing_deg));
   if (!texture_split.empty()) ParseTextureSplit(texture_split);
   bridge::CheckOption(texture_path.empty() || bridge::DirExists(texture_path),
                       Str("texture_path '", texture_path, "' is not a folder"));
@@ -115,7 +119,9 @@ std::vector<bridge::MvsCamera> MakeRandomRigCameras(const SynthOptions& options,
   const Eigen::Vector3d cluster(0, 0, 1.2);
   const int n = options.num_images;
   const double kind = u(rng);
-  const double spacing = 3.0 * std::pow(10.0, u(rng)) * M_PI / 180.0;  // 3-30 degrees, log-uniform
+  // Log-uniform in [min, max] degrees; the v1 range 3-30 keeps its v1 draws.
+  const double spacing = options.rig_min_spacing_deg *
+                         std::pow(options.rig_max_spacing_deg / options.rig_min_spacing_deg, u(rng)) * M_PI / 180.0;
   const double focal = 0.6 + 0.9 * u(rng);
   const double azimuth0 = 2 * M_PI * u(rng);
   std::vector<Eigen::Vector3d> centers;

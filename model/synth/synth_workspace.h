@@ -45,6 +45,10 @@ struct SynthOptions {
   // random), "arc" (MakeArcCameras), "walk" (MakeWalkCameras) or "random"
   // (MakeRandomRigCameras).
   std::string camera_rig;
+  // random rig: neighbour spacing drawn log-uniform in [min, max] degrees
+  // (recipe v1: 3-30; recipe v2: 6-45).
+  double rig_min_spacing_deg = 3.0;
+  double rig_max_spacing_deg = 30.0;
   // Photographs from the texture pool's half (train, val or all; see
   // texture_pool.h). "" = rich: skimage's default eight, photo: train.
   std::string texture_split;
@@ -89,7 +93,7 @@ std::vector<bridge::MvsCamera> MakeWalkCameras(const SynthOptions& options);
 
 // Recipe v1 rigs as users shoot them, drawn from `options.seed` around the
 // clutter cluster at (0, 0, 1.2): an orbit (arc, or a full ring when the arc
-// reaches 360 degrees) of radius 4-6.5 with 3-30 degrees between neighbours
+// reaches 360 degrees) of radius 4-6.5 with rig_min/max_spacing_deg (3-30) between neighbours
 // (log-uniform), a sideways walk with the same angular steps, or a forward
 // walk towards the cluster; focal length 0.6-1.5 x width, hand-held jitter
 // of position and aim, roll up to 10 degrees. `scene` gives the ground height.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <numeric>
 #include <stdexcept>
 
 #include "colmap_bridge/errors.h"
@@ -19,6 +20,7 @@ void DatasetOptions::Check() const {
   bridge::CheckOption(num_views >= 2, Str("num_views must be >= 2, got ", num_views));
   bridge::CheckOption((height > 0) == (width > 0), "set both crop height and width, or neither");
   bridge::CheckOption(lighting >= -1 && lighting <= 6, "lighting must be -1 or 0..6");
+  bridge::CheckOption(source_pool >= 0, Str("source_pool must be >= 0, got ", source_pool));
 }
 
 namespace {
@@ -73,13 +75,7 @@ class LayoutDataset : public MvsDataset {
   MvsSample Get(size_t index, std::mt19937* rng) const override {
     const Item& item = items_.at(index);
     const int light = options_.lighting >= 0 ? options_.lighting : static_cast<int>((*rng)() % 7);
-    std::vector<int> ids = {item.ref};
-    for (size_t k = 0; k < item.srcs.size() && static_cast<int>(ids.size()) < options_.num_views; ++k) {
-      ids.push_back(item.srcs[k]);
-    }
-    if (static_cast<int>(ids.size()) < options_.num_views) {
-      throw std::runtime_error(Str(item.scene, "/", item.ref, " has only ", ids.size() - 1, " source views"));
-    }
+    const std::vector<int> ids = PickViews(item, rng);
     std::vector<torch::Tensor> images, Ks, Es, depths;
     MvsSample sample;
     int x0 = -1, y0 = -1;
@@ -134,6 +130,26 @@ class LayoutDataset : public MvsDataset {
 
  protected:
   virtual ViewFiles Files(const std::string& scene, int id, int light) const = 0;
+
+  // Reference first, then num_views - 1 sources in pair.txt's order: the best
+  // ones, or (source_pool > 0) a random subset of the first source_pool.
+  std::vector<int> PickViews(const Item& item, std::mt19937* rng) const {
+    const int needed = options_.num_views - 1;
+    if (static_cast<int>(item.srcs.size()) < needed) {
+      throw std::runtime_error(Str(item.scene, "/", item.ref, " has only ", item.srcs.size(), " source views"));
+    }
+    const int pool = std::min<int>(item.srcs.size(), std::max(needed, options_.source_pool));
+    std::vector<int> picked(pool);
+    std::iota(picked.begin(), picked.end(), 0);
+    if (pool > needed) {
+      std::shuffle(picked.begin(), picked.end(), *rng);
+      picked.resize(needed);
+      std::sort(picked.begin(), picked.end());
+    }
+    std::vector<int> ids = {item.ref};
+    for (int k = 0; k < needed; ++k) ids.push_back(item.srcs[picked[k]]);
+    return ids;
+  }
 
   DatasetOptions options_;
   std::vector<Item> items_;

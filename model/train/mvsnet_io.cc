@@ -13,8 +13,9 @@ namespace wtmvs::train {
 using bridge::Str;
 using bridge::ThrowInputError;
 
-bridge::Mat ReadPfm(const std::string& path) {
-  const std::vector<uint8_t> bytes = bridge::ReadFileBytes(path);
+bridge::Mat ReadPfm(const std::string& path) { return ParsePfm(bridge::ReadFileBytes(path), path); }
+
+bridge::Mat ParsePfm(const std::vector<uint8_t>& bytes, const std::string& path) {
   // Header: three whitespace-separated tokens ("Pf", "W H", "scale") each ending in one whitespace byte.
   size_t pos = 0;
   auto token = [&]() {
@@ -27,19 +28,11 @@ bridge::Mat ReadPfm(const std::string& path) {
   const std::string magic = token();
   if (magic != "Pf" && magic != "PF") ThrowInputError(path, "not a PFM file (magic '" + magic + "')");
   const int channels = magic == "PF" ? 3 : 1;
-  int width = 0, height = 0;
-  double scale = 0;
-  try {
-    width = std::stoi(token());
-    height = std::stoi(token());
-    scale = std::stod(token());
-  } catch (const std::logic_error&) {
-    ThrowInputError(path, "invalid PFM header numbers");
-  }
+  const int width = static_cast<int>(bridge::ParseBoundedInt(token(), path, 2, "PFM width", 1, 1 << 16));
+  const int height = static_cast<int>(bridge::ParseBoundedInt(token(), path, 2, "PFM height", 1, 1 << 16));
+  const double scale = bridge::ParseFiniteDouble(token(), path, 3, "PFM scale");
   ++pos;  // the single whitespace byte before the data
-  if (width <= 0 || height <= 0 || width > (1 << 16) || height > (1 << 16) || scale == 0) {
-    ThrowInputError(path, Str("invalid PFM size ", width, "x", height, " or scale ", scale));
-  }
+  if (scale == 0) ThrowInputError(path, "PFM scale is 0");
   if (scale > 0) ThrowInputError(path, "big-endian PFM files are not supported");
   const size_t n = static_cast<size_t>(width) * height * channels;
   if (bytes.size() - pos != n * 4) {
@@ -74,44 +67,50 @@ void WritePfm(const std::string& path, const bridge::Mat& mat) {
 }
 
 MvsnetCamera ReadMvsnetCamera(const std::string& path, int default_num_depth) {
+  return ParseMvsnetCamera(bridge::ReadTextLines(path), path, default_num_depth);
+}
+
+MvsnetCamera ParseMvsnetCamera(const std::vector<std::string>& file_lines, const std::string& path,
+                               int default_num_depth) {
   std::vector<std::string> lines;
-  for (const auto& line : bridge::ReadTextLines(path)) {
-    const std::string t = bridge::Trim(line);
-    if (!t.empty()) lines.push_back(t);
+  std::vector<size_t> line_nos;  // 1-based, in the file
+  for (size_t i = 0; i < file_lines.size(); ++i) {
+    const std::string t = bridge::Trim(file_lines[i]);
+    if (t.empty()) continue;
+    lines.push_back(t);
+    line_nos.push_back(i + 1);
   }
   // extrinsic, 4 rows, intrinsic, 3 rows, depth line.
   if (lines.size() < 10 || lines[0] != "extrinsic" || lines[5] != "intrinsic") {
     ThrowInputError(path, "expected 'extrinsic', 4 rows, 'intrinsic', 3 rows and a depth line");
   }
-  auto numbers = [&](const std::string& line, size_t expected_min, size_t expected_max) {
+  auto numbers = [&](size_t index, size_t expected_min, size_t expected_max) {
     std::vector<double> v;
-    for (const auto& tok : bridge::SplitWhitespace(line)) {
-      try {
-        v.push_back(std::stod(tok));
-      } catch (const std::logic_error&) {
-        ThrowInputError(path, "invalid number '" + tok + "'");
-      }
+    for (const auto& tok : bridge::SplitWhitespace(lines[index])) {
+      v.push_back(bridge::ParseFiniteDouble(tok, path, line_nos[index], "camera number"));
     }
     if (v.size() < expected_min || v.size() > expected_max) {
-      ThrowInputError(path, Str("line '", line, "' has ", v.size(), " numbers"));
+      ThrowInputError(path, Str("line ", line_nos[index], ": '", lines[index], "' has ", v.size(), " numbers, expected ",
+                                expected_min, expected_min == expected_max ? "" : Str("-", expected_max)));
     }
     return v;
   };
   MvsnetCamera camera;
   for (int r = 0; r < 4; ++r) {
-    const auto row = numbers(lines[1 + r], 4, 4);
+    const auto row = numbers(1 + r, 4, 4);
     for (int c = 0; c < 4; ++c) camera.extrinsic(r, c) = row[c];
   }
   for (int r = 0; r < 3; ++r) {
-    const auto row = numbers(lines[6 + r], 3, 3);
+    const auto row = numbers(6 + r, 3, 3);
     for (int c = 0; c < 3; ++c) camera.intrinsic(r, c) = row[c];
   }
-  const auto depth = numbers(lines[9], 2, 4);
+  const auto depth = numbers(9, 2, 4);
   camera.depth_min = depth[0];
   if (depth.size() == 4) {
     camera.depth_max = depth[3];
   } else {
     const double num = depth.size() == 3 ? depth[2] : default_num_depth;
+    if (!(num >= 2 && num <= 100000)) ThrowInputError(path, Str("line ", line_nos[9], ": invalid depth count ", num));
     camera.depth_max = depth[0] + depth[1] * (num - 1);
   }
   if (!(camera.depth_min > 0 && camera.depth_max > camera.depth_min)) {
@@ -137,31 +136,36 @@ void WriteMvsnetCamera(const std::string& path, const MvsnetCamera& camera, int 
       /*binary=*/false);
 }
 
-std::vector<ViewPair> ReadPairFile(const std::string& path) {
-  std::vector<std::string> tokens;
-  for (const auto& line : bridge::ReadTextLines(path)) {
-    for (const auto& t : bridge::SplitWhitespace(line)) tokens.push_back(t);
+std::vector<ViewPair> ReadPairFile(const std::string& path) { return ParsePairFile(bridge::ReadTextLines(path), path); }
+
+std::vector<ViewPair> ParsePairFile(const std::vector<std::string>& lines, const std::string& path) {
+  struct Token {
+    std::string text;
+    size_t line_no;
+  };
+  std::vector<Token> tokens;
+  for (size_t l = 0; l < lines.size(); ++l) {
+    for (auto& t : bridge::SplitWhitespace(lines[l])) tokens.push_back({std::move(t), l + 1});
   }
   size_t i = 0;
-  auto next = [&]() -> double {
+  auto next = [&]() -> const Token& {
     if (i >= tokens.size()) ThrowInputError(path, "file ends early");
-    try {
-      return std::stod(tokens[i++]);
-    } catch (const std::logic_error&) {
-      ThrowInputError(path, "invalid number '" + tokens[i - 1] + "'");
-    }
+    return tokens[i++];
   };
-  const int num = static_cast<int>(next());
-  if (num < 0 || num > 1000000) ThrowInputError(path, Str("invalid view count ", num));
+  auto next_int = [&](const char* what, int64_t max_value) {
+    const Token& t = next();
+    return static_cast<int>(bridge::ParseBoundedInt(t.text, path, t.line_no, what, 0, max_value));
+  };
+  const int num = next_int("view count", 1000000);
   std::vector<ViewPair> pairs;
   for (int v = 0; v < num; ++v) {
     ViewPair pair;
-    pair.ref = static_cast<int>(next());
-    const int m = static_cast<int>(next());
-    if (m < 0 || m > 100000) ThrowInputError(path, Str("invalid source count ", m));
+    pair.ref = next_int("view id", 100000000);
+    const int m = next_int("source count", 100000);
     for (int k = 0; k < m; ++k) {
-      pair.srcs.push_back(static_cast<int>(next()));
-      next();  // score
+      pair.srcs.push_back(next_int("source view id", 100000000));
+      const Token& score = next();
+      bridge::ParseFiniteDouble(score.text, path, score.line_no, "score");
     }
     pairs.push_back(std::move(pair));
   }

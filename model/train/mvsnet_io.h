@@ -2,6 +2,7 @@
 // and pair.txt view lists (DTU training and BlendedMVS layouts).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,7 @@ namespace wtmvs::train {
 // means little-endian). Returns a 1- or 3-channel planar Mat, top row first.
 // Throws bridge::InputError naming the file.
 bridge::Mat ReadPfm(const std::string& path);
+bridge::Mat ParsePfm(const std::vector<uint8_t>& bytes, const std::string& path);  // `path` names it in errors
 void WritePfm(const std::string& path, const bridge::Mat& mat);
 
 struct MvsnetCamera {
@@ -30,6 +32,8 @@ struct MvsnetCamera {
 
 // `default_num_depth` completes the 2-field form (192 for DTU).
 MvsnetCamera ReadMvsnetCamera(const std::string& path, int default_num_depth = 192);
+MvsnetCamera ParseMvsnetCamera(const std::vector<std::string>& lines, const std::string& path,
+                               int default_num_depth = 192);
 void WriteMvsnetCamera(const std::string& path, const MvsnetCamera& camera, int num_depth = 192);
 
 // pair.txt: per reference view id its source view ids, best first.
@@ -38,5 +42,6 @@ struct ViewPair {
   std::vector<int> srcs;
 };
 std::vector<ViewPair> ReadPairFile(const std::string& path);
+std::vector<ViewPair> ParsePairFile(const std::vector<std::string>& lines, const std::string& path);
 
 }  // namespace wtmvs::train

@@ -19,6 +19,9 @@ struct DatasetOptions {
   bool random_crop = true;
   // DTU lighting index 0-6, or -1 for a random one per sample.
   int lighting = -1;
+  // Sources drawn at random (order kept) from the first source_pool of
+  // pair.txt's ranking; 0 = always the first num_views - 1.
+  int source_pool = 0;
 
   void Check() const;  // throws std::invalid_argument
 };

@@ -1,5 +1,7 @@
 #include "colmap_bridge/ply_io.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "colmap_bridge/errors.h"
@@ -30,6 +32,31 @@ TEST(PlyIo, ColmapLayoutRoundTrip) {
   testing::WriteBytes(dir + "/txt.ply", {'p', 'l', 'y', '\n', 'f', 'o', 'r', 'm', 'a', 't', ' ', 'a', 's', 'c', 'i', 'i',
                                           '\n', 'e', 'n', 'd', '_', 'h', 'e', 'a', 'd', 'e', 'r', '\n'});
   EXPECT_THROW(ReadPly(dir + "/txt.ply"), InputError);
+}
+
+TEST(PlyIo, MalformedHeadersAndValuesAreInputErrors) {
+  const std::string xyz = "property float x\nproperty float y\nproperty float z\n";
+  auto cloud = [&](const std::string& count, const std::string& props, const std::vector<float>& values) {
+    const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex " + count + "\n" + props +
+                               "end_header\n";
+    std::vector<uint8_t> bytes(header.begin(), header.end());
+    const auto* p = reinterpret_cast<const uint8_t*>(values.data());
+    bytes.insert(bytes.end(), p, p + 4 * values.size());
+    return bytes;
+  };
+  EXPECT_EQ(ParsePly(cloud("1", xyz, {1, 2, 3}), "a.ply").size(), 1u);
+  // A count that is not a number, one whose byte size overflows, a list
+  // property in the vertex, a NaN coordinate.
+  for (const auto& bad : {cloud("x", xyz, {1, 2, 3}), cloud("768614336404564651", xyz, {1, 2, 3}),
+                          cloud("1", xyz + "property list uchar int idx\n", {1, 2, 3}),
+                          cloud("1", xyz, {1, std::nanf(""), 3})}) {
+    try {
+      ParsePly(bad, "bad.ply");
+      ADD_FAILURE() << "accepted a malformed PLY";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("bad.ply"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

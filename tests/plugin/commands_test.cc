@@ -96,6 +96,8 @@ TEST(EvalCommand, ABadBoundingBoxFileIsNamedWithLineAndValue) {
   }
   write("-1 -1 -1 1 1\n");
   EXPECT_THROW(RunEvalPointsImpl(options), bridge::InputError);
+  write("1 -1 -1 -1 1 1\n");  // min_x > max_x: an empty box would score nothing
+  EXPECT_THROW(RunEvalPointsImpl(options), bridge::InputError);
   write("-10 -10 -10\n10 10 10\n");
   EXPECT_GT(RunEvalPointsImpl(options).fscore, 0.99);
 }

@@ -1,7 +1,10 @@
 #include "model/train/dataset.h"
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -37,6 +40,54 @@ TEST(BlendedMvsDataset, LoadsCropsAndShiftsThePrincipalPoint) {
   const bridge::Mat full = ReadPfm(root + "/sceneA/rendered_depth_maps/00000001.pfm");
   const int x0 = static_cast<int>(32 - cx), y0 = static_cast<int>(24 - s.K[0][1][2].item<float>());
   EXPECT_FLOAT_EQ(s.depth[0][5][7].item<float>(), full.At(y0 + 5, x0 + 7));
+}
+
+// Index of the scene view whose extrinsic equals `E` (-1 if none).
+int ViewWithExtrinsic(const std::string& scene_dir, int num_views, const torch::Tensor& E) {
+  for (int v = 0; v < num_views; ++v) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "/cams/%08d_cam.txt", v);
+    const Eigen::Matrix4f e = ReadMvsnetCamera(scene_dir + name).extrinsic.cast<float>();
+    const torch::Tensor t = torch::from_blob(Eigen::Matrix4f(e.transpose()).data(), {4, 4}).clone();
+    if (torch::allclose(t, E, 1e-5, 1e-6)) return v;
+  }
+  return -1;
+}
+
+TEST(BlendedMvsDataset, SourcePoolDrawsSourcesBeyondTheBestOnes) {
+  const std::string root = testing::CreateTestDir();
+  testing::WriteBlendedMvsScene(root, "sceneA", 5, 32, 32, 1);
+  const auto pairs = ReadPairFile(root + "/sceneA/cams/pair.txt");
+  ASSERT_GE(pairs[0].srcs.size(), 4u);
+  DatasetOptions options;
+  options.num_views = 3;
+  options.height = options.width = 32;
+  std::set<int> seen;
+  std::mt19937 rng(3);
+  for (const int pool : {0, 4}) {
+    options.source_pool = pool;
+    const auto dataset = OpenDataset("blendedmvs", root, options);
+    seen.clear();
+    for (int draw = 0; draw < 24; ++draw) {
+      const MvsSample s = dataset->Get(0, &rng);
+      ASSERT_EQ(ViewWithExtrinsic(root + "/sceneA", 5, s.E[0]), pairs[0].ref);
+      const int a = ViewWithExtrinsic(root + "/sceneA", 5, s.E[1]);
+      const int b = ViewWithExtrinsic(root + "/sceneA", 5, s.E[2]);
+      ASSERT_NE(a, b);
+      // Sources keep pair.txt's order.
+      const auto rank = [&](int v) { return std::find(pairs[0].srcs.begin(), pairs[0].srcs.end(), v) - pairs[0].srcs.begin(); };
+      ASSERT_LT(rank(a), rank(b));
+      seen.insert(a);
+      seen.insert(b);
+    }
+    if (pool == 0) {
+      EXPECT_EQ(seen, std::set<int>({pairs[0].srcs[0], pairs[0].srcs[1]}));
+    } else {
+      EXPECT_EQ(seen, std::set<int>(pairs[0].srcs.begin(), pairs[0].srcs.begin() + 4));
+    }
+  }
+  options.source_pool = -1;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
 }
 
 TEST(DtuDataset, ReadsTheMvsnetTrainingLayout) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "colmap_bridge/errors.h"
+#include "colmap_bridge/file_utils.h"
 #include "tests/testing/testing.h"
 
 namespace wtmvs::train {
@@ -46,6 +47,24 @@ TEST(MvsnetCamera, DepthLineByFieldCount) {
   EXPECT_THROW(ReadMvsnetCamera(dir + "/bad.txt"), bridge::InputError);
 }
 
+TEST(MvsnetCamera, ABadNumberIsNamedWithItsLine) {
+  const std::string head = "extrinsic\n1 0 0 0.5\n0 1 0 0\n0 0 1 0\n0 0 0 1\n\nintrinsic\n";
+  for (const std::string& bad : {head + "361 0 82\n0 nan 66\n0 0 1\n\n425 2.5\n",
+                                 head + "361 0 82\n0 361 66\n0 0 1\n\n425 2.5 1e999\n"}) {
+    try {
+      ParseMvsnetCamera(bridge::Split(bad, '\n'), "cam.txt");
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const bridge::InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("cam.txt"), std::string::npos) << what;
+      EXPECT_NE(what.find("line "), std::string::npos) << what;
+    }
+  }
+  // A depth count that is not a count.
+  EXPECT_THROW(ParseMvsnetCamera(bridge::Split(head + "361 0 82\n0 361 66\n0 0 1\n\n425 2.5 1e9\n", '\n'), "c"),
+               bridge::InputError);
+}
+
 TEST(PairFile, Parses) {
   const std::string dir = testing::CreateTestDir();
   std::ofstream(dir + "/pair.txt") << "2\n0\n2 1 3.5 5 1.0\n1\n1 0 2.0\n";
@@ -55,6 +74,10 @@ TEST(PairFile, Parses) {
   EXPECT_EQ(pairs[1].ref, 1);
   std::ofstream(dir + "/short.txt") << "2\n0\n2 1 3.5\n";
   EXPECT_THROW(ReadPairFile(dir + "/short.txt"), bridge::InputError);
+  // Ids must be integers in range: 1e300 used to be cast to int (undefined).
+  for (const std::string bad : {"1\n1e300\n1 1 2.0\n", "1\n0\n1 -1 2.0\n", "1\n0\n1 1.5 2.0\n", "1\n0\n1 1 inf\n"}) {
+    EXPECT_THROW(ParsePairFile(bridge::Split(bad, '\n'), "pair.txt"), bridge::InputError) << bad;
+  }
 }
 
 }  // namespace
