@@ -36,6 +36,8 @@ void DenseOptions::Check() const {
   bridge::CheckOption(!workspace_path.empty(), "workspace_path is required");
   bridge::CheckOption(max_image_size >= 32, "max_image_size must be >= 32");
   bridge::CheckOption(min_confidence >= 0 && min_confidence < 1, "min_confidence must be in [0, 1)");
+  bridge::CheckOption(confidence == "final" || confidence == "sum4" || confidence == "stages",
+                      "WTMVS.confidence must be final, sum4 or stages, got '" + confidence + "'");
   bridge::CheckOption(num_shards >= 1 && shard_index >= 0 && shard_index < num_shards,
                       "shard_index must be in [0, num_shards)");
   bridge::CheckOption(fusion == "auto" || fusion == "colmap" || fusion == "builtin" || fusion == "none",
@@ -194,7 +196,7 @@ std::pair<int, int> ComputePhotometricMaps(const DenseOptions& options, const De
                        torch::tensor({static_cast<float>(range.min)}).to(device),
                        torch::tensor({static_cast<float>(range.max)}).to(device));
   }
-  const bridge::Mat confidence = TensorToMap(out.confidence[0]);
+  const bridge::Mat confidence = TensorToMap(ConfidenceMap(out, options.confidence)[0]);
   bridge::Mat depth = TensorToMap(out.depth[0]);
   for (size_t k = 0; k < depth.data.size(); ++k) {
     if (confidence.data[k] < options.min_confidence) depth.data[k] = 0;

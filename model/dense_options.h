@@ -24,8 +24,11 @@ struct DenseOptions {
   // Longest network input side (maps are written at the network size; K is
   // scaled per axis exactly as stereo_fusion does).
   int max_image_size = 1152;
-  // Photometric maps: pixels with a final-stage probability below this are 0.
-  double min_confidence = 0.2;
+  // Photometric maps: pixels whose confidence is below this are 0.
+  double min_confidence = 0.1;
+  // Which confidence (model/wtmvsnet.h ConfidenceMap): final, sum4 or stages
+  // (chosen by measurement, docs/benchmarks.md "Confidence rules").
+  std::string confidence = "stages";
   fusion::ConsistencyFilterOptions geometric;
   // Redo images whose outputs exist.
   bool overwrite = false;

@@ -1,5 +1,7 @@
 #include "model/wtmvsnet.h"
 
+#include <stdexcept>
+
 #include "model/functional/warping.h"
 
 namespace wtmvs::model {
@@ -41,6 +43,28 @@ DepthReadout ReadDepth(const torch::Tensor& prob, const torch::Tensor& hypothese
                              padded.slice(1, 3, D + 3);
   r.confidence_sum4 = sum4.gather(1, index.unsqueeze(1)).squeeze(1);
   return r;
+}
+
+torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule) {
+  const int64_t H = out.depth.size(1), W = out.depth.size(2);
+  auto at_output_size = [&](const torch::Tensor& c) {  // [B, h, w] of the padded grid -> [B, H, W]
+    const int64_t Hp = out.stages.back().readout.depth.size(1), Wp = out.stages.back().readout.depth.size(2);
+    const torch::Tensor up =
+        c.size(1) == Hp ? c
+                        : F::interpolate(c.unsqueeze(1), F::InterpolateFuncOptions()
+                                                             .size(std::vector<int64_t>{Hp, Wp})
+                                                             .mode(torch::kNearest))
+                              .squeeze(1);
+    return up.slice(1, 0, H).slice(2, 0, W);
+  };
+  if (rule == "final") return out.confidence;
+  if (rule == "sum4") return at_output_size(out.stages.back().readout.confidence_sum4);
+  if (rule == "stages") {
+    torch::Tensor c = at_output_size(out.stages[0].readout.confidence_sum4);
+    for (size_t s = 1; s < out.stages.size(); ++s) c = c * at_output_size(out.stages[s].readout.confidence_sum4);
+    return c;
+  }
+  throw std::invalid_argument("confidence rule must be final, sum4 or stages, got '" + rule + "'");
 }
 
 WtMvsNetImpl::WtMvsNetImpl(const WtMvsNetOptions& options_) : options(options_) { reset(); }

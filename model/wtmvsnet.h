@@ -5,6 +5,7 @@
 // Shape legend: B batch, V views (0 = reference), D hypotheses, H x W image.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include <torch/torch.h>
@@ -49,6 +50,13 @@ struct WtMvsNetOutput {
   torch::Tensor confidence;         // [B, H, W] final max probability, input size
   torch::Tensor pass_a_depth;       // [B, H/4, W/4] depth that placed the epipolar windows (WET only)
 };
+
+// The confidence map written with the depth ([B, H, W] at the output size):
+//   "final"  the final stage's max probability (WtMvsNetOutput::confidence);
+//   "sum4"   the final stage's probability mass around the winner;
+//   "stages" the product over stages of that mass, each upsampled (nearest):
+//            low wherever any stage, the full-range one included, was unsure.
+torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule);
 
 class WtMvsNetImpl : public torch::nn::Module {
  public:

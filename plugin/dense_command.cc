@@ -24,7 +24,10 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
   AddViewOptions(&manager, &view_args);
   manager.AddDefaultOption("WTMVS.max_image_size", &options.max_image_size, "Longest network input side.");
   manager.AddDefaultOption("WTMVS.min_confidence", &options.min_confidence,
-                           "Photometric maps: probability below which depth is 0.");
+                           "Photometric maps: confidence below which depth is 0.");
+  manager.AddDefaultOption("WTMVS.confidence", &options.confidence,
+                           "Confidence map: final (final stage's max probability), sum4 (its mass around the "
+                           "winner) or stages (product of every stage's sum4).");
   manager.AddDefaultOption("WTMVS.filter_max_reproj_error", &options.geometric.max_reproj_error,
                            "Geometric filter: reprojection error (pixels).");
   manager.AddDefaultOption("WTMVS.filter_max_relative_depth_error", &options.geometric.max_relative_depth_error,

@@ -1,6 +1,8 @@
 #include "plugin/fusion_options.h"
 
+#include <map>
 #include <stdexcept>
+#include <string>
 
 namespace wtmvs::plugin {
 
@@ -38,8 +40,12 @@ void AddFusionOptions(OptionManager* manager, FusionOptionArgs* args, bool built
                                 "Passed to colmap stereo_fusion only (\"\": COLMAP's default).");
     }
   }
+  manager->AddDefaultOption("WTMVS.fusion_preset", &args->preset,
+                            "Fusion defaults: dense (max_traversal_depth 2, min_num_pixels 2) or colmap (COLMAP's "
+                            "own); explicit --StereoFusion.* options override it.");
   manager->AddDefaultOption("StereoFusion.min_num_pixels", &args->min_num_pixels,
-                            "Pixels (about: agreeing views) per fused point, clamped to the number of images + 1.");
+                            "Pixels (about: agreeing views) per fused point, clamped to the number of images + 1 "
+                            "(-1: the preset's, dense 2, colmap 5).");
   manager->AddDefaultOption("WTMVS.fusion_mode", &args->mode,
                             "Built-in fusion: standard (COLMAP's traversal) or dynamic (dynamic consistency).");
   if (builtin_only) return;
@@ -53,10 +59,21 @@ void AddFusionOptions(OptionManager* manager, FusionOptionArgs* args, bool built
 void FinishFusionOptions(const FusionOptionArgs& args, fusion::StereoFusionRunnerOptions* colmap,
                          fusion::BuiltinFusionOptions* builtin,
                          std::vector<std::pair<std::string, std::string>>* poisson) {
-  colmap->min_num_pixels = args.min_num_pixels;
-  builtin->min_num_pixels = args.min_num_pixels;
+  if (args.preset != "dense" && args.preset != "colmap") {
+    throw std::invalid_argument("--WTMVS.fusion_preset must be dense or colmap, got '" + args.preset + "'");
+  }
+  if (args.min_num_pixels < -1 || args.min_num_pixels == 0) {
+    throw std::invalid_argument("--StereoFusion.min_num_pixels must be >= 1 (or -1: the preset's), got " +
+                                std::to_string(args.min_num_pixels));
+  }
+  const bool dense = args.preset == "dense";
+  std::map<std::string, std::string> values = args.stereo_fusion;
+  if (dense && values["max_traversal_depth"].empty()) values["max_traversal_depth"] = "2";
+  const int min_num_pixels = args.min_num_pixels > 0 ? args.min_num_pixels : (dense ? 2 : 5);
+  colmap->min_num_pixels = min_num_pixels;
+  builtin->min_num_pixels = min_num_pixels;
   builtin->mode = args.mode;
-  for (const auto& [name, value] : args.stereo_fusion) {
+  for (const auto& [name, value] : values) {
     if (value.empty()) continue;
     colmap->stereo_fusion_options.emplace_back(name, value);
     if (name == "max_reproj_error") builtin->max_reproj_error = ParseNumber(name, value);

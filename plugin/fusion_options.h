@@ -16,9 +16,13 @@
 namespace wtmvs::plugin {
 
 struct FusionOptionArgs {
-  std::map<std::string, std::string> stereo_fusion;  // "" = COLMAP's default
+  std::map<std::string, std::string> stereo_fusion;  // "" = the preset's
   std::map<std::string, std::string> poisson;        // "" = COLMAP's default
-  int min_num_pixels = 5;
+  // "dense" (max_traversal_depth 2, min_num_pixels 2: a point per pixel
+  // group, not per 2-pixel neighbourhood in every view; docs/benchmarks.md)
+  // or "colmap" (COLMAP's own defaults). Explicit --StereoFusion.* win.
+  std::string preset = "dense";
+  int min_num_pixels = -1;  // -1: the preset's (dense 2, colmap 5)
   std::string mode = "standard";
 };
 

@@ -113,9 +113,9 @@ TEST(ShippedWeights, HoldUpOnAHeldOutRingWithHeldOutTextures) {
   const fusion::DepthErrors geometric = Score(ws, InputType::kGeometric);
   std::printf("held-out ring: photometric %.1f%% within 1%% of the range; geometric coverage %.1f%%, %.1f%% within 1%%\n",
               100 * photometric.within_1, 100 * geometric.coverage, 100 * geometric.within_1);
-  EXPECT_GT(photometric.within_1, 0.74);  // measured 0.780 (v1 weights; v0: see the model card)
-  EXPECT_GT(geometric.coverage, 0.65);    // measured 0.698
-  EXPECT_GT(geometric.within_1, 0.9);      // measured 0.932
+  EXPECT_GT(photometric.within_1, 0.74);  // measured 0.803 with v2 (v1 0.780; v0: see the model card)
+  EXPECT_GT(geometric.coverage, 0.65);    // measured 0.732 (v1 0.698)
+  EXPECT_GT(geometric.within_1, 0.9);      // measured 0.947 (v1 0.932)
 }
 
 TEST(ShippedWeights, FusedCloudsLieOnTheGroundTruthSurface) {

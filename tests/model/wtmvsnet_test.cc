@@ -1,5 +1,7 @@
 #include "model/wtmvsnet.h"
 
+#include <stdexcept>
+
 #include <gtest/gtest.h>
 
 #include "tests/model/model_testing.h"
@@ -52,6 +54,37 @@ TEST_P(WtMvsNetSizes, ArbitrarySizesGiveDepthOfTheInputSizeWithinTheRange) {
   EXPECT_LE(out.depth.max().item<float>(), batch.depth_max.item<float>() + 1e-4);
   EXPECT_TRUE(torch::isfinite(out.confidence).all().item<bool>());
   EXPECT_EQ(out.pass_a_depth.defined(), options.use_wet);
+  // Every confidence rule gives a map of the output size in [0, 1].
+  for (const char* rule : {"final", "sum4", "stages"}) {
+    const torch::Tensor c = ConfidenceMap(out, rule);
+    ASSERT_EQ(c.sizes(), torch::IntArrayRef({1, 100, 130})) << rule;
+    EXPECT_GE(c.min().item<float>(), 0.f) << rule;
+    EXPECT_LE(c.max().item<float>(), 1.f + 1e-5) << rule;
+  }
+  // The product over stages is never above the final stage's mass.
+  EXPECT_TRUE((ConfidenceMap(out, "stages") <= ConfidenceMap(out, "sum4") + 1e-6).all().item<bool>());
+  EXPECT_THROW(ConfidenceMap(out, "max"), std::invalid_argument);
+}
+
+TEST(ConfidenceMap, StagesMultiplyTheirMassAtTheOutputSize) {
+  WtMvsNetOutput out;
+  for (const auto& [size, mass] : {std::pair<int64_t, float>{2, 0.5f}, {4, 0.8f}}) {
+    StageOutput stage;
+    stage.readout.depth = torch::ones({1, size, size});
+    stage.readout.confidence = torch::full({1, size, size}, 0.3f);
+    stage.readout.confidence_sum4 = torch::full({1, size, size}, mass);
+    out.stages.push_back(stage);
+  }
+  out.stages[0].readout.confidence_sum4[0][0][0] = 0.1f;  // one coarse pixel: the top-left 2x2 of the output
+  out.depth = torch::ones({1, 3, 3});                     // output cropped from the padded 4x4
+  out.confidence = out.stages.back().readout.confidence.slice(1, 0, 3).slice(2, 0, 3);
+  const torch::Tensor c = ConfidenceMap(out, "stages");
+  ASSERT_EQ(c.sizes(), torch::IntArrayRef({1, 3, 3}));
+  EXPECT_NEAR(c[0][0][0].item<float>(), 0.08f, 1e-6);
+  EXPECT_NEAR(c[0][1][1].item<float>(), 0.08f, 1e-6);
+  EXPECT_NEAR(c[0][2][2].item<float>(), 0.4f, 1e-6);
+  EXPECT_NEAR(ConfidenceMap(out, "sum4")[0][0][0].item<float>(), 0.8f, 1e-6);
+  EXPECT_NEAR(ConfidenceMap(out, "final")[0][2][2].item<float>(), 0.3f, 1e-6);
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, WtMvsNetSizes,
