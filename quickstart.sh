@@ -116,7 +116,7 @@ fuzz_smoke() {
   cmake --build "$ROOT/build-fuzz" -j "$JOBS"
   for f in "$ROOT"/build-fuzz/tests/fuzz/wtmvs_*_fuzzer; do
     mkdir -p "$ROOT/build-fuzz/corpus/$(basename "$f")"
-    "${f}_seeds" "$ROOT/build-fuzz/corpus/$(basename "$f")"  # start from the target's valid inputs
+    "${f%_fuzzer}_fuzz_seeds" "$ROOT/build-fuzz/corpus/$(basename "$f")"  # start from the target's valid inputs
     "$f" -max_total_time=10 -rss_limit_mb=2048 "$ROOT/build-fuzz/corpus/$(basename "$f")" \
       > "$f.log" 2>&1 || { tail -50 "$f.log"; exit 1; }
     echo "$(basename "$f"): $(grep -Eo 'Done [0-9]+ runs' "$f.log" || echo ok)"
