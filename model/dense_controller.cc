@@ -36,8 +36,7 @@ void DenseOptions::Check() const {
   bridge::CheckOption(!workspace_path.empty(), "workspace_path is required");
   bridge::CheckOption(max_image_size >= 32, "max_image_size must be >= 32");
   bridge::CheckOption(min_confidence >= 0 && min_confidence < 1, "min_confidence must be in [0, 1)");
-  bridge::CheckOption(confidence == "final" || confidence == "sum4" || confidence == "stages",
-                      "WTMVS.confidence must be final, sum4 or stages, got '" + confidence + "'");
+  CheckConfidenceRule(confidence);  // WTMVS.confidence
   bridge::CheckOption(num_shards >= 1 && shard_index >= 0 && shard_index < num_shards,
                       "shard_index must be in [0, num_shards)");
   bridge::CheckOption(fusion == "auto" || fusion == "colmap" || fusion == "builtin" || fusion == "none",

@@ -45,7 +45,15 @@ DepthReadout ReadDepth(const torch::Tensor& prob, const torch::Tensor& hypothese
   return r;
 }
 
+void CheckConfidenceRule(const std::string& rule) {
+  if (rule != "final" && rule != "sum4" && rule != "stages") {
+    throw std::invalid_argument("confidence rule (--WTMVS.confidence) must be final, sum4 or stages, got '" + rule +
+                                "'");
+  }
+}
+
 torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule) {
+  CheckConfidenceRule(rule);
   const int64_t H = out.depth.size(1), W = out.depth.size(2);
   auto at_output_size = [&](const torch::Tensor& c) {  // [B, h, w] of the padded grid -> [B, H, W]
     const int64_t Hp = out.stages.back().readout.depth.size(1), Wp = out.stages.back().readout.depth.size(2);
@@ -59,12 +67,9 @@ torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule) 
   };
   if (rule == "final") return out.confidence;
   if (rule == "sum4") return at_output_size(out.stages.back().readout.confidence_sum4);
-  if (rule == "stages") {
-    torch::Tensor c = at_output_size(out.stages[0].readout.confidence_sum4);
-    for (size_t s = 1; s < out.stages.size(); ++s) c = c * at_output_size(out.stages[s].readout.confidence_sum4);
-    return c;
-  }
-  throw std::invalid_argument("confidence rule must be final, sum4 or stages, got '" + rule + "'");
+  torch::Tensor c = at_output_size(out.stages[0].readout.confidence_sum4);  // "stages"
+  for (size_t s = 1; s < out.stages.size(); ++s) c = c * at_output_size(out.stages[s].readout.confidence_sum4);
+  return c;
 }
 
 WtMvsNetImpl::WtMvsNetImpl(const WtMvsNetOptions& options_) : options(options_) { reset(); }

@@ -56,6 +56,8 @@ struct WtMvsNetOutput {
 //   "sum4"   the final stage's probability mass around the winner;
 //   "stages" the product over stages of that mass, each upsampled (nearest):
 //            low wherever any stage, the full-range one included, was unsure.
+// Throws std::invalid_argument unless `rule` is one of the three.
+void CheckConfidenceRule(const std::string& rule);
 torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule);
 
 class WtMvsNetImpl : public torch::nn::Module {

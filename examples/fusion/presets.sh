@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fusion settings on the same depth maps, scored against exact GT: F-score at
-# 0.2 % and 0.4 % of the median scene depth, points, wall time and peak RSS of
-# each fusion. The scene: a synthesized 360-degree ring (20 views of 640x512,
+# 0.2 % (and its precision) and 0.4 % of the median scene depth, points, wall
+# time and peak RSS of each fusion. The scene: a synthesized 360-degree ring (20 views of 640x512,
 # 18 deg apart, held-out textures), `dense` with its defaults and no fusion.
 #
 #   examples/fusion/presets.sh COLMAP_WTMVS WORK_DIR [seed]
@@ -23,25 +23,28 @@ if [ ! -f "$WS/stereo/fusion.cfg" ] || [ ! -s "$WS/stereo/fusion.cfg" ]; then
 fi
 NUM=$(grep -vc '^\s*$' "$WS/stereo/fusion.cfg")
 
+# "precision F" of a cloud at tau_rel TAU, from eval's "precision P%  recall R%  F-score F%" line.
+precision_and_f() {  # PLY TAU
+  "$CLI" eval --eval_type points --workspace_path "$WS" --input_path "$1" --Eval.tau_rel "$2" 2>&1 |
+    sed -n 's/^precision \([0-9.]*\)%.*F-score \([0-9.]*\)%.*/\1 \2/p'
+}
+
 # Runs one fusion (time and peak RSS from GNU time) and scores it.
 score() {  # LABEL OUTPUT COMMAND...
   local label="$1" out="$2"
   shift 2
   /usr/bin/time -f "%e %M" -o "$out.time" "$@" > "$out.log" 2>&1
-  local f2 f4
-  f2=$("$CLI" eval --eval_type points --workspace_path "$WS" --input_path "$out" --Eval.tau_rel 0.002 2>&1 |
-    grep -Eo 'F(-score)? *[=:]? *[0-9.]+' | tail -1 | grep -Eo '[0-9.]+$')
-  f4=$("$CLI" eval --eval_type points --workspace_path "$WS" --input_path "$out" --Eval.tau_rel 0.004 2>&1 |
-    grep -Eo 'F(-score)? *[=:]? *[0-9.]+' | tail -1 | grep -Eo '[0-9.]+$')
-  local points
+  local p2 f2 f4 points secs kb
+  read -r p2 f2 < <(precision_and_f "$out" 0.002)
+  read -r _ f4 < <(precision_and_f "$out" 0.004)
   points=$(head -c 400 "$out" | grep -a -m1 'element vertex' | awk '{print $3}')
   read -r secs kb < "$out.time"
-  echo "| $label | $f2 | $f4 | $points | $secs | $((kb / 1024)) |"
+  echo "| $label | $f2 | $p2 | $f4 | $points | $secs | $((kb / 1024)) |"
 }
 
 echo "scene: synth seed $SEED, 20 views 640x512 on a 360-degree ring, $NUM images fused"
-echo "| fusion | F @ 0.2 % | F @ 0.4 % | points | s | peak MB |"
-echo "|---|---|---|---|---|---|"
+echo "| fusion | F @ 0.2 % | precision @ 0.2 % | F @ 0.4 % | points | s | peak MB |"
+echo "|---|---|---|---|---|---|---|"
 colmap_fusion() {  # LABEL NAME OPTIONS...
   local label="$1" name="$2"
   shift 2

@@ -25,30 +25,32 @@ from colmap_maps import read_mat  # noqa: E402
 THRESHOLDS = [0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6]
 
 
-def load(workspace, kind="photometric"):
-    """(depth, confidence, gt) triples of every image with all three maps."""
+def load(workspace):
+    """(photometric depth, geometric depth, confidence, gt) of every image with
+    all four maps; GT (full size) sampled at the maps' (network-size) pixels."""
     stereo = os.path.join(workspace, "stereo")
     for name in sorted(os.listdir(os.path.join(workspace, "gt", "depth_maps"))):
         image = name[: -len(".bin")]
-        paths = (os.path.join(stereo, "depth_maps", image + "." + kind + ".bin"),
+        paths = (os.path.join(stereo, "depth_maps", image + ".photometric.bin"),
+                 os.path.join(stereo, "depth_maps", image + ".geometric.bin"),
                  os.path.join(stereo, "confidence_maps", image + ".bin"),
                  os.path.join(workspace, "gt", "depth_maps", name))
         if all(os.path.exists(p) for p in paths):
-            depth, conf, gt = (read_mat(p) for p in paths)
-            if gt.shape != depth.shape:  # GT at full size, maps at the network size
-                rows = np.minimum(np.round(np.arange(depth.shape[0]) * gt.shape[0] / depth.shape[0]).astype(int),
-                                  gt.shape[0] - 1)
-                cols = np.minimum(np.round(np.arange(depth.shape[1]) * gt.shape[1] / depth.shape[1]).astype(int),
-                                  gt.shape[1] - 1)
+            photometric, geometric, conf, gt = (read_mat(p) for p in paths)
+            if gt.shape != photometric.shape:
+                h, w = photometric.shape
+                rows = np.minimum(np.round(np.arange(h) * gt.shape[0] / h).astype(int), gt.shape[0] - 1)
+                cols = np.minimum(np.round(np.arange(w) * gt.shape[1] / w).astype(int), gt.shape[1] - 1)
                 gt = gt[rows][:, cols]
-            yield depth, conf, gt
+            yield photometric, geometric, conf, gt
 
 
-def stack(workspaces, kind):
-    triples = [t for ws in workspaces for t in load(ws, kind)]
-    if not triples:
-        sys.exit(f"no image with {kind} depth, confidence and GT maps in " + " ".join(workspaces))
-    return len(triples), [np.concatenate([t[i].ravel() for t in triples]) for i in range(3)]
+def stack(workspaces):
+    """The four maps of every image, each flattened and concatenated."""
+    maps = [m for ws in workspaces for m in load(ws)]
+    if not maps:
+        sys.exit("no image with photometric and geometric depth, confidence and GT maps in " + " ".join(workspaces))
+    return len(maps), [np.concatenate([m[i].ravel() for m in maps]) for i in range(4)]
 
 
 def row(label, kept, depth, gt):
@@ -62,14 +64,13 @@ def row(label, kept, depth, gt):
 
 
 def main(workspaces):
-    n, (depth, conf, gt) = stack(workspaces, "photometric")
+    n, (photometric, geometric, conf, gt) = stack(workspaces)
     print(f"{n} images, {(gt > 0).sum()} GT pixels, {(gt <= 0).sum()} without a surface")
     print("| min_confidence | coverage | precision (<1 %) | abs_rel | empty kept |")
     print("|---|---|---|---|---|")
     for t in THRESHOLDS:
-        row(f"{t:.2f}", (conf >= t) & (depth > 0), depth, gt)
-    _, (depth, _, gt) = stack(workspaces, "geometric")
-    row("geometric maps", depth > 0, depth, gt)
+        row(f"{t:.2f}", (conf >= t) & (photometric > 0), photometric, gt)
+    row("geometric maps", geometric > 0, geometric, gt)
 
 
 if __name__ == "__main__":

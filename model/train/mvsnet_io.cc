@@ -17,9 +17,9 @@ bridge::Mat ReadPfm(const std::string& path) { return ParsePfm(bridge::ReadFileB
 
 bridge::Mat ParsePfm(const std::vector<uint8_t>& bytes, const std::string& path) {
   // Header: three whitespace-separated tokens ("Pf", "W H", "scale") each ending in one whitespace byte.
-  size_t pos = 0;
+  size_t pos = 0, line = 1;  // line: of the last token read, for errors
   auto token = [&]() {
-    while (pos < bytes.size() && std::isspace(bytes[pos])) ++pos;
+    while (pos < bytes.size() && std::isspace(bytes[pos])) line += bytes[pos++] == '\n';
     const size_t start = pos;
     while (pos < bytes.size() && !std::isspace(bytes[pos])) ++pos;
     if (pos >= bytes.size() || pos == start || pos - start > 32) ThrowInputError(path, "invalid PFM header");
@@ -28,9 +28,12 @@ bridge::Mat ParsePfm(const std::vector<uint8_t>& bytes, const std::string& path)
   const std::string magic = token();
   if (magic != "Pf" && magic != "PF") ThrowInputError(path, "not a PFM file (magic '" + magic + "')");
   const int channels = magic == "PF" ? 3 : 1;
-  const int width = static_cast<int>(bridge::ParseBoundedInt(token(), path, 2, "PFM width", 1, 1 << 16));
-  const int height = static_cast<int>(bridge::ParseBoundedInt(token(), path, 2, "PFM height", 1, 1 << 16));
-  const double scale = bridge::ParseFiniteDouble(token(), path, 3, "PFM scale");
+  std::string t = token();
+  const int width = static_cast<int>(bridge::ParseBoundedInt(t, path, line, "PFM width", 1, 1 << 16));
+  t = token();
+  const int height = static_cast<int>(bridge::ParseBoundedInt(t, path, line, "PFM height", 1, 1 << 16));
+  t = token();
+  const double scale = bridge::ParseFiniteDouble(t, path, line, "PFM scale");
   ++pos;  // the single whitespace byte before the data
   if (scale == 0) ThrowInputError(path, "PFM scale is 0");
   if (scale > 0) ThrowInputError(path, "big-endian PFM files are not supported");

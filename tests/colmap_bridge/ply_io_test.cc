@@ -45,9 +45,11 @@ TEST(PlyIo, MalformedHeadersAndValuesAreInputErrors) {
     return bytes;
   };
   EXPECT_EQ(ParsePly(cloud("1", xyz, {1, 2, 3}), "a.ply").size(), 1u);
-  // A count that is not a number, one whose byte size overflows, a list
-  // property in the vertex, a NaN coordinate.
+  // A count that is not a number, one beyond the reader's bound (its byte
+  // size would overflow), more vertices than the data holds, a list property
+  // in the vertex, a NaN coordinate.
   for (const auto& bad : {cloud("x", xyz, {1, 2, 3}), cloud("768614336404564651", xyz, {1, 2, 3}),
+                          cloud("2", xyz, {1, 2, 3}),
                           cloud("1", xyz + "property list uchar int idx\n", {1, 2, 3}),
                           cloud("1", xyz, {1, std::nanf(""), 3})}) {
     try {

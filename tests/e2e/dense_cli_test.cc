@@ -168,8 +168,8 @@ TEST(DenseCli, MiddleburyMotorcycleWithTwoViews) {
   const double abs_rel = std::stod(out.substr(at + 8));
   const double bad2 = std::stod(out.substr(out.find("bad2=") + 5));
   std::printf("Motorcycle: abs-rel %.4f, bad-2px %.1f%%\n", abs_rel, 100 * bad2);
-  EXPECT_LT(abs_rel, 0.045);  // model card: 0.031 for the shipped weights (v1; v0: 0.080)
-  EXPECT_LT(bad2, 0.18);  // 0.139 (v0: 0.290)
+  EXPECT_LT(abs_rel, 0.045);  // model card: 0.030 for the shipped weights (v2; v1 0.031, v0 0.080)
+  EXPECT_LT(bad2, 0.18);  // 0.138 (v1 0.139, v0 0.290)
 }
 
 TEST(DenseCli, ColmapsOwnGeometricScriptWithTheOneLineSwapped) {

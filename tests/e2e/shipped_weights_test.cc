@@ -79,7 +79,7 @@ TEST(ShippedWeights, BeatAnUntrainedNetworkOnAHeldOutScene) {
 
   std::printf("shipped: %.1f%% within 1%% of the range, mae/range %.4f; untrained: %.1f%%, %.4f\n",
               100 * trained.within_1, trained.mae_over_range, 100 * untrained.within_1, untrained.mae_over_range);
-  // At 160x128 the shipped model reaches ~82 % (v0: ~75 %; docs/model-card.md);
+  // At 160x128 the shipped model reaches ~85 % (v2, measured 84.7 %; v0: ~75 %);
   // random weights ~3 %.
   EXPECT_GT(trained.within_1, 0.6);
   EXPECT_LT(trained.mae_over_range, 0.03);

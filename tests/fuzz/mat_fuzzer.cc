@@ -2,7 +2,6 @@
 // selects the kind.
 #include <string>
 
-#include "colmap_bridge/errors.h"
 #include "colmap_bridge/mat_io.h"
 #include "tests/fuzz/fuzz_target.h"
 
@@ -11,12 +10,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using wtmvs::bridge::MapKind;
   const MapKind kinds[] = {MapKind::kAny, MapKind::kDepth, MapKind::kNormal, MapKind::kConfidence};
   const std::vector<uint8_t> bytes(data + 1, data + size);
-  try {
+  wtmvs::fuzz::RejectingInputErrors([&] {
     const wtmvs::bridge::Mat mat = wtmvs::bridge::ParseMat(bytes, "map.bin", kinds[data[0] % 4]);
     // A parsed map must be internally consistent.
     if (mat.data.size() != static_cast<size_t>(mat.width) * mat.height * mat.channels) __builtin_trap();
-  } catch (const wtmvs::bridge::InputError&) {
-  }
+  });
   return 0;
 }
 

@@ -3,19 +3,17 @@
 #include <cstring>
 #include <string>
 
-#include "colmap_bridge/errors.h"
 #include "model/train/mvsnet_io.h"
 #include "tests/fuzz/fuzz_target.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  try {
+  wtmvs::fuzz::RejectingInputErrors([&] {
     const wtmvs::bridge::Mat mat = wtmvs::train::ParsePfm(std::vector<uint8_t>(data, data + size), "depth.pfm");
     if (mat.data.size() != static_cast<size_t>(mat.width) * mat.height * mat.channels) __builtin_trap();
     for (const float v : mat.data) {
       if (!std::isfinite(v)) __builtin_trap();  // non-finite samples are read as 0
     }
-  } catch (const wtmvs::bridge::InputError&) {
-  }
+  });
   return 0;
 }
 

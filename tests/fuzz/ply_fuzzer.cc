@@ -2,17 +2,15 @@
 #include <cmath>
 #include <string>
 
-#include "colmap_bridge/errors.h"
 #include "colmap_bridge/ply_io.h"
 #include "tests/fuzz/fuzz_target.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  try {
+  wtmvs::fuzz::RejectingInputErrors([&] {
     for (const auto& p : wtmvs::bridge::ParsePly(std::vector<uint8_t>(data, data + size), "cloud.ply")) {
       if (!p.xyz.allFinite() || !p.normal.allFinite()) __builtin_trap();
     }
-  } catch (const wtmvs::bridge::InputError&) {
-  }
+  });
   return 0;
 }
 

@@ -3,21 +3,19 @@
 #include <sstream>
 
 #include "colmap_bridge/binary_io.h"
-#include "colmap_bridge/errors.h"
 #include "colmap_bridge/sparse_model.h"
 #include "tests/fuzz/fuzz_target.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
   const std::vector<uint8_t> bytes(data + 1, data + size);
-  try {
+  wtmvs::fuzz::RejectingInputErrors([&] {
     switch (data[0] % 3) {
       case 0: wtmvs::bridge::ParseCamerasBinary(bytes, "cameras.bin"); break;
       case 1: wtmvs::bridge::ParseImagesBinary(bytes, "images.bin"); break;
       default: wtmvs::bridge::ParsePoints3DBinary(bytes, "points3D.bin"); break;
     }
-  } catch (const wtmvs::bridge::InputError&) {
-  }
+  });
   return 0;
 }
 

@@ -26,6 +26,14 @@ TEST(Pfm, RoundTripAndBottomToTopRows) {
   EXPECT_EQ(ReadPfm(dir + "/d.pfm").data, mat.data);
   testing::WriteBytes(dir + "/bad.pfm", std::vector<uint8_t>(bytes.begin(), bytes.end() - 4));
   EXPECT_THROW(ReadPfm(dir + "/bad.pfm"), bridge::InputError);
+  // A bad header number is named with the line it is on.
+  const std::string bad_height = "Pf\n3\nx\n-1\n";
+  try {
+    ParsePfm(std::vector<uint8_t>(bad_height.begin(), bad_height.end()), "h.pfm");
+    ADD_FAILURE() << "accepted a PFM height of 'x'";
+  } catch (const bridge::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("line 3: invalid PFM height 'x'"), std::string::npos) << e.what();
+  }
 }
 
 TEST(MvsnetCamera, DepthLineByFieldCount) {
