@@ -80,7 +80,20 @@ void SaveCheckpoint(const std::string& path, torch::nn::Module& module, const Wt
 
 CheckpointInfo ReadCheckpointInfo(const std::string& path) { return Info(ReadDict(path), path); }
 
-CheckpointInfo LoadCheckpoint(const std::string& path, torch::nn::Module& module) {
+namespace {
+
+// File shape equals the target's but for a smaller dimension 1.
+bool GrowsAlongInputChannels(const torch::Tensor& value, const torch::Tensor& target) {
+  if (value.dim() != target.dim() || value.dim() < 2 || value.size(1) >= target.size(1)) return false;
+  for (int64_t d = 0; d < value.dim(); ++d) {
+    if (d != 1 && value.size(d) != target.size(d)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+CheckpointInfo LoadCheckpoint(const std::string& path, torch::nn::Module& module, bool grow_input_channels) {
   const c10::Dict<std::string, torch::Tensor> dict = ReadDict(path);
   const CheckpointInfo info = Info(dict, path);
   torch::NoGradGuard no_grad;
@@ -89,6 +102,12 @@ CheckpointInfo LoadCheckpoint(const std::string& path, torch::nn::Module& module
     const std::string key = "model." + name;
     if (!dict.contains(key)) bridge::ThrowInputError(path, "missing weight '" + key + "'");
     const torch::Tensor value = dict.at(key);
+    if (grow_input_channels && GrowsAlongInputChannels(value, target)) {
+      target.zero_();
+      target.slice(1, 0, value.size(1)).copy_(value.to(target.device(), target.scalar_type()));
+      ++used;
+      return;
+    }
     if (value.sizes() != target.sizes()) {
       bridge::ThrowInputError(path, bridge::Str("weight '", key, "' has shape ", value.sizes(), ", the network needs ",
                                                 target.sizes()));

@@ -33,7 +33,10 @@ CheckpointInfo ReadCheckpointInfo(const std::string& path);
 
 // Copies the weights into `module` (float32 on the module's device). Throws
 // bridge::InputError naming the file and the key for missing, unexpected or
-// mis-shaped entries.
-CheckpointInfo LoadCheckpoint(const std::string& path, torch::nn::Module& module);
+// mis-shaped entries. With grow_input_channels, a weight that is smaller
+// than the network's along dimension 1 only (an input channel the network
+// has and the file's lacks, e.g. the NCC channel) fills the leading channels
+// and the rest become 0, so the network computes what the file's did.
+CheckpointInfo LoadCheckpoint(const std::string& path, torch::nn::Module& module, bool grow_input_channels = false);
 
 }  // namespace wtmvs::model

@@ -13,7 +13,8 @@ CostTransformerImpl::CostTransformerImpl(const CostTransformerOptions& options_)
 void CostTransformerImpl::reset() {
   const int64_t G = options.in_channels(), C = options.embed_dim();
   patch_embed = register_module(
-      "patch_embed", torch::nn::Conv3d(torch::nn::Conv3dOptions(G, C, {kPatch[0], kPatch[1], kPatch[2]})
+      "patch_embed", torch::nn::Conv3d(torch::nn::Conv3dOptions(G + options.extra_channels(), C,
+                                                                {kPatch[0], kPatch[1], kPatch[2]})
                                            .stride({kPatch[0], kPatch[1], kPatch[2]})));
   embed_norm = register_module("embed_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({C})));
   blocks = register_module("blocks", torch::nn::ModuleList());
@@ -38,9 +39,10 @@ void CostTransformerImpl::reset() {
 }
 
 torch::Tensor CostTransformerImpl::forward(const torch::Tensor& volume) {
-  TORCH_CHECK(volume.dim() == 5 && volume.size(1) == options.in_channels(), "CostTransformer expects [B, ",
-              options.in_channels(), ", D, H, W], got ", volume.sizes());
-  const int64_t B = volume.size(0), G = volume.size(1), D = volume.size(2), H = volume.size(3), W = volume.size(4);
+  const int64_t G = options.in_channels();
+  TORCH_CHECK(volume.dim() == 5 && volume.size(1) == G + options.extra_channels(), "CostTransformer expects [B, ",
+              G + options.extra_channels(), ", D, H, W], got ", volume.sizes());
+  const int64_t B = volume.size(0), D = volume.size(2), H = volume.size(3), W = volume.size(4);
   const int64_t pd = (kPatch[0] - D % kPatch[0]) % kPatch[0], ph = (kPatch[1] - H % kPatch[1]) % kPatch[1],
                 pw = (kPatch[2] - W % kPatch[2]) % kPatch[2];
   const torch::Tensor padded = F::pad(volume, F::PadFuncOptions({0, pw, 0, ph, 0, pd}));

@@ -1,6 +1,6 @@
 // Cost Transformer (CT, paper Sec. 3.3): a window-based 3D transformer U-Net
 // over the cost volume.
-//   encoder: 2x4x4 patch embedding (G -> C'), then per level a 3D W-MSA and a
+//   encoder: 2x4x4 patch embedding (G [+ extra] -> C'), then per level a 3D W-MSA and a
 //            3D SW-MSA block and a spatial patch merging (C -> 2C);
 //   decoder: per level a (1, 2, 2) deconvolution, concatenation with the
 //            encoder skip and a linear fusion back to C;
@@ -20,6 +20,9 @@ struct CostTransformerOptions {
   CostTransformerOptions(int64_t in_channels, int64_t embed_dim) : in_channels_(in_channels), embed_dim_(embed_dim) {}
   TORCH_ARG(int64_t, in_channels);
   TORCH_ARG(int64_t, embed_dim);
+  // Channels after the G correlation groups that only the patch embedding
+  // reads (the NCC channel); the head still expands to G.
+  TORCH_ARG(int64_t, extra_channels) = 0;
   TORCH_ARG(Window3, window) = Window3{2, 8, 10};
   TORCH_ARG(int64_t, num_blocks) = 3;
   TORCH_ARG(int64_t, num_heads) = 2;
@@ -27,7 +30,7 @@ struct CostTransformerOptions {
   TORCH_ARG(int64_t, chunk) = 4;
 };
 
-// Shape: [B, G, D, H, W] -> logits [B, D, H, W]
+// Shape: [B, G + extra, D, H, W] -> logits [B, D, H, W]
 class CostTransformerImpl : public torch::nn::Module {
  public:
   explicit CostTransformerImpl(const CostTransformerOptions& options);

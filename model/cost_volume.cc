@@ -1,14 +1,9 @@
 #include "model/cost_volume.h"
 
 #include "model/functional/warping.h"
+#include "model/patch_ncc.h"
 
 namespace wtmvs::model {
-
-torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor& warped, int64_t groups) {
-  const int64_t B = warped.size(0), C = warped.size(1), D = warped.size(2), H = warped.size(3), W = warped.size(4);
-  TORCH_CHECK(C % groups == 0, "GroupWiseCorrelation: ", groups, " groups do not divide ", C, " channels");
-  return (warped * ref.unsqueeze(2)).view({B, groups, C / groups, D, H, W}).mean(2);
-}
 
 PixelwiseNetImpl::PixelwiseNetImpl(int64_t groups) {
   conv0 = register_module("conv0", ConvBnReLU3d(groups, 16, 1, 1));
@@ -27,14 +22,18 @@ CostVolumeImpl::CostVolumeImpl(const CostVolumeOptions& options_) : options(opti
 
 torch::Tensor CostVolumeImpl::forward(const torch::Tensor& ref, const std::vector<torch::Tensor>& srcs,
                                       const torch::Tensor& ref_proj, const std::vector<torch::Tensor>& src_projs,
-                                      const torch::Tensor& hypotheses, std::vector<torch::Tensor>* view_weights) {
+                                      const torch::Tensor& hypotheses, std::vector<torch::Tensor>* view_weights,
+                                      const torch::Tensor& ref_grey, const std::vector<torch::Tensor>& src_greys) {
   TORCH_CHECK(!srcs.empty() && srcs.size() == src_projs.size(), "CostVolume needs matching sources and cameras");
+  const bool with_ncc = options.ncc_window() > 0;
+  TORCH_CHECK(!with_ncc || (ref_grey.defined() && src_greys.size() == srcs.size()),
+              "CostVolume with the NCC channel needs the grey reference and one grey image per source");
   const bool compute_weights = view_weights->empty();
-  torch::Tensor numerator, denominator;
+  torch::Tensor numerator, ncc_numerator, denominator;
   for (size_t i = 0; i < srcs.size(); ++i) {
     torch::Tensor valid;
-    const torch::Tensor warped = HomographyWarp(srcs[i], src_projs[i], ref_proj, hypotheses, &valid);
-    const torch::Tensor corr = GroupWiseCorrelation(ref, warped, options.groups());  // [B, G, D, H, W]
+    const torch::Tensor corr =
+        WarpedGroupCorrelation(ref, srcs[i], src_projs[i], ref_proj, hypotheses, options.groups(), &valid);  // [B, G, D, H, W]
     torch::Tensor weight;
     if (options.use_view_weights()) {
       if (compute_weights) view_weights->push_back(pixelwise(corr));
@@ -42,11 +41,28 @@ torch::Tensor CostVolumeImpl::forward(const torch::Tensor& ref, const std::vecto
     } else {
       weight = valid.unsqueeze(1);
     }
-    const torch::Tensor term = corr * weight;
-    numerator = numerator.defined() ? numerator + term : term;
-    denominator = denominator.defined() ? denominator + weight : weight;
+    torch::Tensor ncc;
+    if (with_ncc) {
+      const torch::Tensor grey = HomographyWarp(src_greys[i], src_projs[i], ref_proj, hypotheses);
+      ncc = PatchNcc(ref_grey, grey, options.ncc_window());  // [B, 1, D, H, W]
+    }
+    if (i == 0) {
+      numerator = corr * weight;
+      denominator = weight;
+      if (with_ncc) ncc_numerator = ncc * weight;
+    } else if (!torch::GradMode::is_enabled()) {  // inference: accumulate in place, no temporaries
+      numerator.addcmul_(corr, weight);
+      denominator = denominator.add(weight);
+      if (with_ncc) ncc_numerator.addcmul_(ncc, weight);
+    } else {
+      numerator = numerator + corr * weight;
+      denominator = denominator + weight;
+      if (with_ncc) ncc_numerator = ncc_numerator + ncc * weight;
+    }
   }
-  return numerator / (denominator + 1e-5);
+  const torch::Tensor norm = denominator + 1e-5;
+  if (!with_ncc) return numerator / norm;
+  return torch::cat({numerator / norm, ncc_numerator / norm}, 1);
 }
 
 }  // namespace wtmvs::model

@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "model/functional/warping.h"
+#include "model/patch_ncc.h"
 
 namespace wtmvs::model {
 
@@ -93,20 +94,24 @@ void WtMvsNetImpl::reset() {
       smooth2 = register_module("smooth2", conv(b, b, 3));
     }
   }
-  cost_volume = register_module(
-      "cost_volume", CostVolume(CostVolumeOptions(options.num_groups).use_view_weights(options.use_view_weights)));
+  cost_volume = register_module("cost_volume", CostVolume(CostVolumeOptions(options.num_groups)
+                                                              .use_view_weights(options.use_view_weights)
+                                                              .ncc_window(options.ncc_window)));
+  const int64_t extra = cost_volume->OutputChannels() - options.num_groups;  // the NCC channel
   regularizers = register_module("regularizers", torch::nn::ModuleList());
   for (int s = 0; s < options.NumStages(); ++s) {
     if (options.regularizer == Regularizer::kCostTransformer) {
       const Window3 window{options.ct_window[0], options.ct_window[1], options.ct_window[2]};
       regularizers->push_back(CostTransformer(CostTransformerOptions(options.num_groups, options.ct_embed_dim)
+                                                  .extra_channels(extra)
                                                   .window(window)
                                                   .num_blocks(options.ct_num_blocks)
                                                   .num_heads(options.ct_num_heads)
                                                   .mlp_ratio(options.ct_mlp_ratio)
                                                   .chunk(options.attention_chunk)));
     } else {
-      regularizers->push_back(CostRegNet(CostRegNetOptions(options.num_groups, options.cnn3d_base_channels)));
+      regularizers->push_back(
+          CostRegNet(CostRegNetOptions(options.num_groups + extra, options.cnn3d_base_channels)));
     }
   }
 }
@@ -120,13 +125,16 @@ torch::Tensor WtMvsNetImpl::Regularize(int stage, const torch::Tensor& volume) {
 
 StageOutput WtMvsNetImpl::RunStage(int stage, const std::vector<torch::Tensor>& features,
                                    const torch::Tensor& projs, const torch::Tensor& hypotheses,
-                                   std::vector<torch::Tensor>* view_weights) {
-  // features: V x [B, C, h, w]; projs: [B, V, 4, 4] at this stage's scale.
+                                   std::vector<torch::Tensor>* view_weights, const std::vector<torch::Tensor>& greys) {
+  // features: V x [B, C, h, w]; projs: [B, V, 4, 4] at this stage's scale;
+  // greys: V x [B, 1, h, w] with the NCC channel, else empty.
   std::vector<torch::Tensor> srcs(features.begin() + 1, features.end());
   std::vector<torch::Tensor> src_projs;
   for (size_t v = 1; v < features.size(); ++v) src_projs.push_back(projs.select(1, static_cast<int64_t>(v)));
-  const torch::Tensor volume =
-      cost_volume(features[0], srcs, projs.select(1, 0), src_projs, hypotheses, view_weights);  // [B, G, D, h, w]
+  const torch::Tensor ref_grey = greys.empty() ? torch::Tensor() : greys[0];
+  const std::vector<torch::Tensor> src_greys = greys.empty() ? greys : std::vector<torch::Tensor>(greys.begin() + 1, greys.end());
+  const torch::Tensor volume = cost_volume(features[0], srcs, projs.select(1, 0), src_projs, hypotheses, view_weights,
+                                           ref_grey, src_greys);  // [B, G (+1), D, h, w]
   StageOutput out;
   out.hypotheses = hypotheses;
   out.prob = torch::softmax(Regularize(stage, volume), 1);  // [B, D, h, w]
@@ -162,6 +170,12 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
     for (int64_t v = 0; v < V; ++v) views.push_back(v5.select(1, v));
     return views;
   };
+  // Grey images per stage for the NCC channel: 3 x V x [B, 1, h_s, w_s].
+  std::vector<std::vector<torch::Tensor>> greys(3);
+  if (options.ncc_window > 0) {
+    const int64_t factors[3] = {4, 2, 1};
+    for (int s = 0; s < 3; ++s) greys[s] = per_view(GreyAtScale(padded, factors[s]));
+  }
 
   WtMvsNetOutput out;
   const torch::Tensor base_interval = (depth_max - depth_min) / options.num_base_planes;  // [B]
@@ -170,7 +184,7 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
   if (options.use_wet) {
     // Pass A: stage 1 without WET; its depth places the epipolar windows.
     std::vector<torch::Tensor> weights_a;
-    const StageOutput a = RunStage(0, per_view(fpn[0]), projs[0], hyp1, &weights_a);
+    const StageOutput a = RunStage(0, per_view(fpn[0]), projs[0], hyp1, &weights_a, greys[0]);
     out.pass_a_depth = a.readout.depth.detach();
     const int64_t C = fpn[0].size(1);
     fpn[0] = wet(fpn[0].view({B, V, C, Hp / 4, Wp / 4}), projs[0], out.pass_a_depth)
@@ -199,7 +213,7 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
         weight = F::interpolate(weight, F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kNearest));
       }
     }
-    out.stages.push_back(RunStage(s, per_view(fpn[s]), projs[s], hypotheses, &view_weights));
+    out.stages.push_back(RunStage(s, per_view(fpn[s]), projs[s], hypotheses, &view_weights, greys[s]));
   }
   out.depth = out.stages.back().readout.depth.slice(1, 0, H).slice(2, 0, W);
   out.confidence = out.stages.back().readout.confidence.slice(1, 0, H).slice(2, 0, W);

@@ -75,7 +75,8 @@ class WtMvsNetImpl : public torch::nn::Module {
 
  private:
   StageOutput RunStage(int stage, const std::vector<torch::Tensor>& features, const torch::Tensor& projs,
-                       const torch::Tensor& hypotheses, std::vector<torch::Tensor>* view_weights);
+                       const torch::Tensor& hypotheses, std::vector<torch::Tensor>* view_weights,
+                       const std::vector<torch::Tensor>& greys);
   torch::Tensor Regularize(int stage, const torch::Tensor& volume);
 
   FeatureNet feature{nullptr};

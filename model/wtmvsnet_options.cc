@@ -65,6 +65,8 @@ void WtMvsNetOptions::Check() const {
           "wet_num_heads must divide the 1/4 feature channels (4 * fpn_base_channels)");
   bridge::CheckOption(wet_mlp_ratio > 0 && ct_mlp_ratio > 0, "mlp ratios must be > 0");
   bridge::CheckOption(num_groups >= 1, "num_groups must be >= 1");
+  bridge::CheckOption(ncc_window == 0 || (ncc_window >= 3 && ncc_window % 2 == 1),
+                      "ncc_window must be 0 (off) or odd and >= 3");
   for (int s = 0; s < 3; ++s) {
     bridge::CheckOption(StageChannels(s) % num_groups == 0,
             "num_groups must divide the feature channels of every stage (fpn_base_channels)");
@@ -120,6 +122,7 @@ std::string WtMvsNetOptions::Serialize() const {
     << "wet_pathway=" << wet_pathway << "\n"
     << "num_groups=" << num_groups << "\n"
     << "use_view_weights=" << use_view_weights << "\n"
+    << "ncc_window=" << ncc_window << "\n"
     << "regularizer=" << RegularizerName(regularizer) << "\n"
     << "ct_embed_dim=" << ct_embed_dim << "\n"
     << "ct_window=" << Join(ct_window) << "\n"
@@ -159,6 +162,7 @@ WtMvsNetOptions WtMvsNetOptions::Deserialize(const std::string& text) {
     else if (key == "wet_pathway") o.wet_pathway = one() != 0;
     else if (key == "num_groups") o.num_groups = static_cast<int>(one());
     else if (key == "use_view_weights") o.use_view_weights = one() != 0;
+    else if (key == "ncc_window") o.ncc_window = static_cast<int>(one());
     else if (key == "regularizer") o.regularizer = ParseRegularizer(value);
     else if (key == "ct_embed_dim") o.ct_embed_dim = static_cast<int>(one());
     else if (key == "ct_window") {

@@ -41,6 +41,10 @@ struct WtMvsNetOptions {
   // Cost volume: group-wise correlation with per-view pixel-wise weights.
   int num_groups = 8;
   bool use_view_weights = true;
+  // Not in the paper: one more cost-volume channel, the zero-mean NCC of the
+  // grey images over ncc_window x ncc_window patches at each stage's
+  // resolution (0: off; odd >= 3). docs/model.md "NCC channel".
+  int ncc_window = 0;
 
   // Regularizer.
   Regularizer regularizer = Regularizer::kCostTransformer;

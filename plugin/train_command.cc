@@ -59,6 +59,10 @@ int RunTrain(int argc, char** argv) {
   manager.AddDefaultOption("WTMVS.preset", &preset, "Network preset: paper or tiny.");
   manager.AddDefaultOption("WTMVS.regularizer", &regularizer, "ct (Cost Transformer) or cnn3d.");
   manager.AddDefaultOption("WTMVS.use_wet", &use_wet, "Window-based Epipolar Transformer on/off.");
+  int ncc_window = 0;
+  manager.AddDefaultOption("WTMVS.ncc_window", &ncc_window,
+                           "NCC cost channel over NxN patches (0: off; odd >= 3). With --init_checkpoint "
+                           "of a model without one: added, its weights starting at 0.");
   manager.AddDefaultOption("WTMVS.num_threads", &runtime.num_threads, "CPU threads (<= 0: all).");
   manager.AddDefaultOption("WTMVS.device", &runtime.device, "cpu, cuda or cuda:N.");
   manager.AddDefaultOption("Train.num_epochs", &options.num_epochs, "Epochs.");
@@ -87,6 +91,7 @@ int RunTrain(int argc, char** argv) {
     options.network = model::WtMvsNetOptions::Preset(preset);
     options.network.regularizer = model::ParseRegularizer(regularizer);
     options.network.use_wet = use_wet;
+    options.network.ncc_window = ncc_window;
     options.lr_milestones = ParseIntList(milestones, "Train.lr_milestones");
     if (pixel_set != "union" && pixel_set != "intersection") {
       throw std::invalid_argument("Loss.geo_pixel_set must be union or intersection");

@@ -15,15 +15,17 @@ endforeach()
 add_library(wtmvs_model_testing STATIC model/model_testing.cc)
 target_link_libraries(wtmvs_model_testing PUBLIC wtmvs_train wtmvs_dense wtmvs_synth)
 foreach(name runtime image_tensor window_attention epipolar_attention cost_volume cost_transformer
-             wtmvsnet losses checkpoint overfit state_dict_import dense_controller)
+             wtmvsnet losses checkpoint overfit state_dict_import dense_controller patch_ncc)
   wtmvs_add_test(FOLDER model NAME ${name} SRCS model/${name}_test.cc LINK wtmvs_model_testing)
 endforeach()
 target_compile_definitions(wtmvs_model_state_dict_import PRIVATE WTMVS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 foreach(name mvsnet_io dataset trainer)
   wtmvs_add_test(FOLDER model/train NAME ${name} SRCS model/train/${name}_test.cc LINK wtmvs_model_testing)
 endforeach()
-wtmvs_add_test(FOLDER model/functional NAME warping SRCS model/functional/warping_test.cc
-               LINK wtmvs_model_testing)
+foreach(name warping warped_correlation)
+  wtmvs_add_test(FOLDER model/functional NAME ${name} SRCS model/functional/${name}_test.cc
+                 LINK wtmvs_model_testing)
+endforeach()
 
 foreach(name normals consistency_filter stereo_fusion_runner depth_evaluation nearest_neighbors
              point_cloud_evaluation alignment builtin_fusion)

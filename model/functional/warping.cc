@@ -66,12 +66,14 @@ torch::Tensor HomographyWarp(const torch::Tensor& src, const torch::Tensor& src_
       F::grid_sample(src, grid,
                      F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kZeros).align_corners(true))
           .view({B, C, D, H, W});
-  if (valid) {
-    const torch::Tensor x = xy.select(-1, 0), y = xy.select(-1, 1);
-    *valid = ((z > 1e-6) & (x >= -0.5) & (x <= Ws - 0.5) & (y >= -0.5) & (y <= Hs - 0.5))
-                 .to(src.scalar_type());
-  }
+  if (valid) *valid = ValidProjection(xy, z, Hs, Ws, src.scalar_type());
   return warped;
+}
+
+torch::Tensor ValidProjection(const torch::Tensor& xy, const torch::Tensor& z, int64_t height, int64_t width,
+                              torch::ScalarType dtype) {
+  const torch::Tensor x = xy.select(-1, 0), y = xy.select(-1, 1);
+  return ((z > 1e-6) & (x >= -0.5) & (x <= width - 0.5) & (y >= -0.5) & (y <= height - 0.5)).to(dtype);
 }
 
 }  // namespace wtmvs::model

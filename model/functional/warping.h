@@ -42,6 +42,12 @@ torch::Tensor PixelGrid(int64_t height, int64_t width, const torch::TensorOption
 torch::Tensor ProjectToSource(const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
                               const torch::Tensor& depth, torch::Tensor* z = nullptr);
 
+// 1 (as `dtype`) where a point projected by ProjectToSource (xy [..., 2],
+// source depth z [...]) is in front of the camera and inside the source's
+// width x height image (pixel centres +- 0.5), else 0.
+torch::Tensor ValidProjection(const torch::Tensor& xy, const torch::Tensor& z, int64_t height, int64_t width,
+                              torch::ScalarType dtype);
+
 // Pixel coordinates [..., 2] to grid_sample's [-1, 1] (align_corners = true).
 torch::Tensor PixelsToGrid(const torch::Tensor& xy, int64_t height, int64_t width);
 

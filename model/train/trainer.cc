@@ -84,14 +84,18 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
   model::TrainingState state;
   const std::string last = bridge::JoinPaths(options.output_path, "last.ckpt");
   const bool resuming = options.resume && bridge::FileExists(last);
+  bool adding_ncc = false;
   if (resuming) {
     network = model::ReadCheckpointInfo(last).options;
   } else if (!options.init_checkpoint.empty()) {
     network = model::ReadCheckpointInfo(options.init_checkpoint).options;
+    // Adding the NCC channel to a checkpoint without one (its weights start at 0).
+    adding_ncc = network.ncc_window == 0 && options.network.ncc_window > 0;
+    if (adding_ncc) network.ncc_window = options.network.ncc_window;
   }
   model::WtMvsNet net(network);
   if (!resuming && !options.init_checkpoint.empty()) {
-    model::LoadCheckpoint(options.init_checkpoint, *net);
+    model::LoadCheckpoint(options.init_checkpoint, *net, /*grow_input_channels=*/adding_ncc);
     LOG(INFO) << "Fine-tuning from " << options.init_checkpoint;
   }
   if (!options.init_state_dict.empty() && !resuming) {

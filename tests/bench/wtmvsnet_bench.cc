@@ -2,7 +2,11 @@
 //
 //   wtmvsnet_bench [--preset paper|tiny] [--height 512] [--width 640]
 //                  [--views 5] [--reps 3] [--threads 0] [--regularizer ct|cnn3d]
-//                  [--wet 1] [--backward 0]
+//                  [--wet 1] [--ncc 0] [--backward 0]
+//                  [--fused both]
+// (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
+//  --fused 0|1|both: warp + correlation unfused, fused (model/functional/
+//  warped_correlation.h), or both back to back in one run, the ratio printed)
 //
 // Blocks are timed inside one full forward pass (after a warm-up pass) with
 // the network's own inputs; peak RSS is VmHWM, reset before the timed pass.
@@ -18,6 +22,7 @@
 
 #include <torch/torch.h>
 
+#include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
 #include "model/losses.h"
 #include "model/runtime.h"
@@ -50,7 +55,8 @@ double Seconds(Fn fn) {
 int main(int argc, char** argv) {
   std::map<std::string, std::string> args = {{"preset", "paper"}, {"height", "512"}, {"width", "640"},
                                              {"views", "5"},      {"reps", "3"},      {"threads", "0"},
-                                             {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"}};
+                                             {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"},
+                                             {"ncc", "0"},        {"fused", "both"}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = std::string(argv[i]).substr(2);
     if (!args.count(key)) {
@@ -66,6 +72,8 @@ int main(int argc, char** argv) {
   WtMvsNetOptions options = args["preset"] == "tiny" ? WtMvsNetOptions::Tiny() : WtMvsNetOptions::Paper();
   options.regularizer = ParseRegularizer(args["regularizer"]);
   options.use_wet = args["wet"] != "0";
+  options.ncc_window = std::stoi(args["ncc"]);
+  options.Check();
   const int64_t H = std::stoi(args["height"]), W = std::stoi(args["width"]), V = std::stoi(args["views"]);
   const int reps = std::stoi(args["reps"]);
   const bool backward = args["backward"] != "0";
@@ -86,35 +94,47 @@ int main(int argc, char** argv) {
     E[0][v][0][3] = -0.1 * v;
   }
   const torch::Tensor dmin = torch::tensor({4.f}), dmax = torch::tensor({6.f});
-  std::printf("%s, preset %s (%s, WET %s), %.2f M parameters, %lldx%lld, %lld views, %s\n",
+  std::printf("%s, preset %s (%s, WET %s, NCC %d), %.2f M parameters, %lldx%lld, %lld views, %s\n",
               DescribeRuntime().c_str(), args["preset"].c_str(), RegularizerName(options.regularizer),
-              options.use_wet ? "on" : "off", params / 1e6, static_cast<long long>(H), static_cast<long long>(W),
+              options.use_wet ? "on" : "off", options.ncc_window, params / 1e6, static_cast<long long>(H), static_cast<long long>(W),
               static_cast<long long>(V), backward ? "forward + backward" : "inference (no grad)");
 
-  std::vector<double> totals, peaks;
-  for (int r = 0; r <= reps; ++r) {
-    ResetPeakRss();
-    double t = 0;
-    if (backward) {
-      net->train();
-      t = Seconds([&] {
-        const WtMvsNetOutput out = net->forward(images, K, E, dmin, dmax);
-        torch::Tensor gt = torch::full({1, V, H, W}, 5.f);
-        WtMvsNetLoss(out, gt, K, E, LossOptions()).total.backward();
-      });
-    } else {
-      net->eval();
-      torch::NoGradGuard no_grad;
-      t = Seconds([&] { net->forward(images, K, E, dmin, dmax); });
+  // Full passes, for each kernel setting asked for; r = 0 is the warm-up.
+  std::vector<int> modes;
+  if (args["fused"] == "both") modes = {0, 1};
+  else modes = {args["fused"] != "0" ? 1 : 0};
+  std::map<int, double> medians;
+  for (int mode : modes) {
+    SetFusedWarpCorrelation(mode == 1);
+    std::vector<double> totals, peaks;
+    for (int r = 0; r <= reps; ++r) {
+      ResetPeakRss();
+      double t = 0;
+      if (backward) {
+        net->train();
+        t = Seconds([&] {
+          const WtMvsNetOutput out = net->forward(images, K, E, dmin, dmax);
+          torch::Tensor gt = torch::full({1, V, H, W}, 5.f);
+          WtMvsNetLoss(out, gt, K, E, LossOptions()).total.backward();
+        });
+      } else {
+        net->eval();
+        torch::NoGradGuard no_grad;
+        t = Seconds([&] { net->forward(images, K, E, dmin, dmax); });
+      }
+      if (r > 0) {
+        totals.push_back(t);
+        peaks.push_back(PeakRssMb());
+      }
     }
-    if (r > 0) {  // r = 0 is the warm-up
-      totals.push_back(t);
-      peaks.push_back(PeakRssMb());
-    }
+    std::sort(totals.begin(), totals.end());
+    medians[mode] = totals[totals.size() / 2];
+    std::printf("full pass (%s warp + correlation): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n",
+                mode ? "fused" : "unfused", totals[totals.size() / 2], totals[0], reps,
+                *std::max_element(peaks.begin(), peaks.end()));
   }
-  std::sort(totals.begin(), totals.end());
-  std::printf("full pass: median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n", totals[totals.size() / 2],
-              totals[0], reps, *std::max_element(peaks.begin(), peaks.end()));
+  if (modes.size() == 2) std::printf("fused / unfused time: %.3f\n", medians[1] / medians[0]);
+  SetFusedWarpCorrelation(args["fused"] != "0");
 
   // Blocks, each timed alone with the shapes of the full pass (no grad).
   if (!backward) {
@@ -149,22 +169,36 @@ int main(int argc, char** argv) {
           ProjectionMatrix(ScaleIntrinsics(K.view({V, 3, 3}), scales[s]), E.view({V, 4, 4})).view({1, V, 4, 4});
       std::vector<torch::Tensor> feats;
       std::vector<torch::Tensor> src_projs;
+      std::vector<torch::Tensor> greys;
       for (int64_t v = 0; v < V; ++v) feats.push_back(torch::randn({1, C, h, w}));
+      for (int64_t v = 0; options.ncc_window > 0 && v < V; ++v) greys.push_back(torch::rand({1, 1, h, w}));
       for (int64_t v = 1; v < V; ++v) src_projs.push_back(projs.select(1, v));
       const torch::Tensor hyp = InitialHypotheses(dmin, dmax, D, h, w, DepthSampling::kLinear);
-      CostVolume cv(CostVolumeOptions(options.num_groups));
+      CostVolume cv(CostVolumeOptions(options.num_groups).ncc_window(options.ncc_window));
       cv->eval();
       std::vector<torch::Tensor> weights;
-      const std::string name = "stage " + std::to_string(s + 1) + " cost volume (warp + gwc)";
-      time_block(name.c_str(), [&] {
-        weights.clear();
-        cv->forward(feats[0], std::vector<torch::Tensor>(feats.begin() + 1, feats.end()), projs.select(1, 0),
-                    src_projs, hyp, &weights);
-      });
-      const torch::Tensor volume = torch::randn({1, options.num_groups, D, h, w});
+      for (int mode : modes) {
+        SetFusedWarpCorrelation(mode == 1);
+        const std::string one = "stage " + std::to_string(s + 1) + " warp + gwc of one source" + (mode ? " (fused)" : "");
+        time_block(one.c_str(), [&] {
+          WarpedGroupCorrelation(feats[0], feats[1], src_projs[0], projs.select(1, 0), hyp, options.num_groups);
+        });
+        const std::string name = "stage " + std::to_string(s + 1) + " cost volume (" + (mode ? "fused " : "") +
+                                 "warp + gwc" + (options.ncc_window > 0 ? " + ncc)" : ")");
+        time_block(name.c_str(), [&] {
+          weights.clear();
+          cv->forward(feats[0], std::vector<torch::Tensor>(feats.begin() + 1, feats.end()), projs.select(1, 0),
+                      src_projs, hyp, &weights, greys.empty() ? torch::Tensor() : greys[0],
+                      greys.empty() ? greys : std::vector<torch::Tensor>(greys.begin() + 1, greys.end()));
+        });
+      }
+      SetFusedWarpCorrelation(args["fused"] != "0");
+      const int64_t extra = cv->OutputChannels() - options.num_groups;
+      const torch::Tensor volume = torch::randn({1, options.num_groups + extra, D, h, w});
       const std::string rname = "stage " + std::to_string(s + 1) + " regularizer";
       if (options.regularizer == Regularizer::kCostTransformer) {
         CostTransformer ct(CostTransformerOptions(options.num_groups, options.ct_embed_dim)
+                               .extra_channels(extra)
                                .window({options.ct_window[0], options.ct_window[1], options.ct_window[2]})
                                .num_blocks(options.ct_num_blocks)
                                .num_heads(options.ct_num_heads)
@@ -173,7 +207,7 @@ int main(int argc, char** argv) {
         ct->eval();
         time_block(rname.c_str(), [&] { ct->forward(volume); });
       } else {
-        CostRegNet reg(CostRegNetOptions(options.num_groups, options.cnn3d_base_channels));
+        CostRegNet reg(CostRegNetOptions(options.num_groups + extra, options.cnn3d_base_channels));
         reg->eval();
         time_block(rname.c_str(), [&] { reg->forward(volume); });
       }

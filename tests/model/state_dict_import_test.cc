@@ -13,7 +13,7 @@ namespace {
 
 // A Python with torch: Debian's python3-torch, else the project's .venv.
 std::string PythonWithTorch() {
-  for (const std::string python : {std::string("/usr/bin/python3"), std::string(WTMVS_SOURCE_DIR "/.venv/bin/python")}) {
+  for (const std::string& python : {std::string("/usr/bin/python3"), std::string(WTMVS_SOURCE_DIR "/.venv/bin/python")}) {
     if (testing::RunCommand(python + " -c 'import torch'") == 0) return python;
   }
   return "";

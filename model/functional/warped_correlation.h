@@ -1,0 +1,35 @@
+// Plane-sweep warping and group-wise correlation in one pass: the cost of
+// one source view without the warped [B, C, D, H, W] source volume.
+//
+// On CPU, for float32 without autograd (inference) and C <= 64, a kernel
+// projects each reference pixel, samples each
+// source feature bilinearly at the projected point and correlates it with the
+// reference in place (at::parallel_for over the D x H rows); otherwise (CUDA,
+// training, other dtypes) it is HomographyWarp followed by
+// GroupWiseCorrelation, the definition it is tested against.
+#pragma once
+
+#include <torch/torch.h>
+
+namespace wtmvs::model {
+
+// ref [B, C, H, W], warped [B, C, D, H, W] -> [B, G, D, H, W]: the mean over
+// each group of C / G channels of ref * warped.
+torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor& warped, int64_t groups);
+
+// ref [B, C, H, W], src [B, C, Hs, Ws], src_proj / ref_proj [B, 4, 4],
+// depth [B, D, H, W] -> [B, G, D, H, W]: for each group the mean over its
+// C / G channels of ref * (source sampled bilinearly, zeros outside).
+// *valid, if given, receives [B, D, H, W] as HomographyWarp's.
+torch::Tensor WarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tensor& src,
+                                     const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
+                                     const torch::Tensor& depth, int64_t groups, torch::Tensor* valid = nullptr);
+
+// Whether WarpedGroupCorrelation takes the fused kernel for these inputs.
+bool UsesFusedWarpCorrelation(const torch::Tensor& ref, const torch::Tensor& src);
+
+// Process-wide switch (default on) so benchmarks and tests can time and
+// compare the unfused path; not thread-safe to flip while the network runs.
+void SetFusedWarpCorrelation(bool enabled);
+
+}  // namespace wtmvs::model
