@@ -176,7 +176,10 @@ int main(int argc, char** argv) {
       const torch::Tensor hyp = InitialHypotheses(dmin, dmax, D, h, w, DepthSampling::kLinear);
       CostVolume cv(CostVolumeOptions(options.num_groups).ncc_window(options.ncc_window));
       cv->eval();
-      std::vector<torch::Tensor> weights;
+      // Stage 1 computes the per-view weights (PixelwiseNet); later stages
+      // reuse them upsampled, as the network does.
+      std::vector<torch::Tensor> weights, given;
+      for (int64_t v = 1; v < V; ++v) given.push_back(torch::rand({1, 1, h, w}));
       for (int mode : modes) {
         SetFusedWarpCorrelation(mode == 1);
         const std::string one = "stage " + std::to_string(s + 1) + " warp + gwc of one source" + (mode ? " (fused)" : "");
@@ -184,9 +187,10 @@ int main(int argc, char** argv) {
           WarpedGroupCorrelation(feats[0], feats[1], src_projs[0], projs.select(1, 0), hyp, options.num_groups);
         });
         const std::string name = "stage " + std::to_string(s + 1) + " cost volume (" + (mode ? "fused " : "") +
-                                 "warp + gwc" + (options.ncc_window > 0 ? " + ncc)" : ")");
+                                 "warp + gwc" + (options.ncc_window > 0 ? " + ncc" : "") +
+                                 (s == 0 ? " + view weights)" : ")");
         time_block(name.c_str(), [&] {
-          weights.clear();
+          weights = s == 0 ? std::vector<torch::Tensor>() : given;
           cv->forward(feats[0], std::vector<torch::Tensor>(feats.begin() + 1, feats.end()), projs.select(1, 0),
                       src_projs, hyp, &weights, greys.empty() ? torch::Tensor() : greys[0],
                       greys.empty() ? greys : std::vector<torch::Tensor>(greys.begin() + 1, greys.end()));
