@@ -5,6 +5,21 @@
 
 namespace wtmvs::model {
 
+namespace {
+
+// acc += x * w; in place at inference (no temporaries), out of place under autograd.
+void Accumulate(torch::Tensor& acc, const torch::Tensor& x, const torch::Tensor& w) {
+  if (!acc.defined()) {
+    acc = x * w;
+  } else if (!torch::GradMode::is_enabled()) {
+    acc.addcmul_(x, w);
+  } else {
+    acc = acc + x * w;
+  }
+}
+
+}  // namespace
+
 PixelwiseNetImpl::PixelwiseNetImpl(int64_t groups) {
   conv0 = register_module("conv0", ConvBnReLU3d(groups, 16, 1, 1));
   conv1 = register_module("conv1", ConvBnReLU3d(16, 8, 1, 1));
@@ -46,19 +61,9 @@ torch::Tensor CostVolumeImpl::forward(const torch::Tensor& ref, const std::vecto
       const torch::Tensor grey = HomographyWarp(src_greys[i], src_projs[i], ref_proj, hypotheses);
       ncc = PatchNcc(ref_grey, grey, options.ncc_window());  // [B, 1, D, H, W]
     }
-    if (i == 0) {
-      numerator = corr * weight;
-      denominator = weight;
-      if (with_ncc) ncc_numerator = ncc * weight;
-    } else if (!torch::GradMode::is_enabled()) {  // inference: accumulate in place, no temporaries
-      numerator.addcmul_(corr, weight);
-      denominator = denominator.add(weight);
-      if (with_ncc) ncc_numerator.addcmul_(ncc, weight);
-    } else {
-      numerator = numerator + corr * weight;
-      denominator = denominator + weight;
-      if (with_ncc) ncc_numerator = ncc_numerator + ncc * weight;
-    }
+    Accumulate(numerator, corr, weight);
+    if (with_ncc) Accumulate(ncc_numerator, ncc, weight);
+    denominator = denominator.defined() ? denominator + weight : weight;
   }
   const torch::Tensor norm = denominator + 1e-5;
   if (!with_ncc) return numerator / norm;

@@ -113,8 +113,7 @@ torch::Tensor FusedKernel(const torch::Tensor& ref, const torch::Tensor& src, co
   const int64_t Hs = src.size(2), Ws = src.size(3), D = depth.size(1);
   TORCH_CHECK(depth.size(0) == B && depth.size(2) == H && depth.size(3) == W,
               "WarpedGroupCorrelation: depth ", depth.sizes(), " does not match the reference ", ref.sizes());
-  // As ProjectPixels: src_proj * ref_proj^-1, rows 0-2.
-  const torch::Tensor m = torch::matmul(src_proj, torch::inverse(ref_proj)).to(torch::kFloat32).contiguous();
+  const torch::Tensor m = RelativeProjection(src_proj, ref_proj).to(torch::kFloat32).contiguous();
   std::vector<Projection> proj(B);
   for (int64_t b = 0; b < B; ++b) {
     const float* e = m.data_ptr<float>() + b * 16;

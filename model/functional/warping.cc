@@ -15,10 +15,13 @@ torch::Tensor ScaleIntrinsics(const torch::Tensor& K, double scale) {
   return K * S;  // rows 0 and 1 scaled: fx, s, cx and fy, cy
 }
 
+torch::Tensor RelativeProjection(const torch::Tensor& src_proj, const torch::Tensor& ref_proj) {
+  return torch::matmul(src_proj, torch::inverse(ref_proj));
+}
+
 torch::Tensor ProjectPixels(const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
                             const torch::Tensor& xy, const torch::Tensor& depth, torch::Tensor* z) {
-  // [B, 4, 4]: reference (x d, y d, d, 1) -> source homogeneous pixel.
-  const torch::Tensor proj = torch::matmul(src_proj, torch::inverse(ref_proj));
+  const torch::Tensor proj = RelativeProjection(src_proj, ref_proj);
   const torch::Tensor rot = proj.slice(1, 0, 3).slice(2, 0, 3);    // [B, 3, 3]
   const torch::Tensor trans = proj.slice(1, 0, 3).slice(2, 3, 4);  // [B, 3, 1]
   const torch::Tensor ones = torch::ones_like(xy.select(-1, 0));

@@ -26,6 +26,10 @@ torch::Tensor HomographyWarp(const torch::Tensor& src, const torch::Tensor& src_
                              const torch::Tensor& ref_proj, const torch::Tensor& depth,
                              torch::Tensor* valid = nullptr);
 
+// [B, 4, 4]: src_proj * ref_proj^-1, mapping reference (x d, y d, d, 1) to
+// the source's homogeneous pixel (rows 0-2 are used).
+torch::Tensor RelativeProjection(const torch::Tensor& src_proj, const torch::Tensor& ref_proj);
+
 // Moves pixels with depths from the reference into the source view.
 //   xy: [B, P, 2] reference pixels (x, y); depth: [B, P]
 // Returns source pixels [B, P, 2]; *z receives the source depths [B, P].
