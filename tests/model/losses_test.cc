@@ -1,6 +1,7 @@
 #include "model/losses.h"
 
 #include <cmath>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -39,6 +40,12 @@ TEST(GeoLoss, ZeroForConsistentGroundTruthGrowingWithPerturbation) {
   EXPECT_GT(large, small);
 }
 
+// True for the bias of a regularizer's last layer, which feeds the softmax over depth hypotheses.
+bool IsShiftBeforeDepthSoftmax(const std::string& name) {
+  const std::string suffix = ".prob.bias";
+  return name.size() >= suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
 TEST(WtMvsNetLoss, OneBackwardStepReachesEveryParameter) {
   WtMvsNetOptions options = WtMvsNetOptions::Tiny();
   WtMvsNet net(options);
@@ -52,7 +59,14 @@ TEST(WtMvsNetLoss, OneBackwardStepReachesEveryParameter) {
   for (const auto& p : net->named_parameters()) {
     ASSERT_TRUE(p.value().grad().defined()) << p.key();
     EXPECT_TRUE(torch::isfinite(p.value().grad()).all().item<bool>()) << p.key();
-    EXPECT_GT(p.value().grad().abs().sum().item<double>(), 0) << p.key();
+    const double grad_sum = p.value().grad().abs().sum().item<double>();
+    if (IsShiftBeforeDepthSoftmax(p.key())) {
+      // The probability head's bias adds one constant to every hypothesis; the softmax over depth
+      // cancels it, so its gradient is zero up to rounding (exactly 0 on some CPUs).
+      EXPECT_LT(grad_sum, 1e-3) << p.key();
+    } else {
+      EXPECT_GT(grad_sum, 0) << p.key();
+    }
   }
 }
 
