@@ -15,7 +15,7 @@ wtmvs_add_library(
 
 wtmvs_add_library(
   NAME wtmvs_model_options
-  SRCS wtmvsnet_options.cc default_weights.cc
+  SRCS wtmvsnet_options.cc default_weights.cc adapt/adapt_options.cc
   PUBLIC_LINK wtmvs_colmap_bridge)
 include(GNUInstallDirs)
 target_compile_definitions(wtmvs_model_options PRIVATE
@@ -27,7 +27,7 @@ wtmvs_add_library(
   NAME wtmvs_model
   SRCS runtime.cc image_tensor.cc functional/warping.cc functional/warped_correlation.cc fpn.cc window_attention.cc epipolar_attention.cc
        patch_ncc.cc cost_volume.cc cost_transformer.cc regnet3d.cc wtmvsnet.cc losses.cc checkpoint.cc
-       state_dict_import.cc
+       state_dict_import.cc adapt/photometric_loss.cc adapt/scene_adaptation.cc
   PUBLIC_LINK wtmvs_colmap_bridge wtmvs_model_options wtmvs_torch)
 
 wtmvs_add_library(

@@ -19,6 +19,7 @@
 #include "colmap_bridge/colmap_process.h"
 #include "fusion/builtin_fusion.h"
 #include "fusion/normals.h"
+#include "model/adapt/scene_adaptation.h"
 #include "model/checkpoint.h"
 #include "model/default_weights.h"
 #include "model/image_tensor.h"
@@ -47,6 +48,7 @@ void DenseOptions::Check() const {
   views.Check();
   depth_range.Check();
   geometric.Check();
+  adapt.Check();
 }
 
 namespace {
@@ -94,6 +96,7 @@ struct DenseJob {
   std::map<bridge::image_t, bridge::MvsCamera> cameras;
   std::map<bridge::image_t, bridge::DepthRange> ranges;
   std::vector<bridge::SourceViews> problems;  // this shard's, in order
+  std::vector<bridge::SourceViews> all_problems;  // every shard's (what adaptation learns from)
 
   const std::string& Name(bridge::image_t id) const { return model.images.at(id).name; }
 };
@@ -123,6 +126,7 @@ void PlanDenseJob(const DenseOptions& options, DenseJob* job) {
                                   }),
                    problems.end());
   }
+  job->all_problems = problems;
   for (size_t i = 0; i < problems.size(); ++i) {
     if (static_cast<int>(i % options.num_shards) == options.shard_index) job->problems.push_back(problems[i]);
   }
@@ -210,6 +214,35 @@ std::pair<int, int> ComputePhotometricMaps(const DenseOptions& options, const De
     bridge::WriteDepthPreviewPanel(bridge::JoinPaths(dir, name + ".png"), in.reference_image, depth, confidence);
   }
   return {in.width, in.height};
+}
+
+// WTMVS.adapt_steps > 0: the network adapted to this workspace's images
+// (model/adapt/scene_adaptation.h), or the weights an earlier run adapted
+// (stereo/wtmvs_adapted.ckpt; every shard uses the same file), unless
+// `overwrite`. Nothing happens when no photometric map is to be computed.
+void AdaptNetworkToWorkspace(const DenseOptions& options, const DenseJob& job, const torch::Device& device,
+                             WtMvsNet& net) {
+  if (!options.adapt.enabled() || job.all_problems.empty()) return;
+  const bool pending = options.overwrite || std::any_of(job.problems.begin(), job.problems.end(), [&](const auto& p) {
+                         return !OutputsExist(job.ws, job.Name(p.ref_id), InputType::kPhotometric);
+                       });
+  if (!pending) return;
+  const std::string path = bridge::JoinPaths(job.ws.StereoDir(), "wtmvs_adapted.ckpt");
+  if (!options.overwrite && bridge::FileExists(path)) {
+    LoadCheckpoint(path, *net);
+    LOG(INFO) << "Adapted weights from " << path;
+    return;
+  }
+  const AdaptSampleLoader load = [&](size_t index) {
+    const bridge::SourceViews& problem = job.all_problems.at(index);
+    const NetworkInputs in = ReadNetworkInputs(job, problem, options.max_image_size, false);
+    const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
+    return AdaptSample{in.images, in.K, in.E, static_cast<float>(range.min), static_cast<float>(range.max)};
+  };
+  const AdaptSummary summary = AdaptNetwork(options.adapt, job.all_problems.size(), load, device, net);
+  SaveCheckpoint(path, *net, net->options);
+  LOG(INFO) << "Adapted to the workspace in " << summary.steps << " steps (" << summary.seconds << " s, loss "
+            << summary.first_loss << " -> " << summary.last_loss << "); weights in " << path;
 }
 
 // Photometric maps of every reference whose outputs are missing (or all with
@@ -329,6 +362,7 @@ DenseSummary RunDense(const DenseOptions& options) {
   DenseJob job(options.workspace_path);
   PlanDenseJob(options, &job);
   WtMvsNet net = LoadNetwork(options, device, job.problems.size());
+  AdaptNetworkToWorkspace(options, job, device, net);
   DenseSummary summary;
   RunPhotometricPass(options, job, device, net, &summary);
   RunGeometricPass(options, job, &summary);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "colmap_bridge/view_selection.h"
+#include "model/adapt/adapt_options.h"
 #include "fusion/builtin_fusion.h"
 #include "fusion/consistency_filter.h"
 #include "fusion/stereo_fusion_runner.h"
@@ -30,6 +31,10 @@ struct DenseOptions {
   // (chosen by measurement, docs/benchmarks.md "Confidence rules").
   std::string confidence = "stages";
   fusion::ConsistencyFilterOptions geometric;
+  // Per-scene self-supervised adaptation before the photometric pass (off by
+  // default); the adapted weights are kept in stereo/wtmvs_adapted.ckpt and
+  // reused by later runs (shards, resume) unless `overwrite`.
+  AdaptOptions adapt;
   // Redo images whose outputs exist.
   bool overwrite = false;
   // Only these reference images (empty: all), and the shard_index-th of

@@ -34,6 +34,17 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Geometric filter: relative depth error.");
   manager.AddDefaultOption("WTMVS.filter_min_num_consistent", &options.geometric.min_num_consistent,
                            "Geometric filter: agreeing views (clamped to the sources available).");
+  manager.AddDefaultOption("WTMVS.adapt_steps", &options.adapt.num_steps,
+                           "Per-scene self-supervised adaptation: Adam steps on the workspace's own images "
+                           "(photometric loss, docs/model.md) before the maps; 0: off.");
+  manager.AddDefaultOption("WTMVS.adapt_learning_rate", &options.adapt.learning_rate, "Adaptation: Adam learning rate.");
+  manager.AddDefaultOption("WTMVS.adapt_num_views", &options.adapt.num_views,
+                           "Adaptation: views per step (the reference and its best sources).");
+  manager.AddDefaultOption("WTMVS.adapt_crop_width", &options.adapt.crop_width, "Adaptation: crop width (multiple of 32).");
+  manager.AddDefaultOption("WTMVS.adapt_crop_height", &options.adapt.crop_height,
+                           "Adaptation: crop height (multiple of 32).");
+  manager.AddDefaultOption("WTMVS.adapt_smoothness_weight", &options.adapt.smoothness_weight,
+                           "Adaptation: weight of the edge-aware depth smoothness.");
   manager.AddDefaultOption("WTMVS.overwrite", &options.overwrite, "Recompute images whose outputs exist.");
   manager.AddDefaultOption("WTMVS.image_names", &image_names, "Comma-separated subset of reference images.");
   manager.AddDefaultOption("WTMVS.shard_index", &options.shard_index, "This machine's shard (0-based).");

@@ -22,6 +22,9 @@ target_compile_definitions(wtmvs_model_state_dict_import PRIVATE WTMVS_SOURCE_DI
 foreach(name mvsnet_io dataset trainer)
   wtmvs_add_test(FOLDER model/train NAME ${name} SRCS model/train/${name}_test.cc LINK wtmvs_model_testing)
 endforeach()
+foreach(name photometric_loss scene_adaptation)
+  wtmvs_add_test(FOLDER model/adapt NAME ${name} SRCS model/adapt/${name}_test.cc LINK wtmvs_model_testing)
+endforeach()
 foreach(name warping warped_correlation)
   wtmvs_add_test(FOLDER model/functional NAME ${name} SRCS model/functional/${name}_test.cc
                  LINK wtmvs_model_testing)

@@ -137,6 +137,34 @@ TEST(Dense, ShardsAndSubsetsSplitTheWork) {
   EXPECT_THROW(RunDense(options), bridge::InputError);
 }
 
+// Adaptation changes the maps, keeps its weights in the workspace, and a
+// later run (resume, another shard) reuses them instead of adapting again.
+TEST(Dense, AdaptationWritesAndReusesItsWeights) {
+  const Fixture f = Make();
+  const bridge::Workspace ws(f.ws);
+  RunDense(Options(f));
+  const bridge::Mat plain = bridge::ReadMat(ws.DepthMapPath(f.names[0], InputType::kPhotometric), bridge::MapKind::kDepth);
+  DenseOptions options = Options(f);
+  options.overwrite = true;
+  options.adapt.num_steps = 3;
+  options.adapt.learning_rate = 1e-3;
+  RunDense(options);
+  const std::string adapted = ws.StereoDir() + "/wtmvs_adapted.ckpt";
+  ASSERT_TRUE(bridge::FileExists(adapted));
+  const bridge::Mat first = bridge::ReadMat(ws.DepthMapPath(f.names[0], InputType::kPhotometric), bridge::MapKind::kDepth);
+  EXPECT_NE(first.data, plain.data);
+  const auto written = std::filesystem::last_write_time(adapted);
+  // Resume: one map missing; the saved weights give the same map again.
+  std::filesystem::remove(ws.DepthMapPath(f.names[0], InputType::kPhotometric));
+  options.overwrite = false;
+  RunDense(options);
+  EXPECT_EQ(std::filesystem::last_write_time(adapted), written);
+  const bridge::Mat again = bridge::ReadMat(ws.DepthMapPath(f.names[0], InputType::kPhotometric), bridge::MapKind::kDepth);
+  EXPECT_EQ(again.data, first.data);
+  options.adapt.crop_height = 48;
+  EXPECT_THROW(RunDense(options), std::invalid_argument);
+}
+
 TEST(Dense, BadInputIsAClearError) {
   const Fixture f = Make();
   DenseOptions options = Options(f);

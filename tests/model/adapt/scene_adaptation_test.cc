@@ -1,0 +1,61 @@
+#include "model/adapt/scene_adaptation.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/model/model_testing.h"
+
+namespace wtmvs::model {
+namespace {
+
+// A few steps on one sample lower the self-supervised loss of that sample
+// (stage 1 only: later stages centre their hypotheses on the winner of the
+// stage before, so their loss jumps between steps), and the network is left
+// in eval mode with finite weights.
+TEST(AdaptNetwork, LowersTheSelfSupervisedLossOfItsScene) {
+  const testing::SyntheticBatch b = testing::MakeSyntheticBatch(3, 64, 96);
+  torch::manual_seed(0);
+  WtMvsNet net(WtMvsNetOptions::Tiny());
+  net->eval();
+  AdaptOptions options;
+  options.num_steps = 12;
+  options.learning_rate = 1e-3;
+  options.stage_weights = {1.0, 0.0, 0.0};
+  auto loss_now = [&] {
+    const WtMvsNetOutput out = net->forward(b.images, b.K, b.E, b.depth_min, b.depth_max);
+    return SelfSupervisedLoss(out, b.images, b.K, b.E, options).item<double>();
+  };
+  const double before = loss_now();
+  const AdaptSample sample{b.images, b.K, b.E, b.depth_min.item<float>(), b.depth_max.item<float>()};
+  const AdaptSummary summary =
+      AdaptNetwork(options, 1, [&](size_t) { return sample; }, torch::Device(torch::kCPU), net);
+  EXPECT_EQ(summary.steps, 12);
+  EXPECT_FALSE(net->is_training());
+  const double after = loss_now();
+  EXPECT_LT(after, before * 0.995) << before << " -> " << after;
+  for (const auto& p : net->parameters()) ASSERT_TRUE(torch::isfinite(p).all().item<bool>());
+}
+
+TEST(AdaptNetwork, ZeroStepsLeaveTheNetworkUnchanged) {
+  torch::manual_seed(0);
+  WtMvsNet net(WtMvsNetOptions::Tiny());
+  const torch::Tensor before = net->parameters()[0].clone();
+  const AdaptSummary summary =
+      AdaptNetwork(AdaptOptions(), 1, [](size_t) -> AdaptSample { throw std::logic_error("not called"); },
+                   torch::Device(torch::kCPU), net);
+  EXPECT_EQ(summary.steps, 0);
+  EXPECT_TRUE(torch::equal(before, net->parameters()[0]));
+}
+
+TEST(AdaptOptions, CheckNamesTheOption) {
+  AdaptOptions options;
+  options.crop_width = 100;
+  try {
+    options.Check();
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("WTMVS.adapt_crop_width"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace wtmvs::model
