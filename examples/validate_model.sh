@@ -6,7 +6,10 @@
 #   examples/validate_model.sh PATH/TO/colmap-wtmvs CHECKPOINT WORK_DIR [threads]
 #
 # Environment: WTMVS_VALIDATE_REAL=0 skips the temple ring (COLMAP SfM, the
-# slowest part); WTMVS_VALIDATE_SETS="indist ring ..." picks synthesized sets.
+# slowest part); WTMVS_VALIDATE_SETS="indist ring ..." picks synthesized sets;
+# WTMVS_VALIDATE_PAIRS="motorcycle aloe" (default) picks the stereo pairs, ""
+# none; WTMVS_VALIDATE_DENSE_ARGS adds options to every `dense` run (e.g.
+# "--WTMVS.adapt_steps 100" for per-scene adaptation).
 #
 # Every row runs `dense` with the checkpoint, no confidence filter
 # (--WTMVS.min_confidence 0: the network's depth at every pixel) and the
@@ -38,7 +41,8 @@ THREADS="${4:-0}"
 SETS="${WTMVS_VALIDATE_SETS:-indist ring ring_val walk_val clutter_val}"
 mkdir -p "$WORK"
 TABLE="$WORK/table.md"
-DENSE=(--WTMVS.checkpoint "$CKPT" --WTMVS.overwrite 1 --WTMVS.num_threads "$THREADS")
+# shellcheck disable=SC2206
+DENSE=(--WTMVS.checkpoint "$CKPT" --WTMVS.overwrite 1 --WTMVS.num_threads "$THREADS" ${WTMVS_VALIDATE_DENSE_ARGS:-})
 
 # synth_args SET SEED -> the synth options of one scene of SET
 synth_args() {
@@ -93,7 +97,7 @@ done
 echo >> "$TABLE"
 echo "| real pair | bad-1 px | bad-2 px | abs-rel | within 1 % of depth |" >> "$TABLE"
 echo "|---|---|---|---|---|" >> "$TABLE"
-for pair in motorcycle aloe; do
+for pair in ${WTMVS_VALIDATE_PAIRS-motorcycle aloe}; do
   out="$(WTMVS_PAIR=$pair "$HERE/middlebury/run.sh" "$CLI" "$WORK/$pair" "${DENSE[@]}" 2>/dev/null | tail -1)"
   echo "$out" | tr ' ' '\n' | awk -F= -v pair="$pair" '{ v[$1] = $2 }
     END { printf "| %s | %.1f %% | %.1f %% | %.3f | %.1f %% |\n", pair, 100 * v["bad1"], 100 * v["bad2"],
