@@ -1,5 +1,7 @@
 #include "colmap_bridge/mvs_camera.h"
 
+#include <cmath>
+
 #include "colmap_bridge/errors.h"
 
 namespace wtmvs::bridge {
@@ -32,6 +34,35 @@ MvsCamera MvsCamera::Rescaled(int new_width, int new_height) const {
   scaled.K(1, 1) *= sy;
   scaled.K(1, 2) *= sy;
   return scaled;
+}
+
+MvsCamera MvsCamera::QuarterTurned() const {
+  // Turned pixel = A * pixel; camera axes X' = Y, Y' = -X (Q), so that
+  // K' R' = A K R with R' = Q R and K' = A K Q^T.
+  Eigen::Matrix3d A;
+  A << 0, 1, 0, -1, 0, width - 1, 0, 0, 1;
+  Eigen::Matrix3d Q;
+  Q << 0, 1, 0, -1, 0, 0, 0, 0, 1;
+  MvsCamera turned = *this;
+  turned.width = height;
+  turned.height = width;
+  turned.K = A * K * Q.transpose();
+  turned.R = Q * R;
+  turned.t = Q * t;
+  return turned;
+}
+
+bool BaselinesMostlyVertical(const MvsCamera& reference, const std::vector<const MvsCamera*>& sources) {
+  double horizontal = 0, vertical = 0, forward = 0;
+  for (const MvsCamera* source : sources) {
+    const Eigen::Vector3d baseline = reference.R * source->Center() + reference.t;  // in the reference frame
+    horizontal += std::abs(baseline.x());
+    vertical += std::abs(baseline.y());
+    forward += std::abs(baseline.z());
+  }
+  // Clearly vertical, and not a forward motion (whose epipolar lines fan out
+  // from the image centre in every direction).
+  return vertical > 2 * horizontal && vertical > forward;
 }
 
 MvsCamera MakeMvsCamera(const Camera& camera, const Image& image, const std::string& source) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <Eigen/Dense>
 
@@ -31,7 +32,18 @@ struct MvsCamera {
   // shift), exactly as `colmap stereo_fusion` scales K for maps whose size
   // differs from the image.
   MvsCamera Rescaled(int new_width, int new_height) const;
+
+  // The same view with its image turned a quarter counter-clockwise (as
+  // numpy's rot90(image) or torch::rot90(image, 1, {H, W})): height x width,
+  // pixel (row, col) of the turned image is (col, width - 1 - row) of this one.
+  MvsCamera QuarterTurned() const;
 };
+
+// True when the sources lie clearly above or below the reference, not beside
+// or in front of it: the baselines, in the reference's camera frame, sum to
+// more than twice as much |y| as |x|, and more |y| than |z|, so that epipolar
+// lines in the reference image run close to vertical (e.g. a camera rolled 90 deg).
+bool BaselinesMostlyVertical(const MvsCamera& reference, const std::vector<const MvsCamera*>& sources);
 
 // Builds the MVS camera of `image`. Accepts any perspective model whose
 // distortion parameters are all zero (COLMAP keeps e.g. SIMPLE_RADIAL k=0 as

@@ -6,7 +6,7 @@
 #   examples/validate_model.sh PATH/TO/colmap-wtmvs CHECKPOINT WORK_DIR [threads]
 #
 # Environment: WTMVS_VALIDATE_REAL=0 skips the temple ring (COLMAP SfM, the
-# slowest part); WTMVS_VALIDATE_SETS="indist ring ..." picks synthesized sets;
+# slowest part); WTMVS_VALIDATE_SETS="indist ring ..." picks synthesized sets ("" none);
 # WTMVS_VALIDATE_PAIRS="motorcycle aloe" (default) picks the stereo pairs, ""
 # none; WTMVS_VALIDATE_DENSE_ARGS adds options to every `dense` run (e.g.
 # "--WTMVS.adapt_steps 100" for per-scene adaptation).
@@ -38,7 +38,7 @@ CLI="${1:?colmap-wtmvs}"
 CKPT="$(realpath "${2:?checkpoint}")"
 WORK="${3:?work folder}"
 THREADS="${4:-0}"
-SETS="${WTMVS_VALIDATE_SETS:-indist ring ring_val walk_val clutter_val}"
+SETS="${WTMVS_VALIDATE_SETS-indist ring ring_val walk_val clutter_val}"
 mkdir -p "$WORK"
 TABLE="$WORK/table.md"
 # shellcheck disable=SC2206
@@ -92,7 +92,7 @@ for set in $SETS; do
   views=$(ls "$ws/images" | wc -l)
   echo "| $set | $views | $p_1 % | $p_mae | $g_cov % | $g_1 % |" >> "$TABLE"
 done
-/usr/bin/python3 "$HERE/ood/montage.py" "$WORK/montage.png" "${montage[@]}" > /dev/null
+[ ${#montage[@]} -eq 0 ] || /usr/bin/python3 "$HERE/ood/montage.py" "$WORK/montage.png" "${montage[@]}" > /dev/null
 
 echo >> "$TABLE"
 echo "| real pair | bad-1 px | bad-2 px | abs-rel | within 1 % of depth |" >> "$TABLE"

@@ -38,6 +38,8 @@ void DenseOptions::Check() const {
   bridge::CheckOption(max_image_size >= 32, "max_image_size must be >= 32");
   bridge::CheckOption(min_confidence >= 0 && min_confidence < 1, "min_confidence must be in [0, 1)");
   CheckConfidenceRule(confidence);  // WTMVS.confidence
+  bridge::CheckOption(orientation == "auto" || orientation == "none",
+                      "WTMVS.orientation must be auto or none, got '" + orientation + "'");
   bridge::CheckOption(num_shards >= 1 && shard_index >= 0 && shard_index < num_shards,
                       "shard_index must be in [0, num_shards)");
   bridge::CheckOption(fusion == "auto" || fusion == "colmap" || fusion == "builtin" || fusion == "none",
@@ -145,18 +147,34 @@ WtMvsNet LoadNetwork(const DenseOptions& options, const torch::Device& device, s
   return net;
 }
 
-// The reference and its sources at the reference's network size.
+// The reference and its sources at the reference's network size, turned a
+// quarter counter-clockwise when `turned` (then H x W below is width x height).
 struct NetworkInputs {
-  int width = 0, height = 0;
+  int width = 0, height = 0;  // the maps' size (unturned)
+  bool turned = false;
   torch::Tensor images;  // [1, V, 3, H, W]
   torch::Tensor K;       // [1, V, 3, 3], scaled per axis
   torch::Tensor E;       // [1, V, 4, 4]
   bridge::RgbImage reference_image;  // full size; read only for previews
 };
 
+// WTMVS.orientation: whether this reference goes through the network turned.
+bool TurnForNetwork(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem) {
+  if (options.orientation != "auto") return false;
+  std::vector<const bridge::MvsCamera*> sources;
+  for (bridge::image_t id : problem.src_ids) sources.push_back(&job.cameras.at(id));
+  return bridge::BaselinesMostlyVertical(job.cameras.at(problem.ref_id), sources);
+}
+
+// A network output map [B, H, W] of turned inputs back to the image's orientation.
+torch::Tensor TurnBack(const torch::Tensor& map, bool turned) {
+  return turned ? torch::rot90(map, -1, {1, 2}).contiguous() : map;
+}
+
 NetworkInputs ReadNetworkInputs(const DenseJob& job, const bridge::SourceViews& problem, int max_image_size,
-                                bool keep_reference_image) {
+                                bool keep_reference_image, bool turned) {
   NetworkInputs in;
+  in.turned = turned;
   bridge::NetworkSizeOptions size_options;
   size_options.max_image_size = max_image_size;
   size_options.size_multiple = kSizeMultiple;
@@ -174,8 +192,10 @@ NetworkInputs ReadNetworkInputs(const DenseJob& job, const bridge::SourceViews& 
                                         camera.width, "x", camera.height));
     }
     if (keep_reference_image && id == problem.ref_id) in.reference_image = image;
-    images.push_back(ImageToTensor(bridge::ResizeRgbImage(image, in.width, in.height)));
-    const bridge::MvsCamera scaled = camera.Rescaled(in.width, in.height);
+    const torch::Tensor rgb = ImageToTensor(bridge::ResizeRgbImage(image, in.width, in.height));  // [3, H, W]
+    images.push_back(turned ? torch::rot90(rgb, 1, {1, 2}).contiguous() : rgb);
+    const bridge::MvsCamera rescaled = camera.Rescaled(in.width, in.height);
+    const bridge::MvsCamera scaled = turned ? rescaled.QuarterTurned() : rescaled;
     Ks.push_back(IntrinsicsTensor(scaled));
     Es.push_back(ExtrinsicsTensor(scaled));
   }
@@ -185,12 +205,18 @@ NetworkInputs ReadNetworkInputs(const DenseJob& job, const bridge::SourceViews& 
   return in;
 }
 
+// The network input size of one reference and whether it was turned.
+struct NetworkSize {
+  int width = 0, height = 0;
+  bool turned = false;
+};
+
 // One reference: network, confidence threshold, maps (and preview) written.
-// Returns the network input size {width, height}.
-std::pair<int, int> ComputePhotometricMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
-                            const torch::Device& device, WtMvsNet& net) {
+NetworkSize ComputePhotometricMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
+                                   const torch::Device& device, WtMvsNet& net) {
   const std::string& name = job.Name(problem.ref_id);
-  const NetworkInputs in = ReadNetworkInputs(job, problem, options.max_image_size, options.write_previews);
+  const NetworkInputs in = ReadNetworkInputs(job, problem, options.max_image_size, options.write_previews,
+                                             TurnForNetwork(options, job, problem));
   const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
   WtMvsNetOutput out;
   {
@@ -199,8 +225,8 @@ std::pair<int, int> ComputePhotometricMaps(const DenseOptions& options, const De
                        torch::tensor({static_cast<float>(range.min)}).to(device),
                        torch::tensor({static_cast<float>(range.max)}).to(device));
   }
-  const bridge::Mat confidence = TensorToMap(ConfidenceMap(out, options.confidence)[0]);
-  bridge::Mat depth = TensorToMap(out.depth[0]);
+  const bridge::Mat confidence = TensorToMap(TurnBack(ConfidenceMap(out, options.confidence), in.turned)[0]);
+  bridge::Mat depth = TensorToMap(TurnBack(out.depth, in.turned)[0]);
   for (size_t k = 0; k < depth.data.size(); ++k) {
     if (confidence.data[k] < options.min_confidence) depth.data[k] = 0;
   }
@@ -213,7 +239,7 @@ std::pair<int, int> ComputePhotometricMaps(const DenseOptions& options, const De
     bridge::CreateDirs(dir);
     bridge::WriteDepthPreviewPanel(bridge::JoinPaths(dir, name + ".png"), in.reference_image, depth, confidence);
   }
-  return {in.width, in.height};
+  return {in.width, in.height, in.turned};
 }
 
 // WTMVS.adapt_steps > 0: the network adapted to this workspace's images
@@ -235,7 +261,8 @@ void AdaptNetworkToWorkspace(const DenseOptions& options, const DenseJob& job, c
   }
   const AdaptSampleLoader load = [&](size_t index) {
     const bridge::SourceViews& problem = job.all_problems.at(index);
-    const NetworkInputs in = ReadNetworkInputs(job, problem, options.max_image_size, false);
+    const NetworkInputs in =
+        ReadNetworkInputs(job, problem, options.max_image_size, false, TurnForNetwork(options, job, problem));
     const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
     return AdaptSample{in.images, in.K, in.E, static_cast<float>(range.min), static_cast<float>(range.max)};
   };
@@ -259,7 +286,7 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
       continue;
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const auto [w, h] = ComputePhotometricMaps(options, job, problem, device, net);
+    const NetworkSize size = ComputePhotometricMaps(options, job, problem, device, net);
     summary->processed.push_back(name);
     const auto now = std::chrono::steady_clock::now();
     const double seconds = std::chrono::duration<double>(now - t0).count();
@@ -267,7 +294,8 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
     const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
     std::string sources;
     for (bridge::image_t id : problem.src_ids) sources += " " + job.Name(id);
-    LOG(INFO) << "[" << i + 1 << "/" << total << "] " << name << " " << w << "x" << h << " depth [" << range.min
+    LOG(INFO) << "[" << i + 1 << "/" << total << "] " << name << " " << size.width << "x" << size.height
+              << (size.turned ? " (turned 90 deg: sources above/below)" : "") << " depth [" << range.min
               << ", " << range.max << "] (" << range.origin << ") sources:" << sources << "; " << seconds
               << " s, ETA " << static_cast<int64_t>(elapsed / summary->processed.size() * (total - i - 1)) << " s";
   }

@@ -25,6 +25,11 @@ struct DenseOptions {
   // Longest network input side (maps are written at the network size; K is
   // scaled per axis exactly as stereo_fusion does).
   int max_image_size = 1152;
+  // "auto": a reference whose sources lie mostly above or below it (epipolar
+  // lines closer to vertical, e.g. a camera rolled 90 deg) goes through the
+  // network turned a quarter (bridge::BaselinesMostlyVertical), its maps
+  // turned back; "none": every image as it is.
+  std::string orientation = "auto";
   // Photometric maps: pixels whose confidence is below this are 0.
   double min_confidence = 0.1;
   // Which confidence (model/wtmvsnet.h ConfidenceMap): final, sum4 or stages

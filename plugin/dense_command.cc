@@ -23,6 +23,9 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "default, share/colmap-wtmvs/wtmvsnet_synth.ckpt.");
   AddViewOptions(&manager, &view_args);
   manager.AddDefaultOption("WTMVS.max_image_size", &options.max_image_size, "Longest network input side.");
+  manager.AddDefaultOption("WTMVS.orientation", &options.orientation,
+                           "auto (a reference whose sources lie above or below it goes through the network "
+                           "turned 90 deg, its maps turned back) or none.");
   manager.AddDefaultOption("WTMVS.min_confidence", &options.min_confidence,
                            "Photometric maps: confidence below which depth is 0.");
   manager.AddDefaultOption("WTMVS.confidence", &options.confidence,

@@ -82,5 +82,43 @@ TEST(MvsCamera, RescaleIsPerAxisLikeStereoFusion) {
   EXPECT_NEAR(p(1), 25, 1e-9);
 }
 
+// A point seen at (row, col) in the turned view is the point seen at
+// (col, width - 1 - row) in the original: the index map of rot90.
+TEST(MvsCamera, QuarterTurnMatchesRot90sIndexMap) {
+  const MvsCamera camera = MakeMvsCamera(MakeCamera("PINHOLE", {500, 510, 300, 200}), PosedImage(), "m");
+  const MvsCamera turned = camera.QuarterTurned();
+  EXPECT_EQ(turned.width, camera.height);
+  EXPECT_EQ(turned.height, camera.width);
+  EXPECT_NEAR((turned.Center() - camera.Center()).norm(), 0, 1e-12);
+  const double row = 17, col = 410;
+  const Eigen::Vector3d X = camera.Unproject(col, row, 2.5);
+  const Eigen::Vector3d p = turned.Project(X);  // (col', row', depth)
+  EXPECT_NEAR(p(1), camera.width - 1 - col, 1e-9);  // row' = width - 1 - col
+  EXPECT_NEAR(p(0), row, 1e-9);                     // col' = row
+  EXPECT_NEAR(p(2), 2.5, 1e-12);                    // depth unchanged
+}
+
+TEST(MvsCamera, BaselinesMostlyVerticalForSourcesAboveOrBelow) {
+  const MvsCamera ref = MakeMvsCamera(MakeCamera("PINHOLE", {500, 500, 320, 240}), PosedImage(), "m");
+  auto shifted = [&](const Eigen::Vector3d& offset) {
+    MvsCamera c = ref;
+    c.t = ref.t - ref.R * offset;  // centre moved by `offset` (world)
+    return c;
+  };
+  const Eigen::Vector3d right = ref.R.transpose() * Eigen::Vector3d(1, 0.2, 0);
+  const Eigen::Vector3d down = ref.R.transpose() * Eigen::Vector3d(0.1, -1, 0.3);
+  const Eigen::Vector3d ahead = ref.R.transpose() * Eigen::Vector3d(0.1, 0.3, 1);
+  const Eigen::Vector3d diagonal = ref.R.transpose() * Eigen::Vector3d(0.7, 1, 0);
+  const MvsCamera beside = shifted(right), below = shifted(down), in_front = shifted(ahead),
+                  slanted = shifted(diagonal);
+  EXPECT_FALSE(BaselinesMostlyVertical(ref, {&beside}));
+  EXPECT_TRUE(BaselinesMostlyVertical(ref, {&below}));
+  EXPECT_FALSE(BaselinesMostlyVertical(ref, {&below, &beside, &below}));  // 2.2 |y| against 1.2 |x|: not clear enough
+  EXPECT_FALSE(BaselinesMostlyVertical(ref, {&in_front}));  // a forward walk
+  EXPECT_FALSE(BaselinesMostlyVertical(ref, {&slanted}));   // 45-55 deg: not clearly vertical
+  EXPECT_TRUE(BaselinesMostlyVertical(ref.QuarterTurned(), {&beside}));
+  EXPECT_FALSE(BaselinesMostlyVertical(ref, {}));
+}
+
 }  // namespace
 }  // namespace wtmvs::bridge

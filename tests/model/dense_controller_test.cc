@@ -7,7 +7,10 @@
 
 #include "colmap_bridge/errors.h"
 #include "colmap_bridge/file_utils.h"
+#include "colmap_bridge/image_io.h"
 #include "colmap_bridge/mat_io.h"
+#include "colmap_bridge/mvs_camera.h"
+#include "colmap_bridge/sparse_model.h"
 #include "colmap_bridge/workspace.h"
 #include "model/checkpoint.h"
 #include "model/synth/synth_workspace.h"
@@ -162,6 +165,81 @@ TEST(Dense, AdaptationWritesAndReusesItsWeights) {
   const bridge::Mat again = bridge::ReadMat(ws.DepthMapPath(f.names[0], InputType::kPhotometric), bridge::MapKind::kDepth);
   EXPECT_EQ(again.data, first.data);
   options.adapt.crop_height = 48;
+  EXPECT_THROW(RunDense(options), std::invalid_argument);
+}
+
+// The workspace with every image and camera turned a quarter clockwise
+// (a camera rolled 90 deg): RgbImage planes and the sparse model rewritten.
+void WriteRolledWorkspace(const std::string& from, const std::string& to) {
+  const bridge::Workspace source(from);
+  bridge::SparseModel model = source.Model();
+  std::filesystem::create_directories(to + "/images");
+  std::filesystem::create_directories(to + "/sparse");
+  std::filesystem::create_directories(to + "/stereo");
+  for (auto& [id, image] : model.images) {
+    const bridge::RgbImage in = bridge::ReadRgbImage(source.ImagePath(image.name));
+    bridge::RgbImage out{in.height, in.width, std::vector<float>(in.data.size())};
+    // Clockwise: pixel (row, col) of the rolled image is (height - 1 - col, row) of the original.
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r < out.height; ++r) {
+        for (int q = 0; q < out.width; ++q) {
+          out.data[(c * out.height + r) * out.width + q] = in.data[(c * in.height + (in.height - 1 - q)) * in.width + r];
+        }
+      }
+    }
+    bridge::WriteRgbImage(to + "/images/" + image.name, out);
+    bridge::Camera& camera = model.cameras.at(image.camera_id);
+    // Three quarter turns counter-clockwise are one clockwise.
+    const bridge::MvsCamera rolled =
+        bridge::MakeMvsCamera(source.Model().cameras.at(image.camera_id), image, from).QuarterTurned().QuarterTurned().QuarterTurned();
+    image.qvec = bridge::RotationMatrixToQuaternion(rolled.R);
+    image.tvec = rolled.t;
+    camera.width = rolled.width;
+    camera.height = rolled.height;
+    camera.params = {rolled.K(0, 0), rolled.K(1, 1), rolled.K(0, 2), rolled.K(1, 2)};
+    for (bridge::Point2D& p : image.points2D) p = {in.height - p.y, p.x, p.point3D_id};
+  }
+  bridge::WriteSparseModelBinary(to + "/sparse", model);
+}
+
+// A rolled capture goes through the network in the original orientation
+// (WTMVS.orientation auto), so its maps are the original maps rolled; with
+// orientation none they are not.
+TEST(Dense, RolledCamerasAreTurnedForTheNetworkAndTheirMapsBack) {
+  const Fixture f = Make();
+  ASSERT_EQ(bridge::Workspace(f.ws).Model().cameras.at(1).ModelName(), "PINHOLE");
+  const std::string rolled_ws = f.dir + "/rolled";
+  WriteRolledWorkspace(f.ws, rolled_ws);
+  DenseOptions options = Options(f);
+  RunDense(options);
+  options.workspace_path = rolled_ws;
+  RunDense(options);
+  auto read = [&](const std::string& ws, const std::string& name) {
+    return bridge::ReadMat(bridge::Workspace(ws).DepthMapPath(name, InputType::kPhotometric), bridge::MapKind::kDepth);
+  };
+  for (const std::string& name : f.names) {
+    const bridge::Mat original = read(f.ws, name), rolled = read(rolled_ws, name);
+    ASSERT_EQ(rolled.width, original.height);
+    ASSERT_EQ(rolled.height, original.width);
+    double max_rel = 0;
+    for (int r = 0; r < rolled.height; ++r) {
+      for (int c = 0; c < rolled.width; ++c) {
+        const double a = rolled.At(r, c), b = original.At(original.height - 1 - c, r);
+        max_rel = std::max(max_rel, std::abs(a - b) / std::max(1e-6, std::abs(b)));
+      }
+    }
+    EXPECT_LT(max_rel, 1e-3) << name;
+  }
+  options.orientation = "none";
+  options.overwrite = true;
+  RunDense(options);
+  const bridge::Mat unturned = read(rolled_ws, f.names[0]), original = read(f.ws, f.names[0]);
+  double diff = 0;
+  for (int r = 0; r < unturned.height; ++r) {
+    for (int c = 0; c < unturned.width; ++c) diff += std::abs(unturned.At(r, c) - original.At(original.height - 1 - c, r));
+  }
+  EXPECT_GT(diff / (unturned.width * unturned.height), 1e-3);
+  options.orientation = "sideways";
   EXPECT_THROW(RunDense(options), std::invalid_argument);
 }
 
