@@ -60,6 +60,14 @@ std::vector<uint8_t> ReadFileBytes(const std::string& path, uint64_t max_bytes) 
   return bytes;
 }
 
+uint64_t HashFileContents(const std::string& path) {
+  uint64_t hash = 0xcbf29ce484222325ull;
+  for (const uint8_t byte : ReadFileBytes(path)) {
+    hash = (hash ^ byte) * 0x100000001b3ull;
+  }
+  return hash;
+}
+
 std::vector<std::string> ReadTextLines(const std::string& path) {
   std::ifstream file(path);
   if (!file.is_open()) {

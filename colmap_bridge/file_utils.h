@@ -25,6 +25,10 @@ void CreateDirs(const std::string& path);
 std::vector<uint8_t> ReadFileBytes(const std::string& path,
                                    uint64_t max_bytes = uint64_t{1} << 36);
 
+// 64-bit FNV-1a of a whole file's bytes (an identity for caches, not a
+// cryptographic hash). Throws InputError like ReadFileBytes.
+uint64_t HashFileContents(const std::string& path);
+
 // Reads a text file as lines with '\r' and '\n' removed. Throws InputError.
 std::vector<std::string> ReadTextLines(const std::string& path);
 

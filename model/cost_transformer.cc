@@ -1,5 +1,7 @@
 #include "model/cost_transformer.h"
 
+#include "model/functional/matmul_precision.h"
+
 namespace wtmvs::model {
 
 namespace F = torch::nn::functional;
@@ -59,11 +61,12 @@ torch::Tensor CostTransformerImpl::forward(const torch::Tensor& volume) {
     const torch::Tensor& skip = skips[l];
     torch::Tensor up = ups[l]->as<torch::nn::ConvTranspose3d>()->forward(x.permute({0, 4, 1, 2, 3}));
     up = up.slice(3, 0, skip.size(2)).slice(4, 0, skip.size(3)).permute({0, 2, 3, 4, 1});
-    x = fuses[l]->as<torch::nn::Linear>()->forward(torch::cat({up, skip}, -1));  // [B, D', H', W', C]
+    const torch::nn::LinearImpl* fuse = fuses[l]->as<torch::nn::Linear>();
+    x = PrecisionLinear(torch::cat({up, skip}, -1), fuse->weight, fuse->bias);  // [B, D', H', W', C]
   }
   // Patch expansion: [B, D', H', W', 2*4*4*G] -> [B, G, 2D', 4H', 4W'].
   const int64_t Dp = x.size(1), Hp = x.size(2), Wp = x.size(3);
-  torch::Tensor y = expand(x)
+  torch::Tensor y = PrecisionLinear(x, expand)
                         .view({B, Dp, Hp, Wp, kPatch[0], kPatch[1], kPatch[2], G})
                         .permute({0, 7, 1, 4, 2, 5, 3, 6})
                         .reshape({B, G, Dp * kPatch[0], Hp * kPatch[1], Wp * kPatch[2]});

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <sstream>
 #include <utility>
 
 #include <torch/torch.h>
@@ -102,6 +103,12 @@ struct DenseJob {
 
   const std::string& Name(bridge::image_t id) const { return model.images.at(id).name; }
 };
+
+// Whether this run computes the reference's photometric maps: they are
+// missing, or WTMVS.overwrite.
+bool PhotometricMapsDue(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem) {
+  return options.overwrite || !OutputsExist(job.ws, job.Name(problem.ref_id), InputType::kPhotometric);
+}
 
 // Reads the model, picks sources (patch-match.cfg or the automatic rule) and
 // depth ranges, keeps WTMVS.image_names and this shard's share.
@@ -242,32 +249,72 @@ NetworkSize ComputePhotometricMaps(const DenseOptions& options, const DenseJob& 
   return {in.width, in.height, in.turned};
 }
 
+// What adapted weights depend on, one "name value" per line: the base
+// checkpoint's bytes, every option of the adaptation and of the network
+// inputs, and the views it learns from. Weights saved under another key are
+// stale.
+std::string AdaptedWeightsKey(const DenseOptions& options, const DenseJob& job) {
+  const std::string checkpoint = ResolveCheckpoint(options.checkpoint);
+  const AdaptOptions& a = options.adapt;
+  std::ostringstream key;
+  key.precision(17);
+  key << "format colmap-wtmvs-adapted-1\n"
+      << "base_checkpoint " << checkpoint << "\n"
+      << "base_checkpoint_fnv1a " << std::hex << bridge::HashFileContents(checkpoint) << std::dec << "\n"
+      << "adapt_steps " << a.num_steps << "\nadapt_learning_rate " << a.learning_rate << "\nadapt_crop "
+      << a.crop_width << "x" << a.crop_height << "\nadapt_num_views " << a.num_views << "\nadapt_stage_weights";
+  for (const double w : a.stage_weights) key << " " << w;
+  key << "\nadapt_smoothness_weight " << a.smoothness_weight << "\nadapt_seed " << a.seed
+      << "\nmax_image_size " << options.max_image_size << "\norientation " << options.orientation
+      << "\nprecision " << MatmulPrecisionName(GetMatmulPrecision()) << "\nviews";
+  for (const bridge::SourceViews& problem : job.all_problems) {
+    key << " " << problem.ref_id << ":";
+    for (const bridge::image_t id : problem.src_ids) key << id << ",";
+  }
+  key << "\n";
+  return key.str();
+}
+
 // WTMVS.adapt_steps > 0: the network adapted to this workspace's images
 // (model/adapt/scene_adaptation.h), or the weights an earlier run adapted
-// (stereo/wtmvs_adapted.ckpt; every shard uses the same file), unless
+// (stereo/wtmvs_adapted.ckpt; every shard uses the same file) when its key
+// (stereo/wtmvs_adapted.ckpt.key, AdaptedWeightsKey) matches and not
 // `overwrite`. Nothing happens when no photometric map is to be computed.
 void AdaptNetworkToWorkspace(const DenseOptions& options, const DenseJob& job, const torch::Device& device,
                              WtMvsNet& net) {
   if (!options.adapt.enabled() || job.all_problems.empty()) return;
-  const bool pending = options.overwrite || std::any_of(job.problems.begin(), job.problems.end(), [&](const auto& p) {
-                         return !OutputsExist(job.ws, job.Name(p.ref_id), InputType::kPhotometric);
-                       });
-  if (!pending) return;
-  const std::string path = bridge::JoinPaths(job.ws.StereoDir(), "wtmvs_adapted.ckpt");
-  if (!options.overwrite && bridge::FileExists(path)) {
-    LoadCheckpoint(path, *net);
-    LOG(INFO) << "Adapted weights from " << path;
+  if (std::none_of(job.problems.begin(), job.problems.end(),
+                   [&](const bridge::SourceViews& p) { return PhotometricMapsDue(options, job, p); })) {
     return;
   }
+  const std::string path = bridge::JoinPaths(job.ws.StereoDir(), "wtmvs_adapted.ckpt");
+  const std::string key_path = path + ".key";
+  const std::string key = AdaptedWeightsKey(options, job);
+  if (!options.overwrite && bridge::FileExists(path) && bridge::FileExists(key_path)) {
+    const std::vector<uint8_t> saved = bridge::ReadFileBytes(key_path, 1 << 24);
+    if (std::string(saved.begin(), saved.end()) == key) {
+      LoadCheckpoint(path, *net);
+      LOG(INFO) << "Adapted weights from " << path;
+      return;
+    }
+    LOG(INFO) << path << " was adapted from another checkpoint, options or views (" << key_path
+              << "); adapting again";
+  }
+  // The key goes first and comes back last: a run cut off in between leaves no key, so no stale weights.
+  std::filesystem::remove(key_path);
   const AdaptSampleLoader load = [&](size_t index) {
     const bridge::SourceViews& problem = job.all_problems.at(index);
+    // Only the views a step uses are read; the turn is decided on all sources, as for the maps.
+    bridge::SourceViews used = problem;
+    used.src_ids.resize(std::min(used.src_ids.size(), static_cast<size_t>(options.adapt.num_views - 1)));
     const NetworkInputs in =
-        ReadNetworkInputs(job, problem, options.max_image_size, false, TurnForNetwork(options, job, problem));
+        ReadNetworkInputs(job, used, options.max_image_size, false, TurnForNetwork(options, job, problem));
     const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
     return AdaptSample{in.images, in.K, in.E, static_cast<float>(range.min), static_cast<float>(range.max)};
   };
   const AdaptSummary summary = AdaptNetwork(options.adapt, job.all_problems.size(), load, device, net);
   SaveCheckpoint(path, *net, net->options);
+  bridge::WriteFileAtomically(key_path, [&](std::ostream& out) { out << key; }, false);
   LOG(INFO) << "Adapted to the workspace in " << summary.steps << " steps (" << summary.seconds << " s, loss "
             << summary.first_loss << " -> " << summary.last_loss << "); weights in " << path;
 }
@@ -281,7 +328,7 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
   for (size_t i = 0; i < total; ++i) {
     const bridge::SourceViews& problem = job.problems[i];
     const std::string& name = job.Name(problem.ref_id);
-    if (!options.overwrite && OutputsExist(job.ws, name, InputType::kPhotometric)) {
+    if (!PhotometricMapsDue(options, job, problem)) {
       summary->skipped.push_back(name);
       continue;
     }
@@ -386,6 +433,7 @@ DenseSummary RunDense(const DenseOptions& options) {
   RuntimeOptions runtime;
   runtime.device = options.device;
   runtime.num_threads = options.num_threads;
+  runtime.precision = options.precision;
   const torch::Device device = ConfigureRuntime(runtime);
   DenseJob job(options.workspace_path);
   PlanDenseJob(options, &job);

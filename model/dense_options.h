@@ -25,10 +25,10 @@ struct DenseOptions {
   // Longest network input side (maps are written at the network size; K is
   // scaled per axis exactly as stereo_fusion does).
   int max_image_size = 1152;
-  // "auto": a reference whose sources lie mostly above or below it (epipolar
-  // lines closer to vertical, e.g. a camera rolled 90 deg) goes through the
-  // network turned a quarter (bridge::BaselinesMostlyVertical), its maps
-  // turned back; "none": every image as it is.
+  // "auto": a reference whose sources lie clearly above or below it (epipolar
+  // lines close to vertical, e.g. a camera rolled 90 deg; the rule is
+  // bridge::BaselinesMostlyVertical) goes through the network turned a
+  // quarter, its maps turned back; "none": every image as it is.
   std::string orientation = "auto";
   // Photometric maps: pixels whose confidence is below this are 0.
   double min_confidence = 0.1;
@@ -38,7 +38,8 @@ struct DenseOptions {
   fusion::ConsistencyFilterOptions geometric;
   // Per-scene self-supervised adaptation before the photometric pass (off by
   // default); the adapted weights are kept in stereo/wtmvs_adapted.ckpt and
-  // reused by later runs (shards, resume) unless `overwrite`.
+  // reused by later runs (shards, resume) unless `overwrite` or they were
+  // adapted from another checkpoint, options or views (the .key beside them).
   AdaptOptions adapt;
   // Redo images whose outputs exist.
   bool overwrite = false;
@@ -62,6 +63,8 @@ struct DenseOptions {
   // "cpu", "cuda", "cuda:N" and intra-op threads (<= 0: all).
   std::string device = "cpu";
   int num_threads = -1;
+  // Transformer matmuls: auto, fp32 or bf16 (model::RuntimeOptions::precision).
+  std::string precision = "fp32";
 
   void Check() const;  // throws std::invalid_argument
 };

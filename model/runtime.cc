@@ -17,6 +17,14 @@ namespace wtmvs::model {
 void RuntimeOptions::Check() const {
   bridge::CheckOption(device == "cpu" || device.rfind("cuda", 0) == 0,
                       "device must be cpu, cuda or cuda:N, got '" + device + "'");
+  bridge::CheckOption(precision == "auto" || precision == "fp32" || precision == "bf16",
+                      "precision must be auto, fp32 or bf16, got '" + precision + "'");
+}
+
+MatmulPrecision ResolveMatmulPrecision(const std::string& precision, const torch::Device& device) {
+  if (precision == "bf16") return MatmulPrecision::kBFloat16;
+  if (precision == "auto" && device.is_cpu() && CpuHasNativeBFloat16()) return MatmulPrecision::kBFloat16;
+  return MatmulPrecision::kFloat32;
 }
 
 torch::Device ConfigureRuntime(const RuntimeOptions& options) {
@@ -38,13 +46,16 @@ torch::Device ConfigureRuntime(const RuntimeOptions& options) {
       device.index() >= static_cast<int>(torch::cuda::device_count())) {
     throw std::invalid_argument("device '" + options.device + "' does not exist");
   }
+  SetMatmulPrecision(ResolveMatmulPrecision(options.precision, device));
   return device;
 }
 
 std::string DescribeRuntime() {
   std::ostringstream s;
   s << "LibTorch " << TORCH_VERSION_MAJOR << "." << TORCH_VERSION_MINOR << "."
-    << TORCH_VERSION_PATCH << ", " << at::get_num_threads() << " threads, CUDA "
+    << TORCH_VERSION_PATCH << ", " << at::get_num_threads() << " threads, "
+    << MatmulPrecisionName(GetMatmulPrecision()) << " transformer matmuls"
+    << (CpuHasNativeBFloat16() ? " (CPU has bf16)" : "") << ", CUDA "
     << (torch::cuda::is_available() ? "available" : "not available");
   return s.str();
 }

@@ -6,6 +6,8 @@
 
 #include <torch/types.h>
 
+#include "model/functional/matmul_precision.h"
+
 namespace wtmvs::model {
 
 struct RuntimeOptions {
@@ -17,15 +19,23 @@ struct RuntimeOptions {
   bool keep_freed_memory = true;
   // "cpu", "cuda" or "cuda:N".
   std::string device = "cpu";
+  // Transformer matmuls (model/functional/matmul_precision.h): "fp32",
+  // "bf16", or "auto" (bf16 on a CPU device whose CPU multiplies bfloat16
+  // natively, AMX or AVX512-BF16; fp32 otherwise).
+  std::string precision = "fp32";
 
   void Check() const;  // throws std::invalid_argument
 };
 
-// Applies the options; returns the device to run on. Throws
+// Applies the options (threads, allocator, matmul precision); returns the
+// device to run on. Throws
 // std::invalid_argument if a CUDA device is asked for but unavailable.
 torch::Device ConfigureRuntime(const RuntimeOptions& options);
 
-// One line: LibTorch version, threads, CUDA availability.
+// The precision `precision` ("auto", "fp32", "bf16") means on `device`.
+MatmulPrecision ResolveMatmulPrecision(const std::string& precision, const torch::Device& device);
+
+// One line: LibTorch version, threads, matmul precision, CUDA availability.
 std::string DescribeRuntime();
 
 }  // namespace wtmvs::model

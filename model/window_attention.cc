@@ -2,6 +2,8 @@
 
 #include <ATen/Parallel.h>
 
+#include "model/functional/matmul_precision.h"
+
 namespace wtmvs::model {
 
 namespace F = torch::nn::functional;
@@ -86,26 +88,31 @@ void EffectiveWindow(const std::array<int64_t, 3>& size, const Window3& window, 
 
 namespace {
 
+// q, k, v [B_, h, N, d]; additive [A, h, N, N] (A divides B_, window b gets
+// additive[b % A]) or undefined -> [B_, h, N, d].
 torch::Tensor AttendOnce(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
-                         const torch::Tensor& bias, const torch::Tensor& mask) {
+                         const torch::Tensor& additive) {
   const double scale = 1.0 / std::sqrt(static_cast<double>(q.size(-1)));
-  torch::Tensor attn = torch::matmul(q * scale, k.transpose(-2, -1));  // [B_, h, N, N]
-  if (bias.defined()) attn = attn + bias.unsqueeze(0);
-  if (mask.defined()) {
-    const int64_t nW = mask.size(0);
-    attn = (attn.view({-1, nW, attn.size(1), attn.size(2), attn.size(3)}) + mask.unsqueeze(1).unsqueeze(0))
-               .view_as(attn);
+  torch::Tensor attn = PrecisionMatmul(q * scale, k.transpose(-2, -1));  // [B_, h, N, N], a fresh tensor
+  if (additive.defined()) {
+    // In place (the matmul's backward needs its inputs, not its output).
+    attn.view({-1, additive.size(0), attn.size(1), attn.size(2), attn.size(3)}).add_(additive.unsqueeze(0));
   }
-  return torch::matmul(torch::softmax(attn, -1), v);  // [B_, h, N, d]
+  return PrecisionMatmul(torch::softmax(attn, -1), v);  // [B_, h, N, d]
 }
 
 }  // namespace
 
 torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                   const torch::Tensor& bias, const torch::Tensor& mask, int64_t chunk) {
+  // The bias of every head and the mask of every window in one term (one
+  // pass over the attention logits instead of two): [nW or 1, h, N, N].
+  torch::Tensor additive;
+  if (bias.defined()) additive = bias.unsqueeze(0);
+  if (mask.defined()) additive = additive.defined() ? additive + mask.unsqueeze(1) : mask.unsqueeze(1);
   const int64_t num = q.size(0);
   if (torch::GradMode::is_enabled() || chunk <= 0 || chunk >= num || !q.device().is_cpu()) {
-    return AttendOnce(q, k, v, bias, mask);
+    return AttendOnce(q, k, v, additive);
   }
   const int64_t nW = mask.defined() ? mask.size(0) : 1;
   // Chunks must not straddle a mask period: use a chunk size dividing nW.
@@ -115,8 +122,9 @@ torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k
   at::parallel_for(0, (num + c - 1) / c, 1, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const int64_t s = i * c, e = std::min(num, s + c);
-      const torch::Tensor m = mask.defined() ? mask.slice(0, s % nW, s % nW + (e - s)) : torch::Tensor();
-      out.slice(0, s, e).copy_(AttendOnce(q.slice(0, s, e), k.slice(0, s, e), v.slice(0, s, e), bias, m));
+      const torch::Tensor a =
+          !additive.defined() || additive.size(0) == 1 ? additive : additive.slice(0, s % nW, s % nW + (e - s));
+      out.slice(0, s, e).copy_(AttendOnce(q.slice(0, s, e), k.slice(0, s, e), v.slice(0, s, e), a));
     }
   });
   return out;
@@ -155,12 +163,12 @@ torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3
   if (context.defined()) {
     const torch::Tensor& Wt = qkv->weight;
     const torch::Tensor& b = qkv->bias;
-    q = F::linear(x, Wt.slice(0, 0, C), b.slice(0, 0, C));
-    const torch::Tensor kv = F::linear(context, Wt.slice(0, C, 3 * C), b.slice(0, C, 3 * C));
+    q = PrecisionLinear(x, Wt.slice(0, 0, C), b.slice(0, 0, C));
+    const torch::Tensor kv = PrecisionLinear(context, Wt.slice(0, C, 3 * C), b.slice(0, C, 3 * C));
     k = kv.slice(-1, 0, C);
     v = kv.slice(-1, C, 2 * C);
   } else {
-    const torch::Tensor all = qkv(x);  // [B_, N, 3C]
+    const torch::Tensor all = PrecisionLinear(x, qkv);  // [B_, N, 3C]
     q = all.slice(-1, 0, C);
     k = all.slice(-1, C, 2 * C);
     v = all.slice(-1, 2 * C, 3 * C);
@@ -172,13 +180,13 @@ torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3
       relative_position_bias_table.index_select(0, index.view(-1)).view({N, N, h}).permute({2, 0, 1});
   const torch::Tensor out =
       WindowAttentionCore(heads(q), heads(k), heads(v), bias, mask, options.chunk());  // [B_, h, N, d]
-  return proj(out.permute({0, 2, 1, 3}).reshape({B_, N, C}));
+  return PrecisionLinear(out.permute({0, 2, 1, 3}).reshape({B_, N, C}), proj);
 }
 
 // ---- SwinBlock ---------------------------------------------------------------
 
 torch::Tensor Mlp(const torch::Tensor& x, torch::nn::Linear& fc1, torch::nn::Linear& fc2) {
-  return fc2(F::gelu(fc1(x)));
+  return PrecisionLinear(F::gelu(PrecisionLinear(x, fc1)), fc2);
 }
 
 SwinBlockImpl::SwinBlockImpl(const SwinBlockOptions& options_) : options(options_) { reset(); }
@@ -235,7 +243,7 @@ torch::Tensor PatchMergingImpl::forward(const torch::Tensor& x) {
   const torch::Tensor x1 = y.slice(2, 1, None, 2).slice(3, 0, None, 2);
   const torch::Tensor x2 = y.slice(2, 0, None, 2).slice(3, 1, None, 2);
   const torch::Tensor x3 = y.slice(2, 1, None, 2).slice(3, 1, None, 2);
-  return reduction(norm(torch::cat({x0, x1, x2, x3}, -1)));
+  return PrecisionLinear(norm(torch::cat({x0, x1, x2, x3}, -1)), reduction);
 }
 
 }  // namespace wtmvs::model

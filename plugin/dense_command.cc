@@ -62,6 +62,8 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Colour-mapped depth and confidence PNGs in stereo/previews/.");
   AddFusionOptions(&manager, &fusion_args);
   manager.AddDefaultOption("WTMVS.num_threads", &options.num_threads, "CPU threads (<= 0: all).");
+  manager.AddDefaultOption("WTMVS.precision", &options.precision,
+                           "Transformer matmuls: fp32, bf16, or auto (bf16 where the CPU has AMX or AVX512-BF16).");
 }
 
 void FinishDenseOptions(DenseOptionArgs* args) {

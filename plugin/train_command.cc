@@ -65,6 +65,8 @@ int RunTrain(int argc, char** argv) {
                            "of a model without one: added, its weights starting at 0.");
   manager.AddDefaultOption("WTMVS.num_threads", &runtime.num_threads, "CPU threads (<= 0: all).");
   manager.AddDefaultOption("WTMVS.device", &runtime.device, "cpu, cuda or cuda:N.");
+  manager.AddDefaultOption("WTMVS.precision", &runtime.precision,
+                           "Transformer matmuls: fp32, bf16, or auto (bf16 where the CPU has AMX or AVX512-BF16).");
   manager.AddDefaultOption("Train.num_epochs", &options.num_epochs, "Epochs.");
   manager.AddDefaultOption("Train.learning_rate", &options.learning_rate, "Adam learning rate.");
   manager.AddDefaultOption("Train.lr_milestones", &milestones, "Epochs after which lr *= lr_gamma.");

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <random>
 
-#include "colmap_bridge/errors.h"
 #include "model/adapt/photometric_loss.h"
 #include "model/functional/warping.h"
 // After the LibTorch headers: glog's LOG must win over c10's (docs/building.md).
@@ -12,7 +11,6 @@
 namespace wtmvs::model {
 
 namespace F = torch::nn::functional;
-using bridge::Str;
 
 namespace {
 
@@ -65,7 +63,6 @@ AdaptSummary AdaptNetwork(const AdaptOptions& options, size_t count, const Adapt
   if (!options.enabled() || count == 0) return summary;
   const auto start = std::chrono::steady_clock::now();
   std::mt19937 rng(static_cast<uint32_t>(options.seed));
-  torch::manual_seed(options.seed);
   torch::optim::Adam adam(net->parameters(), torch::optim::AdamOptions(options.learning_rate));
   net->eval();  // batch-norm statistics as loaded; the gradients still flow
   for (int step = 0; step < options.num_steps; ++step) {
@@ -92,7 +89,6 @@ AdaptSummary AdaptNetwork(const AdaptOptions& options, size_t count, const Adapt
                 << ", " << elapsed / (step + 1) << " s/step";
     }
   }
-  net->eval();
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }

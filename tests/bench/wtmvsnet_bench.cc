@@ -3,10 +3,12 @@
 //   wtmvsnet_bench [--preset paper|tiny] [--height 512] [--width 640]
 //                  [--views 5] [--reps 3] [--threads 0] [--regularizer ct|cnn3d]
 //                  [--wet 1] [--ncc 0] [--backward 0]
-//                  [--fused both]
+//                  [--fused both] [--precision fp32]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
 //  --fused 0|1|both: warp + correlation unfused, fused (model/functional/
-//  warped_correlation.h), or both back to back in one run, the ratio printed)
+//  warped_correlation.h), or both back to back in one run, the ratio printed;
+//  --precision fp32|bf16|both: the transformer matmuls' precision (model/
+//  functional/matmul_precision.h), both back to back with the ratio)
 //
 // Blocks are timed inside one full forward pass (after a warm-up pass) with
 // the network's own inputs; peak RSS is VmHWM, reset before the timed pass.
@@ -22,6 +24,7 @@
 
 #include <torch/torch.h>
 
+#include "model/functional/matmul_precision.h"
 #include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
 #include "model/losses.h"
@@ -56,7 +59,7 @@ int main(int argc, char** argv) {
   std::map<std::string, std::string> args = {{"preset", "paper"}, {"height", "512"}, {"width", "640"},
                                              {"views", "5"},      {"reps", "3"},      {"threads", "0"},
                                              {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"},
-                                             {"ncc", "0"},        {"fused", "both"}};
+                                             {"ncc", "0"},        {"fused", "both"}, {"precision", "fp32"}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = std::string(argv[i]).substr(2);
     if (!args.count(key)) {
@@ -103,9 +106,19 @@ int main(int argc, char** argv) {
   std::vector<int> modes;
   if (args["fused"] == "both") modes = {0, 1};
   else modes = {args["fused"] != "0" ? 1 : 0};
-  std::map<int, double> medians;
-  for (int mode : modes) {
+  // Transformer matmul precisions: fp32, bf16 or both (the full pass and the
+  // WET / regularizer blocks run in each).
+  std::vector<MatmulPrecision> precisions;
+  if (args["precision"] != "bf16") precisions.push_back(MatmulPrecision::kFloat32);
+  if (args["precision"] != "fp32") precisions.push_back(MatmulPrecision::kBFloat16);
+  std::map<std::pair<int, MatmulPrecision>, double> medians;
+  std::vector<std::pair<int, MatmulPrecision>> variants;
+  for (const MatmulPrecision precision : precisions) {
+    for (int mode : modes) variants.emplace_back(mode, precision);
+  }
+  for (const auto& [mode, precision] : variants) {
     SetFusedWarpCorrelation(mode == 1);
+    SetMatmulPrecision(precision);
     std::vector<double> totals, peaks;
     for (int r = 0; r <= reps; ++r) {
       ResetPeakRss();
@@ -128,12 +141,17 @@ int main(int argc, char** argv) {
       }
     }
     std::sort(totals.begin(), totals.end());
-    medians[mode] = totals[totals.size() / 2];
-    std::printf("full pass (%s warp + correlation): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n",
-                mode ? "fused" : "unfused", totals[totals.size() / 2], totals[0], reps,
+    medians[{mode, precision}] = totals[totals.size() / 2];
+    std::printf("full pass (%s warp + correlation, %s matmuls): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n",
+                mode ? "fused" : "unfused", MatmulPrecisionName(precision), totals[totals.size() / 2], totals[0], reps,
                 *std::max_element(peaks.begin(), peaks.end()));
   }
-  if (modes.size() == 2) std::printf("fused / unfused time: %.3f\n", medians[1] / medians[0]);
+  const MatmulPrecision first = precisions.front();
+  if (modes.size() == 2) std::printf("fused / unfused time: %.3f\n", medians[{1, first}] / medians[{0, first}]);
+  if (precisions.size() == 2) {
+    std::printf("bf16 / fp32 time: %.3f\n",
+                medians[{modes.back(), MatmulPrecision::kBFloat16}] / medians[{modes.back(), MatmulPrecision::kFloat32}]);
+  }
   SetFusedWarpCorrelation(args["fused"] != "0");
 
   // Blocks, each timed alone with the shapes of the full pass (no grad).
@@ -160,7 +178,11 @@ int main(int argc, char** argv) {
                   .mlp_ratio(options.wet_mlp_ratio)
                   .chunk(options.attention_chunk));
       wet->eval();
-      time_block("WET (intra + epipolar inter)", [&] { wet->forward(f1, projs1, torch::full({1, H / 4, W / 4}, 5.f)); });
+      for (const MatmulPrecision precision : precisions) {
+        SetMatmulPrecision(precision);
+        time_block((std::string("WET (intra + epipolar inter), ") + MatmulPrecisionName(precision)).c_str(),
+                   [&] { wet->forward(f1, projs1, torch::full({1, H / 4, W / 4}, 5.f)); });
+      }
     }
     const double scales[3] = {0.25, 0.5, 1.0};
     for (int s = 0; s < 3; ++s) {
@@ -209,7 +231,10 @@ int main(int argc, char** argv) {
                                .mlp_ratio(options.ct_mlp_ratio)
                                .chunk(options.attention_chunk));
         ct->eval();
-        time_block(rname.c_str(), [&] { ct->forward(volume); });
+        for (const MatmulPrecision precision : precisions) {
+          SetMatmulPrecision(precision);
+          time_block((rname + ", " + MatmulPrecisionName(precision)).c_str(), [&] { ct->forward(volume); });
+        }
       } else {
         CostRegNet reg(CostRegNetOptions(options.num_groups + extra, options.cnn3d_base_channels));
         reg->eval();

@@ -45,6 +45,20 @@ TEST(ReadFileBytes, MissingFileNamesThePath) {
   }
 }
 
+// The published FNV-1a 64 test vectors; one changed byte changes the hash.
+TEST(HashFileContents, IsFnv1aOfTheBytes) {
+  const std::string dir = testing::CreateTestDir();
+  WriteFileAtomically(dir + "/empty", [](std::ostream&) {});
+  WriteFileAtomically(dir + "/a", [](std::ostream& out) { out << "a"; });
+  WriteFileAtomically(dir + "/foobar", [](std::ostream& out) { out << "foobar"; });
+  WriteFileAtomically(dir + "/foobaz", [](std::ostream& out) { out << "foobaz"; });
+  EXPECT_EQ(HashFileContents(dir + "/empty"), 0xcbf29ce484222325ull);
+  EXPECT_EQ(HashFileContents(dir + "/a"), 0xaf63dc4c8601ec8cull);
+  EXPECT_EQ(HashFileContents(dir + "/foobar"), 0x85944171f73967e8ull);
+  EXPECT_NE(HashFileContents(dir + "/foobaz"), HashFileContents(dir + "/foobar"));
+  EXPECT_THROW(HashFileContents(dir + "/missing"), InputError);
+}
+
 TEST(Strings, TrimAndSplit) {
   EXPECT_EQ(Trim("  a b \t\r"), "a b");
   EXPECT_EQ(Trim("   "), "");

@@ -141,7 +141,8 @@ TEST(Dense, ShardsAndSubsetsSplitTheWork) {
 }
 
 // Adaptation changes the maps, keeps its weights in the workspace, and a
-// later run (resume, another shard) reuses them instead of adapting again.
+// later run (resume, another shard) reuses them instead of adapting again,
+// unless they were adapted under other options.
 TEST(Dense, AdaptationWritesAndReusesItsWeights) {
   const Fixture f = Make();
   const bridge::Workspace ws(f.ws);
@@ -164,6 +165,16 @@ TEST(Dense, AdaptationWritesAndReusesItsWeights) {
   EXPECT_EQ(std::filesystem::last_write_time(adapted), written);
   const bridge::Mat again = bridge::ReadMat(ws.DepthMapPath(f.names[0], InputType::kPhotometric), bridge::MapKind::kDepth);
   EXPECT_EQ(again.data, first.data);
+  // Other adaptation options (or another base checkpoint): the saved weights are stale and adapted again.
+  std::filesystem::remove(ws.DepthMapPath(f.names[0], InputType::kPhotometric));
+  options.adapt.learning_rate = 3e-3;
+  RunDense(options);
+  EXPECT_NE(std::filesystem::last_write_time(adapted), written);
+  const bridge::Mat other = bridge::ReadMat(ws.DepthMapPath(f.names[0], InputType::kPhotometric), bridge::MapKind::kDepth);
+  EXPECT_NE(other.data, first.data);
+  const std::string key = bridge::JoinPaths(ws.StereoDir(), "wtmvs_adapted.ckpt.key");
+  ASSERT_TRUE(bridge::FileExists(key));
+  EXPECT_NE(bridge::ReadTextLines(key).at(4).find("adapt_learning_rate 0.003"), std::string::npos);
   options.adapt.crop_height = 48;
   EXPECT_THROW(RunDense(options), std::invalid_argument);
 }

@@ -19,7 +19,7 @@ TEST(Ssim, OneForIdenticalImagesLowerForDifferentOnes) {
 TEST(PhotometricLoss, SmallestAtTheTrueDepth) {
   const testing::SyntheticBatch b = testing::MakeSyntheticBatch(3, 64, 80);
   const torch::Tensor gt = b.depth.select(1, 0);
-  const torch::Tensor valid = (gt > 0).all().item<bool>() ? gt : torch::where(gt > 0, gt, gt.max());
+  const torch::Tensor valid = torch::where(gt > 0, gt, gt.max());  // empty pixels: the far end
   auto loss = [&](double scale) { return PhotometricLoss(valid * scale, b.images, b.K, b.E).loss.item<double>(); };
   const double exact = loss(1.0);
   EXPECT_LT(exact, 0.08);

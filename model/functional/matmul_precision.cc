@@ -1,0 +1,58 @@
+#include "model/functional/matmul_precision.h"
+
+#include <atomic>
+#include <fstream>
+#include <sstream>
+
+namespace wtmvs::model {
+namespace {
+
+std::atomic<MatmulPrecision> g_precision{MatmulPrecision::kFloat32};
+
+bool UseBFloat16(const torch::Tensor& t) {
+  return g_precision.load(std::memory_order_relaxed) == MatmulPrecision::kBFloat16 &&
+         t.scalar_type() == torch::kFloat32;
+}
+
+}  // namespace
+
+void SetMatmulPrecision(MatmulPrecision precision) { g_precision.store(precision); }
+
+MatmulPrecision GetMatmulPrecision() { return g_precision.load(); }
+
+const char* MatmulPrecisionName(MatmulPrecision precision) {
+  return precision == MatmulPrecision::kBFloat16 ? "bf16" : "fp32";
+}
+
+bool CpuHasNativeBFloat16() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpuinfo, line)) {
+    if (line.rfind("flags", 0) != 0) continue;
+    std::istringstream flags(line.substr(line.find(':') + 1));
+    std::string flag;
+    while (flags >> flag) {
+      if (flag == "amx_bf16" || flag == "avx512_bf16") return true;
+    }
+    return false;  // the first processor's flags speak for all
+  }
+  return false;
+}
+
+torch::Tensor PrecisionMatmul(const torch::Tensor& a, const torch::Tensor& b) {
+  if (!UseBFloat16(a)) return torch::matmul(a, b);
+  return torch::matmul(a.to(torch::kBFloat16), b.to(torch::kBFloat16)).to(torch::kFloat32);
+}
+
+torch::Tensor PrecisionLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+  namespace F = torch::nn::functional;
+  if (!UseBFloat16(x)) return F::linear(x, weight, bias);
+  const torch::Tensor y = F::linear(x.to(torch::kBFloat16), weight.to(torch::kBFloat16));
+  return bias.defined() ? y.to(torch::kFloat32) + bias : y.to(torch::kFloat32);
+}
+
+torch::Tensor PrecisionLinear(const torch::Tensor& x, const torch::nn::Linear& linear) {
+  return PrecisionLinear(x, linear->weight, linear->bias);
+}
+
+}  // namespace wtmvs::model
