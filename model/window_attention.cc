@@ -1,6 +1,12 @@
 #include "model/window_attention.h"
 
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <optional>
+
 #include <ATen/Parallel.h>
+#include <torch/version.h>
 
 #include "model/functional/matmul_precision.h"
 
@@ -88,31 +94,73 @@ void EffectiveWindow(const std::array<int64_t, 3>& size, const Window3& window, 
 
 namespace {
 
-// q, k, v [B_, h, N, d]; additive [A, h, N, N] (A divides B_, window b gets
-// additive[b % A]) or undefined -> [B_, h, N, d].
+// softmax(q k^T * scale + bias + mask) v for q, k, v [B_, h, N, d], bias
+// [h, N, N], mask [nW, N, N] (window b gets mask[b % nW]); either may be
+// undefined.
 torch::Tensor AttendOnce(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
-                         const torch::Tensor& additive) {
+                         const torch::Tensor& bias, const torch::Tensor& mask) {
   const double scale = 1.0 / std::sqrt(static_cast<double>(q.size(-1)));
   torch::Tensor attn = PrecisionMatmul(q * scale, k.transpose(-2, -1));  // [B_, h, N, N], a fresh tensor
-  if (additive.defined()) {
-    // In place (the matmul's backward needs its inputs, not its output).
-    attn.view({-1, additive.size(0), attn.size(1), attn.size(2), attn.size(3)}).add_(additive.unsqueeze(0));
+  // In place (the matmul's backward needs its inputs, not its output).
+  if (bias.defined()) attn.add_(bias.unsqueeze(0));
+  if (mask.defined()) {
+    attn.view({-1, mask.size(0), attn.size(1), attn.size(2), attn.size(3)}).add_(mask.unsqueeze(1).unsqueeze(0));
   }
   return PrecisionMatmul(torch::softmax(attn, -1), v);  // [B_, h, N, d]
 }
 
+std::atomic<bool> g_fused_attention{true};
+
+// LibTorch >= 2: at::scaled_dot_product_attention, a fused kernel that never
+// holds the whole [B_, h, N, N] score tensor. Without a mask the bias
+// broadcasts over the windows; with one, windows go in groups of g per call,
+// folded into the head axis ([B, g * h, N, d]) with their bias + mask term
+// ([1, g * h, N, N], ~8 MB). Undefined where unavailable (LibTorch 1.x).
+torch::Tensor FusedAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                             const torch::Tensor& bias, const torch::Tensor& mask) {
+#if TORCH_VERSION_MAJOR >= 2
+  const int64_t B_ = q.size(0), h = q.size(1), N = q.size(2), d = q.size(3);
+  const double scale = 1.0 / std::sqrt(static_cast<double>(d));
+  const bool bf16 = GetMatmulPrecision() == MatmulPrecision::kBFloat16 && q.scalar_type() == torch::kFloat32;
+  const auto low = [&](const torch::Tensor& t) { return bf16 ? t.to(torch::kBFloat16) : t; };
+  const auto attend = [&](const torch::Tensor& qq, const torch::Tensor& kk, const torch::Tensor& vv,
+                          const torch::Tensor& term) {
+    std::optional<torch::Tensor> m;
+    if (term.defined()) m = low(term);
+    return at::scaled_dot_product_attention(low(qq), low(kk), low(vv), m, 0.0, false, scale).to(q.scalar_type());
+  };
+  if (!mask.defined()) return attend(q, k, v, bias.defined() ? bias.unsqueeze(0) : bias);
+  const int64_t nW = mask.size(0), B = B_ / nW;
+  const int64_t g = std::clamp<int64_t>((int64_t{2} << 20) / (h * N * N), 1, nW);
+  const auto windows = [&](const torch::Tensor& t, int64_t s, int64_t e) {
+    return t.view({B, nW, h, N, d}).slice(1, s, e).reshape({B, (e - s) * h, N, d});
+  };
+  torch::Tensor out = torch::empty({B, nW, h, N, d}, q.options());
+  for (int64_t s = 0; s < nW; s += g) {
+    const int64_t e = std::min(nW, s + g);
+    torch::Tensor term = mask.slice(0, s, e).unsqueeze(1);  // [e - s, 1, N, N]
+    term = (bias.defined() ? term + bias.unsqueeze(0) : term.expand({e - s, h, N, N})).reshape({1, (e - s) * h, N, N});
+    out.slice(1, s, e).copy_(attend(windows(q, s, e), windows(k, s, e), windows(v, s, e), term).view({B, e - s, h, N, d}));
+  }
+  return out.view({B_, h, N, d});
+#else
+  (void)q, (void)k, (void)v, (void)bias, (void)mask;
+  return torch::Tensor();
+#endif
+}
+
 }  // namespace
+
+void SetFusedAttention(bool enabled) { g_fused_attention.store(enabled); }
 
 torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                   const torch::Tensor& bias, const torch::Tensor& mask, int64_t chunk) {
-  // The bias of every head and the mask of every window in one term (one
-  // pass over the attention logits instead of two): [nW or 1, h, N, N].
-  torch::Tensor additive;
-  if (bias.defined()) additive = bias.unsqueeze(0);
-  if (mask.defined()) additive = additive.defined() ? additive + mask.unsqueeze(1) : mask.unsqueeze(1);
   const int64_t num = q.size(0);
+  if (!torch::GradMode::is_enabled() && g_fused_attention.load(std::memory_order_relaxed)) {
+    if (const torch::Tensor out = FusedAttention(q, k, v, bias, mask); out.defined()) return out;
+  }
   if (torch::GradMode::is_enabled() || chunk <= 0 || chunk >= num || !q.device().is_cpu()) {
-    return AttendOnce(q, k, v, additive);
+    return AttendOnce(q, k, v, bias, mask);
   }
   const int64_t nW = mask.defined() ? mask.size(0) : 1;
   // Chunks must not straddle a mask period: use a chunk size dividing nW.
@@ -122,9 +170,8 @@ torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k
   at::parallel_for(0, (num + c - 1) / c, 1, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) {
       const int64_t s = i * c, e = std::min(num, s + c);
-      const torch::Tensor a =
-          !additive.defined() || additive.size(0) == 1 ? additive : additive.slice(0, s % nW, s % nW + (e - s));
-      out.slice(0, s, e).copy_(AttendOnce(q.slice(0, s, e), k.slice(0, s, e), v.slice(0, s, e), a));
+      const torch::Tensor m = mask.defined() ? mask.slice(0, s % nW, s % nW + (e - s)) : torch::Tensor();
+      out.slice(0, s, e).copy_(AttendOnce(q.slice(0, s, e), k.slice(0, s, e), v.slice(0, s, e), bias, m));
     }
   });
   return out;

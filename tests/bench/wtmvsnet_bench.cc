@@ -3,12 +3,15 @@
 //   wtmvsnet_bench [--preset paper|tiny] [--height 512] [--width 640]
 //                  [--views 5] [--reps 3] [--threads 0] [--regularizer ct|cnn3d]
 //                  [--wet 1] [--ncc 0] [--backward 0]
-//                  [--fused both] [--precision fp32]
+//                  [--fused both] [--precision fp32] [--blocks 1]
+//                  [--attention fused|explicit]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
 //  --fused 0|1|both: warp + correlation unfused, fused (model/functional/
 //  warped_correlation.h), or both back to back in one run, the ratio printed;
 //  --precision fp32|bf16|both: the transformer matmuls' precision (model/
-//  functional/matmul_precision.h), both back to back with the ratio)
+//  functional/matmul_precision.h), both back to back with the ratio;
+//  --blocks 0: only the full passes; --attention explicit: window attention
+//  without at::scaled_dot_product_attention, model/window_attention.h)
 //
 // Blocks are timed inside one full forward pass (after a warm-up pass) with
 // the network's own inputs; peak RSS is VmHWM, reset before the timed pass.
@@ -59,7 +62,8 @@ int main(int argc, char** argv) {
   std::map<std::string, std::string> args = {{"preset", "paper"}, {"height", "512"}, {"width", "640"},
                                              {"views", "5"},      {"reps", "3"},      {"threads", "0"},
                                              {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"},
-                                             {"ncc", "0"},        {"fused", "both"}, {"precision", "fp32"}};
+                                             {"ncc", "0"},        {"fused", "both"}, {"precision", "fp32"},
+                                             {"blocks", "1"},     {"attention", "fused"}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = std::string(argv[i]).substr(2);
     if (!args.count(key)) {
@@ -69,6 +73,7 @@ int main(int argc, char** argv) {
     args[key] = argv[i + 1];
   }
   using namespace wtmvs::model;
+  SetFusedAttention(args["attention"] != "explicit");
   RuntimeOptions runtime;
   runtime.num_threads = std::stoi(args["threads"]);
   ConfigureRuntime(runtime);
@@ -155,7 +160,7 @@ int main(int argc, char** argv) {
   SetFusedWarpCorrelation(args["fused"] != "0");
 
   // Blocks, each timed alone with the shapes of the full pass (no grad).
-  if (!backward) {
+  if (!backward && args["blocks"] != "0") {
     torch::NoGradGuard no_grad;
     net->eval();
     auto time_block = [&](const char* name, const std::function<void()>& fn) {

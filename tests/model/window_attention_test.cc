@@ -1,5 +1,7 @@
 #include "model/window_attention.h"
 
+#include <utility>
+
 #include <gtest/gtest.h>
 
 namespace wtmvs::model {
@@ -65,6 +67,24 @@ TEST(WindowAttentionCore, ChunkedEqualsUnchunked) {
   const torch::Tensor all = WindowAttentionCore(q, k, v, bias, mask, 0);
   EXPECT_TRUE(torch::allclose(WindowAttentionCore(q, k, v, bias, mask, 1), all, 1e-5, 1e-6));
   EXPECT_TRUE(torch::allclose(WindowAttentionCore(q, k, v, bias, mask, 3), all, 1e-5, 1e-6));
+}
+
+// The fused inference path (LibTorch >= 2) equals the explicit softmax, with
+// bias and mask, bias only, and neither.
+TEST(WindowAttentionCore, FusedEqualsExplicit) {
+  torch::NoGradGuard no_grad;
+  torch::manual_seed(4);
+  const torch::Tensor q = torch::randn({8, 2, 16, 4}), k = torch::randn({8, 2, 16, 4}), v = torch::randn({8, 2, 16, 4});
+  const torch::Tensor bias = torch::randn({2, 16, 16});
+  const torch::Tensor mask = ShiftedWindowMask(1, 8, 8, {1, 4, 4}, {0, 2, 2}, torch::kFloat32);
+  const torch::Tensor none;
+  for (const auto& [b, m] : {std::pair{bias, mask}, std::pair{bias, none}, std::pair{none, none}}) {
+    const torch::Tensor fused = WindowAttentionCore(q, k, v, b, m, 4);
+    SetFusedAttention(false);
+    const torch::Tensor plain = WindowAttentionCore(q, k, v, b, m, 4);
+    SetFusedAttention(true);
+    EXPECT_TRUE(torch::allclose(fused, plain, 1e-5, 1e-5));
+  }
 }
 
 TEST(SwinBlock, AnySizeKeepsTheShape) {
