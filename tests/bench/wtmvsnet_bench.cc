@@ -4,7 +4,7 @@
 //                  [--views 5] [--reps 3] [--threads 0] [--regularizer ct|cnn3d]
 //                  [--wet 1] [--ncc 0] [--backward 0]
 //                  [--fused both] [--precision fp32] [--blocks 1]
-//                  [--attention fused|explicit]
+//                  [--attention fused|explicit] [--keep_freed_memory 1]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
 //  --fused 0|1|both: warp + correlation unfused, fused (model/functional/
 //  warped_correlation.h), or both back to back in one run, the ratio printed;
@@ -63,7 +63,8 @@ int main(int argc, char** argv) {
                                              {"views", "5"},      {"reps", "3"},      {"threads", "0"},
                                              {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"},
                                              {"ncc", "0"},        {"fused", "both"}, {"precision", "fp32"},
-                                             {"blocks", "1"},     {"attention", "fused"}};
+                                             {"blocks", "1"},     {"attention", "fused"},
+                                             {"keep_freed_memory", "1"}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = std::string(argv[i]).substr(2);
     if (!args.count(key)) {
@@ -76,6 +77,7 @@ int main(int argc, char** argv) {
   SetFusedAttention(args["attention"] != "explicit");
   RuntimeOptions runtime;
   runtime.num_threads = std::stoi(args["threads"]);
+  runtime.keep_freed_memory = args["keep_freed_memory"] != "0";
   ConfigureRuntime(runtime);
   WtMvsNetOptions options = args["preset"] == "tiny" ? WtMvsNetOptions::Tiny() : WtMvsNetOptions::Paper();
   options.regularizer = ParseRegularizer(args["regularizer"]);
