@@ -35,7 +35,7 @@ torch::Device ConfigureRuntime(const RuntimeOptions& options) {
   at::set_num_threads(threads);
   if (options.keep_freed_memory) {
     mallopt(M_MMAP_MAX, 0);
-    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    mallopt(M_TRIM_THRESHOLD, -1);  // never return the heap top to the system
   }
   const torch::Device device(options.device);
   if (device.is_cuda() && !torch::cuda::is_available()) {

@@ -15,7 +15,9 @@ struct RuntimeOptions {
   // is 1 on some VMs, which halves throughput.
   int num_threads = -1;
   // Keep freed tensor memory in the process (mallopt M_MMAP_MAX = 0,
-  // M_TRIM_THRESHOLD = 1 GiB): 1.5-2x faster CPU inference for ~1.5x peak RSS.
+  // M_TRIM_THRESHOLD = -1: the heap is never trimmed, so no pass re-faults
+  // what the previous one freed): 1.5-2x faster CPU inference for ~1.5x peak
+  // RSS; the process holds its peak until it exits.
   bool keep_freed_memory = true;
   // "cpu", "cuda" or "cuda:N".
   std::string device = "cpu";
