@@ -121,7 +121,7 @@ torch::Tensor FusedAttention(const torch::Tensor& q, const torch::Tensor& k, con
 #if TORCH_VERSION_MAJOR >= 2
   const int64_t B_ = q.size(0), h = q.size(1), N = q.size(2), d = q.size(3);
   const double scale = 1.0 / std::sqrt(static_cast<double>(d));
-  const bool bf16 = GetMatmulPrecision() == MatmulPrecision::kBFloat16 && q.scalar_type() == torch::kFloat32;
+  const bool bf16 = MultipliesInBFloat16(q);
   const auto low = [&](const torch::Tensor& t) { return bf16 ? t.to(torch::kBFloat16) : t; };
   const auto attend = [&](const torch::Tensor& qq, const torch::Tensor& kk, const torch::Tensor& vv,
                           const torch::Tensor& term) {

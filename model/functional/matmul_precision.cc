@@ -9,22 +9,7 @@ namespace {
 
 std::atomic<MatmulPrecision> g_precision{MatmulPrecision::kFloat32};
 
-bool UseBFloat16(const torch::Tensor& t) {
-  return g_precision.load(std::memory_order_relaxed) == MatmulPrecision::kBFloat16 &&
-         t.scalar_type() == torch::kFloat32;
-}
-
-}  // namespace
-
-void SetMatmulPrecision(MatmulPrecision precision) { g_precision.store(precision); }
-
-MatmulPrecision GetMatmulPrecision() { return g_precision.load(); }
-
-const char* MatmulPrecisionName(MatmulPrecision precision) {
-  return precision == MatmulPrecision::kBFloat16 ? "bf16" : "fp32";
-}
-
-bool CpuHasNativeBFloat16() {
+bool ReadCpuBFloat16Flag() {
   std::ifstream cpuinfo("/proc/cpuinfo");
   std::string line;
   while (std::getline(cpuinfo, line)) {
@@ -39,14 +24,34 @@ bool CpuHasNativeBFloat16() {
   return false;
 }
 
+}  // namespace
+
+bool MultipliesInBFloat16(const torch::Tensor& t) {
+  return g_precision.load(std::memory_order_relaxed) == MatmulPrecision::kBFloat16 &&
+         t.scalar_type() == torch::kFloat32;
+}
+
+void SetMatmulPrecision(MatmulPrecision precision) { g_precision.store(precision); }
+
+MatmulPrecision GetMatmulPrecision() { return g_precision.load(); }
+
+const char* MatmulPrecisionName(MatmulPrecision precision) {
+  return precision == MatmulPrecision::kBFloat16 ? "bf16" : "fp32";
+}
+
+bool CpuHasNativeBFloat16() {
+  static const bool has = ReadCpuBFloat16Flag();  // read once per process
+  return has;
+}
+
 torch::Tensor PrecisionMatmul(const torch::Tensor& a, const torch::Tensor& b) {
-  if (!UseBFloat16(a)) return torch::matmul(a, b);
+  if (!MultipliesInBFloat16(a)) return torch::matmul(a, b);
   return torch::matmul(a.to(torch::kBFloat16), b.to(torch::kBFloat16)).to(torch::kFloat32);
 }
 
 torch::Tensor PrecisionLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
   namespace F = torch::nn::functional;
-  if (!UseBFloat16(x)) return F::linear(x, weight, bias);
+  if (!MultipliesInBFloat16(x)) return F::linear(x, weight, bias);
   const torch::Tensor y = F::linear(x.to(torch::kBFloat16), weight.to(torch::kBFloat16));
   return bias.defined() ? y.to(torch::kFloat32) + bias : y.to(torch::kFloat32);
 }

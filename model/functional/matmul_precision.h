@@ -23,6 +23,9 @@ const char* MatmulPrecisionName(MatmulPrecision precision);  // "fp32" / "bf16"
 // amx_bf16 or avx512_bf16 flag (Linux /proc/cpuinfo; false elsewhere).
 bool CpuHasNativeBFloat16();
 
+// Whether a float32 operand `t` is to be multiplied in bfloat16 now.
+bool MultipliesInBFloat16(const torch::Tensor& t);
+
 // a @ b (torch::matmul broadcasting) in the set precision; float32 result.
 torch::Tensor PrecisionMatmul(const torch::Tensor& a, const torch::Tensor& b);
 

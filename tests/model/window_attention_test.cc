@@ -3,6 +3,7 @@
 #include <utility>
 
 #include <gtest/gtest.h>
+#include <torch/version.h>
 
 namespace wtmvs::model {
 namespace {
@@ -72,6 +73,9 @@ TEST(WindowAttentionCore, ChunkedEqualsUnchunked) {
 // The fused inference path (LibTorch >= 2) equals the explicit softmax, with
 // bias and mask, bias only, and neither.
 TEST(WindowAttentionCore, FusedEqualsExplicit) {
+#if TORCH_VERSION_MAJOR < 2
+  GTEST_SKIP() << "LibTorch 1.x has no scaled_dot_product_attention: both paths are the explicit one";
+#endif
   torch::NoGradGuard no_grad;
   torch::manual_seed(4);
   const torch::Tensor q = torch::randn({8, 2, 16, 4}), k = torch::randn({8, 2, 16, 4}), v = torch::randn({8, 2, 16, 4});

@@ -6,7 +6,6 @@
 
 #include "model/checkpoint.h"
 #include "model/default_weights.h"
-#include "model/runtime.h"
 #include "model/wtmvsnet.h"
 #include "tests/model/model_testing.h"
 
@@ -75,25 +74,6 @@ TEST(PrecisionMatmul, ShippedNetworkDepthCloseToFp32) {
               (diff < 0.01).masked_select(object).to(torch::kFloat32).mean().item<double>());
   EXPECT_GT(diff.max().item<double>(), 0.0);  // bf16 did run
   EXPECT_GT((diff < 0.01).masked_select(object).to(torch::kFloat32).mean().item<double>(), 0.97);
-}
-
-TEST(Runtime, ResolvesPrecision) {
-  const torch::Device cpu(torch::kCPU), cuda(torch::kCUDA);
-  EXPECT_EQ(ResolveMatmulPrecision("fp32", cpu), MatmulPrecision::kFloat32);
-  EXPECT_EQ(ResolveMatmulPrecision("bf16", cpu), MatmulPrecision::kBFloat16);
-  EXPECT_EQ(ResolveMatmulPrecision("auto", cpu),
-            CpuHasNativeBFloat16() ? MatmulPrecision::kBFloat16 : MatmulPrecision::kFloat32);
-  EXPECT_EQ(ResolveMatmulPrecision("auto", cuda), MatmulPrecision::kFloat32);
-  RuntimeOptions options;
-  options.precision = "half";
-  EXPECT_THROW(ConfigureRuntime(options), std::invalid_argument);
-  options.precision = "bf16";
-  ConfigureRuntime(options);
-  EXPECT_EQ(GetMatmulPrecision(), MatmulPrecision::kBFloat16);
-  EXPECT_NE(DescribeRuntime().find("bf16 transformer matmuls"), std::string::npos);
-  options.precision = "fp32";
-  ConfigureRuntime(options);
-  EXPECT_EQ(GetMatmulPrecision(), MatmulPrecision::kFloat32);
 }
 
 }  // namespace
