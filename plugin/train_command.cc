@@ -82,6 +82,9 @@ int RunTrain(int argc, char** argv) {
   manager.AddDefaultOption("Train.source_pool", &options.data.source_pool,
                            "Draw the num_views - 1 sources at random from pair.txt's best source_pool "
                            "(0: always the best ones).");
+  manager.AddDefaultOption("Train.ema_decay", &options.ema_decay,
+                           "Moving average of the weights, written beside each checkpoint as *.ema.ckpt "
+                           "(0: off; e.g. 0.995).");
   int seed = 0;
   manager.AddDefaultOption("Train.seed", &seed, "Random seed (weights, order, crops).");
   manager.AddDefaultOption("Loss.ce_weight", &options.loss.ce_weight, "lambda_1 of the CE loss.");

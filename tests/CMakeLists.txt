@@ -25,7 +25,7 @@ endforeach()
 foreach(name photometric_loss scene_adaptation)
   wtmvs_add_test(FOLDER model/adapt NAME ${name} SRCS model/adapt/${name}_test.cc LINK wtmvs_model_testing)
 endforeach()
-foreach(name warping warped_correlation matmul_precision)
+foreach(name warping warped_correlation matmul_precision flop_counter)
   wtmvs_add_test(FOLDER model/functional NAME ${name} SRCS model/functional/${name}_test.cc
                  LINK wtmvs_model_testing)
 endforeach()

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include <ATen/Parallel.h>
+#include <ATen/record_function.h>
 
 #include "model/functional/warping.h"
 
@@ -144,6 +145,7 @@ torch::Tensor FusedKernel(const torch::Tensor& ref, const torch::Tensor& src, co
 torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor& warped, int64_t groups) {
   const int64_t B = warped.size(0), C = warped.size(1), D = warped.size(2), H = warped.size(3), W = warped.size(4);
   TORCH_CHECK(C % groups == 0, "GroupWiseCorrelation: ", groups, " groups do not divide ", C, " channels");
+  RECORD_FUNCTION("wtmvs::group_wise_correlation", std::vector<c10::IValue>({warped}));  // FlopCounter
   return (warped * ref.unsqueeze(2)).view({B, groups, C / groups, D, H, W}).mean(2);
 }
 
@@ -167,6 +169,7 @@ torch::Tensor WarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tens
     return GroupWiseCorrelation(ref, HomographyWarp(src, src_proj, ref_proj, depth, valid), groups);
   }
   torch::NoGradGuard no_grad;
+  RECORD_FUNCTION("wtmvs::warped_group_correlation", std::vector<c10::IValue>({ref, depth}));  // FlopCounter
   return FusedKernel(ref, src, src_proj, ref_proj, depth.to(torch::kFloat32), groups, valid);
 }
 

@@ -55,8 +55,17 @@ struct TrainOptions {
   // network options and weights are taken from it, the epoch and step start
   // at 0. Ignored when resuming from OUTPUT/last.ckpt.
   std::string init_checkpoint;
+  // Exponential moving average of the weights (0: off). When on, each
+  // checkpoint model_N.ckpt / last.ckpt has a sibling model_N.ema.ckpt /
+  // last.ema.ckpt holding ema <- decay * ema + (1 - decay) * weights after
+  // every step (buffers copied), started from the initial weights; resuming
+  // continues it from last.ema.ckpt.
+  double ema_decay = 0.0;
 
   void Check() const;  // throws std::invalid_argument
 };
+
+// "model_000003.ckpt" -> "model_000003.ema.ckpt".
+std::string EmaCheckpointPath(const std::string& checkpoint_path);
 
 }  // namespace wtmvs::train

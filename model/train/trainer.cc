@@ -32,9 +32,58 @@ std::string CheckpointName(int64_t epoch) {
   return name;
 }
 
+// The moving average of a network's weights (TrainOptions::ema_decay), kept
+// in a second network of the same options.
+class WeightAverage {
+ public:
+  WeightAverage(const model::WtMvsNetOptions& options, double decay) : decay_(decay), net_(options) {}
+
+  bool enabled() const { return decay_ > 0; }
+  model::WtMvsNet& net() { return net_; }
+
+  // Starts the average at `source`'s weights, or at `resume_path` if given and present.
+  void Start(model::WtMvsNet& source, const std::string& resume_path, const torch::Device& device) {
+    if (!enabled()) return;
+    net_->to(device);
+    if (!resume_path.empty() && bridge::FileExists(resume_path)) {
+      model::LoadCheckpoint(resume_path, *net_);
+      LOG(INFO) << "Weight average resumed from " << resume_path;
+      return;
+    }
+    torch::NoGradGuard no_grad;
+    CopyInto(source, /*parameter_weight=*/1.0);
+  }
+
+  // ema <- decay * ema + (1 - decay) * source; buffers copied.
+  void Update(model::WtMvsNet& source) {
+    if (!enabled()) return;
+    torch::NoGradGuard no_grad;
+    CopyInto(source, 1.0 - decay_);
+  }
+
+ private:
+  void CopyInto(model::WtMvsNet& source, double parameter_weight) {
+    const auto from = source->named_parameters();
+    for (auto& item : net_->named_parameters()) {
+      torch::Tensor& to = item.value();
+      to.mul_(1.0 - parameter_weight).add_(from[item.key()], parameter_weight);
+    }
+    const auto from_buffers = source->named_buffers();
+    for (auto& item : net_->named_buffers()) item.value().copy_(from_buffers[item.key()]);
+  }
+
+  double decay_;
+  model::WtMvsNet net_;
+};
+
 void SaveAll(const std::string& dir, const std::string& name, model::WtMvsNet& net, torch::optim::Adam& adam,
-             const TrainOptions& options, const model::TrainingState& state) {
+             const TrainOptions& options, const model::TrainingState& state, WeightAverage& average) {
   const std::string path = bridge::JoinPaths(dir, name);
+  if (average.enabled()) {
+    model::SaveCheckpoint(EmaCheckpointPath(path), *average.net(), options.network, state);
+    model::SaveCheckpoint(EmaCheckpointPath(bridge::JoinPaths(dir, "last.ckpt")), *average.net(), options.network,
+                          state);
+  }
   model::SaveCheckpoint(path, *net, options.network, state);
   model::SaveCheckpoint(bridge::JoinPaths(dir, "last.ckpt"), *net, options.network, state);
   torch::serialize::OutputArchive archive;
@@ -48,6 +97,15 @@ void SaveAll(const std::string& dir, const std::string& name, model::WtMvsNet& n
 
 void RequestStop() { g_stop = true; }
 
+std::string EmaCheckpointPath(const std::string& checkpoint_path) {
+  const std::string suffix = ".ckpt";
+  const bool has_suffix = checkpoint_path.size() >= suffix.size() &&
+                          checkpoint_path.compare(checkpoint_path.size() - suffix.size(), suffix.size(), suffix) == 0;
+  const std::string stem =
+      has_suffix ? checkpoint_path.substr(0, checkpoint_path.size() - suffix.size()) : checkpoint_path;
+  return stem + ".ema.ckpt";
+}
+
 void TrainOptions::Check() const {
   bridge::CheckOption(!dataset_path.empty(), "dataset_path is required");
   bridge::CheckOption(!output_path.empty(), "output_path is required");
@@ -58,6 +116,7 @@ void TrainOptions::Check() const {
                       "set init_state_dict or init_checkpoint, not both");
   bridge::CheckOption(init_checkpoint.empty() || bridge::FileExists(init_checkpoint),
                       Str("init_checkpoint '", init_checkpoint, "' does not exist"));
+  bridge::CheckOption(ema_decay >= 0 && ema_decay < 1, "ema_decay must be in [0, 1)");
   data.Check();
   network.Check();
   loss.Check(network.NumStages());
@@ -121,6 +180,8 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
   }
   TrainOptions effective = options;
   effective.network = network;
+  WeightAverage average(network, options.ema_decay);
+  average.Start(net, resuming ? EmaCheckpointPath(last) : std::string(), device);
 
   const size_t steps_per_epoch =
       options.max_steps_per_epoch > 0 ? std::min<size_t>(options.max_steps_per_epoch, dataset->size()) : dataset->size();
@@ -151,6 +212,7 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
       const model::LossTerms loss = model::WtMvsNetLoss(out, gt, K, E, options.loss);
       loss.total.backward();
       adam.step();
+      average.Update(net);
       ++state.step;
       ++steps_this_run;
 
@@ -181,7 +243,7 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
       }
       const bool keep_going = !callback || callback(stats);
       if (!keep_going || g_stop) {
-        SaveAll(options.output_path, "interrupted.ckpt", net, adam, effective, state);
+        SaveAll(options.output_path, "interrupted.ckpt", net, adam, effective, state, average);
         summary.interrupted = true;
         summary.steps_done = state.step;
         summary.last_checkpoint = last;
@@ -190,7 +252,7 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
       }
     }
     state.epoch = epoch + 1;
-    SaveAll(options.output_path, CheckpointName(state.epoch), net, adam, effective, state);
+    SaveAll(options.output_path, CheckpointName(state.epoch), net, adam, effective, state, average);
     summary.epochs_done = state.epoch;
     summary.last_checkpoint = bridge::JoinPaths(options.output_path, CheckpointName(state.epoch));
   }

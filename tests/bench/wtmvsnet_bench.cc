@@ -15,6 +15,11 @@
 //
 // Blocks are timed inside one full forward pass (after a warm-up pass) with
 // the network's own inputs; peak RSS is VmHWM, reset before the timed pass.
+// FLOPs (model/functional/flop_counter.h: convolutions, matrix products,
+// attention, bilinear sampling; element-wise work not counted) are counted
+// in each warm-up run and shown as GFLOP, GFLOP/s and the share of this
+// machine's peak, measured first as a 2048^3 float32 (and, where the CPU has
+// native bfloat16, bfloat16) matrix product on the same threads.
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -23,10 +28,12 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <string>
 
 #include <torch/torch.h>
 
+#include "model/functional/flop_counter.h"
 #include "model/functional/matmul_precision.h"
 #include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
@@ -54,6 +61,16 @@ double Seconds(Fn fn) {
   const auto t0 = Clock::now();
   fn();
   return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// GFLOP/s of a 2048^3 matrix product in `dtype`, best of 3 after a warm-up.
+double MatmulPeakGflops(torch::ScalarType dtype) {
+  const int64_t n = 2048;
+  const torch::Tensor a = torch::randn({n, n}).to(dtype), b = torch::randn({n, n}).to(dtype);
+  torch::mm(a, b);
+  double best = 1e30;
+  for (int r = 0; r < 3; ++r) best = std::min(best, Seconds([&] { torch::mm(a, b); }));
+  return 2.0 * n * n * n / best / 1e9;
 }
 
 }  // namespace
@@ -109,6 +126,20 @@ int main(int argc, char** argv) {
               options.use_wet ? "on" : "off", options.ncc_window, params / 1e6, static_cast<long long>(H), static_cast<long long>(W),
               static_cast<long long>(V), backward ? "forward + backward" : "inference (no grad)");
 
+  const double peak_fp32 = MatmulPeakGflops(torch::kFloat32);
+  const bool has_bf16 = CpuHasNativeBFloat16();
+  const double peak_bf16 = has_bf16 ? MatmulPeakGflops(torch::kBFloat16) : 0;
+  std::printf("machine peak (2048^3 matmul): %.0f GFLOP/s float32", peak_fp32);
+  if (has_bf16) std::printf(", %.0f GFLOP/s bfloat16", peak_bf16);
+  std::printf("\n");
+  // "GFLOP, GFLOP/s, share of the float32 peak" of `flops` done in `seconds`.
+  auto flop_columns = [&](double flops, double seconds) {
+    char text[96];
+    std::snprintf(text, sizeof(text), "%8.2f GFLOP %7.1f GFLOP/s %5.1f %% of peak", flops / 1e9,
+                  flops / 1e9 / seconds, 100.0 * flops / 1e9 / seconds / peak_fp32);
+    return std::string(text);
+  };
+
   // Full passes, for each kernel setting asked for; r = 0 is the warm-up.
   std::vector<int> modes;
   if (args["fused"] == "both") modes = {0, 1};
@@ -127,8 +158,11 @@ int main(int argc, char** argv) {
     SetFusedWarpCorrelation(mode == 1);
     SetMatmulPrecision(precision);
     std::vector<double> totals, peaks;
+    double pass_flops = 0;
     for (int r = 0; r <= reps; ++r) {
       ResetPeakRss();
+      std::optional<FlopCounter> counter;
+      if (r == 0) counter.emplace();
       double t = 0;
       if (backward) {
         net->train();
@@ -142,6 +176,7 @@ int main(int argc, char** argv) {
         torch::NoGradGuard no_grad;
         t = Seconds([&] { net->forward(images, K, E, dmin, dmax); });
       }
+      if (r == 0) pass_flops = counter->flops();
       if (r > 0) {
         totals.push_back(t);
         peaks.push_back(PeakRssMb());
@@ -152,6 +187,7 @@ int main(int argc, char** argv) {
     std::printf("full pass (%s warp + correlation, %s matmuls): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n",
                 mode ? "fused" : "unfused", MatmulPrecisionName(precision), totals[totals.size() / 2], totals[0], reps,
                 *std::max_element(peaks.begin(), peaks.end()));
+    std::printf("  per reference view: %s\n", flop_columns(pass_flops, totals[totals.size() / 2]).c_str());
   }
   const MatmulPrecision first = precisions.front();
   if (modes.size() == 2) std::printf("fused / unfused time: %.3f\n", medians[{1, first}] / medians[{0, first}]);
@@ -166,11 +202,16 @@ int main(int argc, char** argv) {
     torch::NoGradGuard no_grad;
     net->eval();
     auto time_block = [&](const char* name, const std::function<void()>& fn) {
-      fn();
+      double flops = 0;
+      {
+        FlopCounter counter;
+        fn();
+        flops = counter.flops();
+      }
       std::vector<double> ts;
       for (int r = 0; r < reps; ++r) ts.push_back(Seconds(fn));
       std::sort(ts.begin(), ts.end());
-      std::printf("  %-38s %8.3f s\n", name, ts[ts.size() / 2]);
+      std::printf("  %-54s %8.3f s %s\n", name, ts[ts.size() / 2], flop_columns(flops, ts[ts.size() / 2]).c_str());
     };
     FeatureNet fpn(FeatureNetOptions(options.fpn_base_channels));
     fpn->eval();

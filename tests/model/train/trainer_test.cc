@@ -4,6 +4,7 @@
 
 #include "colmap_bridge/file_utils.h"
 #include "model/checkpoint.h"
+#include "model/wtmvsnet.h"
 #include "tests/model/model_testing.h"
 #include "tests/testing/testing.h"
 
@@ -65,6 +66,53 @@ TEST(Trainer, StopRequestWritesACheckpoint) {
   EXPECT_TRUE(summary.interrupted);
   EXPECT_EQ(summary.steps_done, 2);
   EXPECT_EQ(model::ReadCheckpointInfo(root + "/out/interrupted.ckpt").state.step, 2);
+}
+
+// Parameter `name` of a checkpoint, loaded into a Tiny network.
+torch::Tensor CheckpointParameter(const std::string& path, const std::string& name) {
+  model::WtMvsNet net(model::WtMvsNetOptions::Tiny());
+  model::LoadCheckpoint(path, *net);
+  return net->named_parameters()[name].clone();
+}
+
+TEST(Trainer, WeightAverageIsWrittenBesideEachCheckpointAndResumes) {
+  const std::string root = testing::CreateTestDir();
+  testing::WriteBlendedMvsScene(root + "/data", "scene", 4, 40, 56, 7);
+  torch::manual_seed(3);
+  model::WtMvsNet init(model::WtMvsNetOptions::Tiny());
+  model::SaveCheckpoint(root + "/init.ckpt", *init, model::WtMvsNetOptions::Tiny());
+  TrainOptions options = TinyRun(root);
+  options.init_checkpoint = root + "/init.ckpt";
+  options.num_epochs = 1;
+  options.max_steps_per_epoch = 1;
+  options.ema_decay = 0.75;
+  Train(options);
+  EXPECT_EQ(EmaCheckpointPath(root + "/out/model_000001.ckpt"), root + "/out/model_000001.ema.ckpt");
+  ASSERT_TRUE(bridge::FileExists(root + "/out/model_000001.ema.ckpt"));
+  ASSERT_TRUE(bridge::FileExists(root + "/out/last.ema.ckpt"));
+  // One step: ema = 0.75 * initial + 0.25 * trained, for every parameter.
+  int compared = 0;
+  for (const auto& item : init->named_parameters()) {
+    const torch::Tensor w0 = item.value().detach();
+    const torch::Tensor w1 = CheckpointParameter(root + "/out/model_000001.ckpt", item.key());
+    const torch::Tensor ema = CheckpointParameter(root + "/out/model_000001.ema.ckpt", item.key());
+    EXPECT_TRUE(torch::allclose(ema, 0.75 * w0 + 0.25 * w1, 1e-5, 1e-6)) << item.key();
+    if (!torch::equal(w0, w1)) ++compared;
+  }
+  EXPECT_GT(compared, 0);  // the step changed weights, so the test can tell the three apart
+
+  // Resuming continues the average from last.ema.ckpt.
+  const std::string first_name = init->named_parameters().begin()->key();
+  const torch::Tensor ema1 = CheckpointParameter(root + "/out/last.ema.ckpt", first_name);
+  options.num_epochs = 2;
+  options.resume = true;
+  Train(options);
+  const torch::Tensor w2 = CheckpointParameter(root + "/out/model_000002.ckpt", first_name);
+  const torch::Tensor ema2 = CheckpointParameter(root + "/out/model_000002.ema.ckpt", first_name);
+  EXPECT_TRUE(torch::allclose(ema2, 0.75 * ema1 + 0.25 * w2, 1e-5, 1e-6));
+
+  options.ema_decay = 1.0;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
 }
 
 TEST(Trainer, BadOptionsAreRejected) {
