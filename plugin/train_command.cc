@@ -82,6 +82,9 @@ int RunTrain(int argc, char** argv) {
   manager.AddDefaultOption("Train.source_pool", &options.data.source_pool,
                            "Draw the num_views - 1 sources at random from pair.txt's best source_pool "
                            "(0: always the best ones).");
+  manager.AddDefaultOption("Train.min_num_views", &options.data.min_num_views,
+                           "> 0: views per sample drawn in [min_num_views, num_views] (e.g. 2, for two-view "
+                           "pairs); 0: always num_views.");
   manager.AddDefaultOption("Train.ema_decay", &options.ema_decay,
                            "Moving average of the weights, written beside each checkpoint as *.ema.ckpt "
                            "(0: off; e.g. 0.995).");

@@ -21,6 +21,8 @@ void DatasetOptions::Check() const {
   bridge::CheckOption((height > 0) == (width > 0), "set both crop height and width, or neither");
   bridge::CheckOption(lighting >= -1 && lighting <= 6, "lighting must be -1 or 0..6");
   bridge::CheckOption(source_pool >= 0, Str("source_pool must be >= 0, got ", source_pool));
+  bridge::CheckOption(min_num_views == 0 || (min_num_views >= 2 && min_num_views <= num_views),
+                      Str("min_num_views must be 0 or in [2, num_views], got ", min_num_views));
 }
 
 namespace {
@@ -131,10 +133,15 @@ class LayoutDataset : public MvsDataset {
  protected:
   virtual ViewFiles Files(const std::string& scene, int id, int light) const = 0;
 
-  // Reference first, then num_views - 1 sources in pair.txt's order: the best
-  // ones, or (source_pool > 0) a random subset of the first source_pool.
+  // Reference first, then num_views - 1 sources (min_num_views > 0: a number
+  // drawn in [min_num_views, num_views], minus 1) in pair.txt's order: the
+  // best ones, or (source_pool > 0) a random subset of the first source_pool.
   std::vector<int> PickViews(const Item& item, std::mt19937* rng) const {
-    const int needed = options_.num_views - 1;
+    int num_views = options_.num_views;
+    if (options_.min_num_views > 0 && options_.min_num_views < num_views) {
+      num_views = std::uniform_int_distribution<int>(options_.min_num_views, num_views)(*rng);
+    }
+    const int needed = num_views - 1;
     if (static_cast<int>(item.srcs.size()) < needed) {
       throw std::runtime_error(Str(item.scene, "/", item.ref, " has only ", item.srcs.size(), " source views"));
     }

@@ -22,6 +22,9 @@ struct DatasetOptions {
   // Sources drawn at random (order kept) from the first source_pool of
   // pair.txt's ranking; 0 = always the first num_views - 1.
   int source_pool = 0;
+  // > 0: each sample has between min_num_views and num_views views (drawn
+  // uniformly), e.g. 2 so that two-view pairs are seen; 0: always num_views.
+  int min_num_views = 0;
 
   void Check() const;  // throws std::invalid_argument
 };

@@ -90,6 +90,32 @@ TEST(BlendedMvsDataset, SourcePoolDrawsSourcesBeyondTheBestOnes) {
   EXPECT_THROW(options.Check(), std::invalid_argument);
 }
 
+TEST(BlendedMvsDataset, MinNumViewsMixesViewCounts) {
+  const std::string root = testing::CreateTestDir();
+  testing::WriteBlendedMvsScene(root, "sceneA", 5, 32, 32, 2);
+  DatasetOptions options;
+  options.num_views = 4;
+  options.min_num_views = 2;
+  options.height = options.width = 32;
+  const auto dataset = OpenDataset("blendedmvs", root, options);
+  std::mt19937 rng(5);
+  std::set<int64_t> counts;
+  for (int draw = 0; draw < 30; ++draw) {
+    const MvsSample s = dataset->Get(0, &rng);
+    EXPECT_EQ(s.images.size(0), s.K.size(0));
+    EXPECT_EQ(s.images.size(0), s.depth.size(0));
+    counts.insert(s.images.size(0));
+  }
+  EXPECT_EQ(counts, std::set<int64_t>({2, 3, 4}));
+  options.min_num_views = 0;  // off: always num_views
+  const auto fixed = OpenDataset("blendedmvs", root, options);
+  EXPECT_EQ(fixed->Get(0, &rng).images.size(0), 4);
+  options.min_num_views = 5;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+  options.min_num_views = 1;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+}
+
 TEST(DtuDataset, ReadsTheMvsnetTrainingLayout) {
   const std::string root = testing::CreateTestDir();
   // Build a 2-scan DTU layout from a BlendedMVS-style render: K at 1/4 scale,
