@@ -1,5 +1,6 @@
 #include "model/cost_volume.h"
 
+#include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
 #include "model/patch_ncc.h"
 
@@ -44,8 +45,17 @@ torch::Tensor CostVolumeImpl::forward(const torch::Tensor& ref, const std::vecto
   TORCH_CHECK(!with_ncc || (ref_grey.defined() && src_greys.size() == srcs.size()),
               "CostVolume with the NCC channel needs the grey reference and one grey image per source");
   const bool compute_weights = view_weights->empty();
+  // Stage 1 needs each source's correlation for PixelwiseNet; later stages
+  // (and the network without view weights) only need the weighted sums.
+  const bool needs_correlation = (options.use_view_weights() && compute_weights) || with_ncc;
   torch::Tensor numerator, ncc_numerator, denominator;
   for (size_t i = 0; i < srcs.size(); ++i) {
+    if (!needs_correlation &&
+        AccumulateWarpedGroupCorrelation(ref, srcs[i], src_projs[i], ref_proj, hypotheses, options.groups(),
+                                         options.use_view_weights() ? (*view_weights)[i] : torch::Tensor(),
+                                         &numerator, &denominator)) {
+      continue;
+    }
     torch::Tensor valid;
     const torch::Tensor corr =
         WarpedGroupCorrelation(ref, srcs[i], src_projs[i], ref_proj, hypotheses, options.groups(), &valid);  // [B, G, D, H, W]

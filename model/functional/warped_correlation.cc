@@ -14,6 +14,7 @@ namespace wtmvs::model {
 namespace {
 
 std::atomic<bool> g_fused{true};
+std::atomic<bool> g_fused_aggregation{true};
 
 // The projection of ProjectPixels for one batch item: reference pixel
 // (x, y) at depth z -> source (X, Y, Z) = (rot * (x, y, 1)) * z + trans.
@@ -23,20 +24,19 @@ struct Projection {
 
 // One output pixel: project, sample the channels-last source [Hs, Ws, C]
 // bilinearly (grid_sample, align_corners = true, zeros outside), correlate
-// with the reference channels and write G outputs `plane` apart and the
-// valid flag. Kc: channels at compile time (0: runtime C).
+// with the reference channels into corr[0, groups) (the group means) and
+// return the valid flag. Kc: channels at compile time (0: runtime C).
 template <int Kc>
-inline __attribute__((always_inline)) void Pixel(const Projection& P, float x, float y, float z, const float* src,
-                                                 int64_t Hs, int64_t Ws, int64_t C_runtime, const float* ref,
-                                                 int64_t groups, float inv, float* out, int64_t plane,
-                                                 float* valid) {
+inline __attribute__((always_inline)) float Pixel(const Projection& P, float x, float y, float z, const float* src,
+                                                  int64_t Hs, int64_t Ws, int64_t C_runtime, const float* ref,
+                                                  int64_t groups, float inv, float* corr) {
   const int64_t C = Kc > 0 ? Kc : C_runtime;
   const float X = (P.r[0] * x + P.r[1] * y + P.r[2]) * z + P.t[0];
   const float Y = (P.r[3] * x + P.r[4] * y + P.r[5]) * z + P.t[1];
   const float Z = (P.r[6] * x + P.r[7] * y + P.r[8]) * z + P.t[2];
   const float safe_z = std::fabs(Z) < 1e-6f ? 1e-6f : Z;
   const float u = X / safe_z, v = Y / safe_z;
-  *valid = (Z > 1e-6f && u >= -0.5f && u <= Ws - 0.5f && v >= -0.5f && v <= Hs - 0.5f) ? 1.f : 0.f;
+  const float valid = (Z > 1e-6f && u >= -0.5f && u <= Ws - 0.5f && v >= -0.5f && v <= Hs - 0.5f) ? 1.f : 0.f;
   float s[Kc > 0 ? Kc : 64];  // C <= 64 (UsesFusedWarpCorrelation)
   for (int64_t c = 0; c < C; ++c) s[c] = 0.f;
   // Also rejects NaN: every tap would fall outside.
@@ -69,7 +69,42 @@ inline __attribute__((always_inline)) void Pixel(const Projection& P, float x, f
   for (int64_t g = 0; g < groups; ++g) {
     float acc = 0.f;
     for (int64_t c = g * Cg; c < (g + 1) * Cg; ++c) acc += ref[c] * s[c];
-    out[g * plane] = acc * inv;
+    corr[g] = acc * inv;
+  }
+  return valid;
+}
+
+// Where a row's results go: written out (correlation [B, G, D, H, W] and
+// valid [B, D, H, W]), or accumulated into the cost volume's weighted sums
+// (numerator [B, G, D, H, W] += w * correlation, denominator [B, D, H, W] +=
+// w, w = view weight [B, H, W] (null: 1) * valid).
+struct Sink {
+  float* out = nullptr;
+  float* valid = nullptr;
+  const float* view_weight = nullptr;
+  float* numerator = nullptr;
+  float* denominator = nullptr;
+};
+
+// Pixels x in [0, W) of one row; `o` offsets the row's first value in the
+// [B, G, D, H, W] outputs, `m` in the [B, D, H, W] ones, `vw` in the weights.
+template <int Kc>
+inline __attribute__((always_inline)) void Row(const Projection& P, float fy, const float* z, const float* s,
+                                               int64_t Hs, int64_t Ws, int64_t C, const float* r, int64_t groups,
+                                               float inv, int64_t W, int64_t plane, const Sink& sink, int64_t o,
+                                               int64_t m, int64_t vw) {
+  float corr[64];  // groups <= C <= 64
+  for (int64_t x = 0; x < W; ++x) {
+    const float valid = Pixel<Kc>(P, static_cast<float>(x), fy, z[x], s, Hs, Ws, C, r + x * C, groups, inv, corr);
+    if (sink.numerator == nullptr) {
+      for (int64_t g = 0; g < groups; ++g) sink.out[o + x + g * plane] = corr[g];
+      sink.valid[m + x] = valid;
+      continue;
+    }
+    const float w = valid * (sink.view_weight ? sink.view_weight[vw + x] : 1.f);
+    if (w == 0.f) continue;
+    for (int64_t g = 0; g < groups; ++g) sink.numerator[o + x + g * plane] += w * corr[g];
+    sink.denominator[m + x] += w;
   }
 }
 
@@ -77,8 +112,7 @@ inline __attribute__((always_inline)) void Pixel(const Projection& P, float x, f
 // time: AVX-512, AVX2 or the baseline), Pixel inlined into each.
 __attribute__((target_clones("avx512f", "avx2", "default"))) void KernelRows(
     const Projection* proj, const float* ref, const float* src, const float* depth, int64_t D, int64_t H,
-    int64_t W, int64_t Hs, int64_t Ws, int64_t C, int64_t groups, float* out, float* valid, int64_t begin,
-    int64_t end) {
+    int64_t W, int64_t Hs, int64_t Ws, int64_t C, int64_t groups, const Sink& sink, int64_t begin, int64_t end) {
   const float inv = static_cast<float>(groups) / static_cast<float>(C);
   const int64_t plane = D * H * W;
   for (int64_t row = begin; row < end; ++row) {  // row = (b * D + d) * H + y
@@ -86,34 +120,24 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void KernelRows(
     const float* z = depth + row * W;
     const float* s = src + b * Hs * Ws * C;
     const float* r = ref + (b * H + y) * W * C;
-    float* o = out + (b * groups * D + d) * H * W + y * W;
-    float* m = valid + row * W;
+    const int64_t o = (b * groups * D + d) * H * W + y * W, m = row * W, vw = (b * H + y) * W;
     const Projection& P = proj[b];
     const float fy = static_cast<float>(y);
     switch (C) {  // the FPN's widths at compile time
-      case 8:
-        for (int64_t x = 0; x < W; ++x) Pixel<8>(P, x, fy, z[x], s, Hs, Ws, C, r + x * C, groups, inv, o + x, plane, m + x);
-        break;
-      case 16:
-        for (int64_t x = 0; x < W; ++x) Pixel<16>(P, x, fy, z[x], s, Hs, Ws, C, r + x * C, groups, inv, o + x, plane, m + x);
-        break;
-      case 32:
-        for (int64_t x = 0; x < W; ++x) Pixel<32>(P, x, fy, z[x], s, Hs, Ws, C, r + x * C, groups, inv, o + x, plane, m + x);
-        break;
-      default:
-        for (int64_t x = 0; x < W; ++x) Pixel<0>(P, x, fy, z[x], s, Hs, Ws, C, r + x * C, groups, inv, o + x, plane, m + x);
+      case 8: Row<8>(P, fy, z, s, Hs, Ws, C, r, groups, inv, W, plane, sink, o, m, vw); break;
+      case 16: Row<16>(P, fy, z, s, Hs, Ws, C, r, groups, inv, W, plane, sink, o, m, vw); break;
+      case 32: Row<32>(P, fy, z, s, Hs, Ws, C, r, groups, inv, W, plane, sink, o, m, vw); break;
+      default: Row<0>(P, fy, z, s, Hs, Ws, C, r, groups, inv, W, plane, sink, o, m, vw);
     }
   }
 }
 
-// -> [B, G, D, H, W]; *valid [B, D, H, W].
-torch::Tensor FusedKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::Tensor& src_proj,
-                          const torch::Tensor& ref_proj, const torch::Tensor& depth, int64_t groups,
-                          torch::Tensor* valid) {
+// The kernel over every row of ref [B, C, H, W], src [B, C, Hs, Ws], depth
+// [B, D, H, W] (float32, CPU) into `sink`.
+void RunKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::Tensor& src_proj,
+               const torch::Tensor& ref_proj, const torch::Tensor& depth, int64_t groups, const Sink& sink) {
   const int64_t B = ref.size(0), C = ref.size(1), H = ref.size(2), W = ref.size(3);
   const int64_t Hs = src.size(2), Ws = src.size(3), D = depth.size(1);
-  TORCH_CHECK(depth.size(0) == B && depth.size(2) == H && depth.size(3) == W,
-              "WarpedGroupCorrelation: depth ", depth.sizes(), " does not match the reference ", ref.sizes());
   const torch::Tensor m = RelativeProjection(src_proj, ref_proj).to(torch::kFloat32).contiguous();
   std::vector<Projection> proj(B);
   for (int64_t b = 0; b < B; ++b) {
@@ -125,17 +149,32 @@ torch::Tensor FusedKernel(const torch::Tensor& ref, const torch::Tensor& src, co
   }
   const torch::Tensor ref_last = ref.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, C]
   const torch::Tensor src_last = src.permute({0, 2, 3, 1}).contiguous();  // [B, Hs, Ws, C]
-  const torch::Tensor z = depth.contiguous();
-  torch::Tensor out = torch::empty({B, groups, D, H, W}, ref.options());
-  torch::Tensor mask = torch::empty({B, D, H, W}, ref.options());
   const float* rp = ref_last.data_ptr<float>();
   const float* sp = src_last.data_ptr<float>();
-  const float* zp = z.data_ptr<float>();
-  float* op = out.data_ptr<float>();
-  float* mp = mask.data_ptr<float>();
+  const float* zp = depth.data_ptr<float>();
   at::parallel_for(0, B * D * H, 1, [&](int64_t begin, int64_t end) {
-    KernelRows(proj.data(), rp, sp, zp, D, H, W, Hs, Ws, C, groups, op, mp, begin, end);
+    KernelRows(proj.data(), rp, sp, zp, D, H, W, Hs, Ws, C, groups, sink, begin, end);
   });
+}
+
+void CheckDepth(const torch::Tensor& ref, const torch::Tensor& depth) {
+  TORCH_CHECK(depth.dim() == 4 && depth.size(0) == ref.size(0) && depth.size(2) == ref.size(2) &&
+                  depth.size(3) == ref.size(3),
+              "WarpedGroupCorrelation: depth ", depth.sizes(), " does not match the reference ", ref.sizes());
+}
+
+// -> [B, G, D, H, W]; *valid [B, D, H, W].
+torch::Tensor FusedKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::Tensor& src_proj,
+                          const torch::Tensor& ref_proj, const torch::Tensor& depth, int64_t groups,
+                          torch::Tensor* valid) {
+  CheckDepth(ref, depth);
+  const int64_t B = ref.size(0), H = ref.size(2), W = ref.size(3), D = depth.size(1);
+  torch::Tensor out = torch::empty({B, groups, D, H, W}, ref.options());
+  torch::Tensor mask = torch::empty({B, D, H, W}, ref.options());
+  Sink sink;
+  sink.out = out.data_ptr<float>();
+  sink.valid = mask.data_ptr<float>();
+  RunKernel(ref, src, src_proj, ref_proj, depth.contiguous(), groups, sink);
   if (valid) *valid = mask;
   return out;
 }
@@ -171,6 +210,41 @@ torch::Tensor WarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tens
   torch::NoGradGuard no_grad;
   RECORD_FUNCTION("wtmvs::warped_group_correlation", std::vector<c10::IValue>({ref, depth}));  // FlopCounter
   return FusedKernel(ref, src, src_proj, ref_proj, depth.to(torch::kFloat32), groups, valid);
+}
+
+void SetFusedViewAggregation(bool enabled) { g_fused_aggregation.store(enabled); }
+
+bool AccumulateWarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tensor& src,
+                                      const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
+                                      const torch::Tensor& depth, int64_t groups, const torch::Tensor& view_weight,
+                                      torch::Tensor* numerator, torch::Tensor* denominator) {
+  if (!g_fused_aggregation.load() || !UsesFusedWarpCorrelation(ref, src) || torch::GradMode::is_enabled()) {
+    return false;
+  }
+  TORCH_CHECK(ref.dim() == 4 && src.dim() == 4 && ref.size(0) == src.size(0) && ref.size(1) == src.size(1) &&
+                  ref.size(1) % groups == 0,
+              "AccumulateWarpedGroupCorrelation: ref ", ref.sizes(), ", src ", src.sizes(), ", ", groups, " groups");
+  CheckDepth(ref, depth);
+  const int64_t B = ref.size(0), H = ref.size(2), W = ref.size(3), D = depth.size(1);
+  if (!numerator->defined()) *numerator = torch::zeros({B, groups, D, H, W}, ref.options());
+  if (!denominator->defined()) *denominator = torch::zeros({B, 1, D, H, W}, ref.options());
+  TORCH_CHECK(numerator->is_contiguous() && numerator->sizes() == torch::IntArrayRef({B, groups, D, H, W}) &&
+                  denominator->is_contiguous() && denominator->sizes() == torch::IntArrayRef({B, 1, D, H, W}),
+              "AccumulateWarpedGroupCorrelation: numerator ", numerator->sizes(), " / denominator ",
+              denominator->sizes(), " do not fit [B, G, D, H, W] / [B, 1, D, H, W]");
+  RECORD_FUNCTION("wtmvs::warped_group_correlation", std::vector<c10::IValue>({ref, depth}));  // FlopCounter
+  torch::Tensor weight;
+  if (view_weight.defined()) {
+    TORCH_CHECK(view_weight.numel() == B * H * W, "AccumulateWarpedGroupCorrelation: view weight ",
+                view_weight.sizes(), " is not [B, 1, H, W]");
+    weight = view_weight.to(torch::kFloat32).contiguous();
+  }
+  Sink sink;
+  sink.view_weight = weight.defined() ? weight.data_ptr<float>() : nullptr;
+  sink.numerator = numerator->data_ptr<float>();
+  sink.denominator = denominator->data_ptr<float>();
+  RunKernel(ref, src, src_proj, ref_proj, depth.to(torch::kFloat32).contiguous(), groups, sink);
+  return true;
 }
 
 }  // namespace wtmvs::model

@@ -32,4 +32,20 @@ bool UsesFusedWarpCorrelation(const torch::Tensor& ref, const torch::Tensor& src
 // compare the unfused path; not thread-safe to flip while the network runs.
 void SetFusedWarpCorrelation(bool enabled);
 
+// The cost volume's per-source step without the per-source volumes: with w =
+// view_weight [B, 1, H, W] (undefined: 1) times the valid flag,
+//   *numerator   [B, G, D, H, W] += w * WarpedGroupCorrelation(...)
+//   *denominator [B, 1, D, H, W] += w
+// (both created as zeros when undefined). Only where the fused kernel runs and
+// autograd is off (inference); returns false, touching nothing, otherwise, and
+// the caller takes the separate path.
+bool AccumulateWarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tensor& src,
+                                      const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
+                                      const torch::Tensor& depth, int64_t groups, const torch::Tensor& view_weight,
+                                      torch::Tensor* numerator, torch::Tensor* denominator);
+
+// Process-wide switch (default on) for AccumulateWarpedGroupCorrelation, for
+// the same benchmarks and tests.
+void SetFusedViewAggregation(bool enabled);
+
 }  // namespace wtmvs::model

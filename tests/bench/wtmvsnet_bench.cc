@@ -6,8 +6,11 @@
 //                  [--fused both] [--precision fp32] [--blocks 1]
 //                  [--attention fused|explicit] [--keep_freed_memory 1]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
-//  --fused 0|1|both: warp + correlation unfused, fused (model/functional/
-//  warped_correlation.h), or both back to back in one run, the ratio printed;
+//  --fused 0|1|2|both|aggregation: warp + correlation unfused (0), fused
+//  (1, model/functional/warped_correlation.h), fused and accumulating the
+//  cost volume's view-weighted sums without per-source volumes (2, the
+//  default path), or two back to back in one run with the ratio printed
+//  (both: 0 and 2; aggregation: 1 and 2);
 //  --precision fp32|bf16|both: the transformer matmuls' precision (model/
 //  functional/matmul_precision.h), both back to back with the ratio;
 //  --blocks 0: only the full passes; --attention explicit: window attention
@@ -141,9 +144,18 @@ int main(int argc, char** argv) {
   };
 
   // Full passes, for each kernel setting asked for; r = 0 is the warm-up.
+  // Modes: 0 unfused, 1 fused warp + correlation with separate per-source
+  // volumes, 2 (default) fused kernel accumulating the view-weighted sums.
   std::vector<int> modes;
-  if (args["fused"] == "both") modes = {0, 1};
-  else modes = {args["fused"] != "0" ? 1 : 0};
+  if (args["fused"] == "both") modes = {0, 2};
+  else if (args["fused"] == "aggregation") modes = {1, 2};
+  else modes = {std::stoi(args["fused"])};
+  const auto set_mode = [](int mode) {
+    SetFusedWarpCorrelation(mode >= 1);
+    SetFusedViewAggregation(mode == 2);
+  };
+  const char* const mode_names[] = {"unfused warp + correlation", "fused warp + correlation",
+                                    "fused warp + correlation + view sums"};
   // Transformer matmul precisions: fp32, bf16 or both (the full pass and the
   // WET / regularizer blocks run in each).
   std::vector<MatmulPrecision> precisions;
@@ -155,7 +167,7 @@ int main(int argc, char** argv) {
     for (int mode : modes) variants.emplace_back(mode, precision);
   }
   for (const auto& [mode, precision] : variants) {
-    SetFusedWarpCorrelation(mode == 1);
+    set_mode(mode);
     SetMatmulPrecision(precision);
     std::vector<double> totals, peaks;
     double pass_flops = 0;
@@ -184,18 +196,21 @@ int main(int argc, char** argv) {
     }
     std::sort(totals.begin(), totals.end());
     medians[{mode, precision}] = totals[totals.size() / 2];
-    std::printf("full pass (%s warp + correlation, %s matmuls): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n",
-                mode ? "fused" : "unfused", MatmulPrecisionName(precision), totals[totals.size() / 2], totals[0], reps,
+    std::printf("full pass (%s, %s matmuls): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n",
+                mode_names[mode], MatmulPrecisionName(precision), totals[totals.size() / 2], totals[0], reps,
                 *std::max_element(peaks.begin(), peaks.end()));
     std::printf("  per reference view: %s\n", flop_columns(pass_flops, totals[totals.size() / 2]).c_str());
   }
   const MatmulPrecision first = precisions.front();
-  if (modes.size() == 2) std::printf("fused / unfused time: %.3f\n", medians[{1, first}] / medians[{0, first}]);
+  if (modes.size() == 2) {
+    std::printf("(%s) / (%s) time: %.3f\n", mode_names[modes[1]], mode_names[modes[0]],
+                medians[{modes[1], first}] / medians[{modes[0], first}]);
+  }
   if (precisions.size() == 2) {
     std::printf("bf16 / fp32 time: %.3f\n",
                 medians[{modes.back(), MatmulPrecision::kBFloat16}] / medians[{modes.back(), MatmulPrecision::kFloat32}]);
   }
-  SetFusedWarpCorrelation(args["fused"] != "0");
+  set_mode(modes.back());
 
   // Blocks, each timed alone with the shapes of the full pass (no grad).
   if (!backward && args["blocks"] != "0") {
@@ -251,12 +266,13 @@ int main(int argc, char** argv) {
       std::vector<torch::Tensor> weights, given;
       for (int64_t v = 1; v < V; ++v) given.push_back(torch::rand({1, 1, h, w}));
       for (int mode : modes) {
-        SetFusedWarpCorrelation(mode == 1);
+        set_mode(mode);
         const std::string one = "stage " + std::to_string(s + 1) + " warp + gwc of one source" + (mode ? " (fused)" : "");
         time_block(one.c_str(), [&] {
           WarpedGroupCorrelation(feats[0], feats[1], src_projs[0], projs.select(1, 0), hyp, options.num_groups);
         });
-        const std::string name = "stage " + std::to_string(s + 1) + " cost volume (" + (mode ? "fused " : "") +
+        const std::string name = "stage " + std::to_string(s + 1) + " cost volume (" +
+                                 (mode == 2 ? "fused + sums " : mode == 1 ? "fused " : "") +
                                  "warp + gwc" + (options.ncc_window > 0 ? " + ncc" : "") +
                                  (s == 0 ? " + view weights)" : ")");
         time_block(name.c_str(), [&] {
@@ -266,7 +282,7 @@ int main(int argc, char** argv) {
                       greys.empty() ? greys : std::vector<torch::Tensor>(greys.begin() + 1, greys.end()));
         });
       }
-      SetFusedWarpCorrelation(args["fused"] != "0");
+      set_mode(modes.back());
       const int64_t extra = cv->OutputChannels() - options.num_groups;
       const torch::Tensor volume = torch::randn({1, options.num_groups + extra, D, h, w});
       const std::string rname = "stage " + std::to_string(s + 1) + " regularizer";

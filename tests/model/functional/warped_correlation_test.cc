@@ -76,6 +76,53 @@ TEST(WarpedGroupCorrelation, TrainingKeepsTheDifferentiablePath) {
   EXPECT_GT(src.grad().abs().sum().item<double>(), 0);
 }
 
+TEST(AccumulateWarpedGroupCorrelation, EqualsTheWeightedSumOfSeparateVolumes) {
+  torch::NoGradGuard no_grad;
+  const int64_t C = 16, G = 8, D = 7, H = 19, W = 23;
+  const Case a = MakeCase(C, D, H, W, 21, 25);
+  torch::manual_seed(8);
+  const torch::Tensor src_b = torch::randn({1, C, 17, 29});
+  const torch::Tensor weight_a = torch::rand({1, 1, H, W}), weight_b = torch::rand({1, 1, H, W});
+  for (const bool with_weights : {true, false}) {
+    torch::Tensor numerator, denominator;
+    ASSERT_TRUE(AccumulateWarpedGroupCorrelation(a.ref, a.src, a.src_proj, a.ref_proj, a.depth, G,
+                                                 with_weights ? weight_a : torch::Tensor(), &numerator,
+                                                 &denominator));
+    ASSERT_TRUE(AccumulateWarpedGroupCorrelation(a.ref, src_b, a.src_proj, a.ref_proj, a.depth, G,
+                                                 with_weights ? weight_b : torch::Tensor(), &numerator,
+                                                 &denominator));
+    // The same sums from the separate volumes (what CostVolume did before).
+    torch::Tensor valid_a, valid_b;
+    const torch::Tensor corr_a = WarpedGroupCorrelation(a.ref, a.src, a.src_proj, a.ref_proj, a.depth, G, &valid_a);
+    const torch::Tensor corr_b = WarpedGroupCorrelation(a.ref, src_b, a.src_proj, a.ref_proj, a.depth, G, &valid_b);
+    const torch::Tensor w_a = (with_weights ? weight_a.unsqueeze(2) : torch::ones({1, 1, 1, 1, 1})) * valid_a.unsqueeze(1);
+    const torch::Tensor w_b = (with_weights ? weight_b.unsqueeze(2) : torch::ones({1, 1, 1, 1, 1})) * valid_b.unsqueeze(1);
+    const torch::Tensor expected_num = corr_a * w_a + corr_b * w_b, expected_den = w_a + w_b;
+    ASSERT_EQ(numerator.sizes(), expected_num.sizes());
+    ASSERT_EQ(denominator.sizes(), expected_den.sizes());
+    const double scale = expected_num.abs().max().item<double>();
+    EXPECT_LT((numerator - expected_num).abs().max().item<double>(), 1e-5 * scale) << with_weights;
+    EXPECT_LT((denominator - expected_den).abs().max().item<double>(), 1e-6) << with_weights;
+    EXPECT_GT(expected_den.gt(0).to(torch::kFloat32).mean().item<double>(), 0.1);
+  }
+}
+
+TEST(AccumulateWarpedGroupCorrelation, DeclinesWhereTheFusedKernelDoesNot) {
+  const Case c = MakeCase(8, 4, 9, 11, 9, 11);
+  torch::Tensor numerator, denominator;
+  {
+    torch::NoGradGuard no_grad;
+    FusedSwitch off(false);
+    EXPECT_FALSE(AccumulateWarpedGroupCorrelation(c.ref, c.src, c.src_proj, c.ref_proj, c.depth, 4, {}, &numerator,
+                                                  &denominator));
+  }
+  // Autograd on: the differentiable path is the caller's.
+  EXPECT_FALSE(AccumulateWarpedGroupCorrelation(c.ref, c.src, c.src_proj, c.ref_proj, c.depth, 4, {}, &numerator,
+                                                &denominator));
+  EXPECT_FALSE(numerator.defined());
+  EXPECT_FALSE(denominator.defined());
+}
+
 // The network's depth with the fused kernel equals the unfused path's.
 TEST(WarpedGroupCorrelation, NetworkDepthUnchanged) {
   torch::manual_seed(5);
@@ -92,6 +139,13 @@ TEST(WarpedGroupCorrelation, NetworkDepthUnchanged) {
   const torch::Tensor rel = (fused.depth - reference.depth).abs() / reference.depth;
   EXPECT_LT(rel.max().item<double>(), 1e-4);
   EXPECT_LT((fused.stages[0].prob - reference.stages[0].prob).abs().max().item<double>(), 1e-4);
+  // The fused view aggregation alone (the kernel on for both).
+  SetFusedViewAggregation(false);
+  const auto separate = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  SetFusedViewAggregation(true);
+  const torch::Tensor rel_aggregation = (fused.depth - separate.depth).abs() / separate.depth;
+  EXPECT_LT(rel_aggregation.max().item<double>(), 1e-4);
+  EXPECT_LT((fused.stages[2].prob - separate.stages[2].prob).abs().max().item<double>(), 1e-4);
 }
 
 }  // namespace
