@@ -33,10 +33,12 @@ std::string CheckpointName(int64_t epoch) {
 }
 
 // The moving average of a network's weights (TrainOptions::ema_decay), kept
-// in a second network of the same options.
+// in a second network of the same options (none when off: no memory, and
+// the random initialisation of the trained network's stream is untouched).
 class WeightAverage {
  public:
-  WeightAverage(const model::WtMvsNetOptions& options, double decay) : decay_(decay), net_(options) {}
+  WeightAverage(const model::WtMvsNetOptions& options, double decay)
+      : decay_(decay), net_(decay > 0 ? model::WtMvsNet(options) : model::WtMvsNet(nullptr)) {}
 
   bool enabled() const { return decay_ > 0; }
   model::WtMvsNet& net() { return net_; }
