@@ -127,6 +127,5 @@ FlopCounter::~FlopCounter() {
 
 double FlopCounter::flops() const { return static_cast<double>(g_flops.load()); }
 
-void FlopCounter::Reset() { g_flops = 0; }
 
 }  // namespace wtmvs::model

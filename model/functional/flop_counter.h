@@ -44,7 +44,6 @@ class FlopCounter {
   FlopCounter& operator=(const FlopCounter&) = delete;
 
   double flops() const;
-  void Reset();
 
  private:
   at::CallbackHandle handle_;

@@ -157,6 +157,14 @@ void RunKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::
   });
 }
 
+void CheckInputs(const torch::Tensor& ref, const torch::Tensor& src, int64_t groups) {
+  TORCH_CHECK(ref.dim() == 4 && src.dim() == 4 && ref.size(0) == src.size(0) && ref.size(1) == src.size(1),
+              "WarpedGroupCorrelation expects ref [B, C, H, W] and src [B, C, Hs, Ws], got ", ref.sizes(), " and ",
+              src.sizes());
+  TORCH_CHECK(ref.size(1) % groups == 0, "WarpedGroupCorrelation: ", groups, " groups do not divide ", ref.size(1),
+              " channels");
+}
+
 void CheckDepth(const torch::Tensor& ref, const torch::Tensor& depth) {
   TORCH_CHECK(depth.dim() == 4 && depth.size(0) == ref.size(0) && depth.size(2) == ref.size(2) &&
                   depth.size(3) == ref.size(3),
@@ -199,11 +207,7 @@ void SetFusedWarpCorrelation(bool enabled) { g_fused.store(enabled); }
 torch::Tensor WarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tensor& src,
                                      const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
                                      const torch::Tensor& depth, int64_t groups, torch::Tensor* valid) {
-  TORCH_CHECK(ref.dim() == 4 && src.dim() == 4 && ref.size(0) == src.size(0) && ref.size(1) == src.size(1),
-              "WarpedGroupCorrelation expects ref [B, C, H, W] and src [B, C, Hs, Ws], got ", ref.sizes(), " and ",
-              src.sizes());
-  TORCH_CHECK(ref.size(1) % groups == 0, "WarpedGroupCorrelation: ", groups, " groups do not divide ", ref.size(1),
-              " channels");
+  CheckInputs(ref, src, groups);
   if (!UsesFusedWarpCorrelation(ref, src)) {
     return GroupWiseCorrelation(ref, HomographyWarp(src, src_proj, ref_proj, depth, valid), groups);
   }
@@ -221,9 +225,7 @@ bool AccumulateWarpedGroupCorrelation(const torch::Tensor& ref, const torch::Ten
   if (!g_fused_aggregation.load() || !UsesFusedWarpCorrelation(ref, src) || torch::GradMode::is_enabled()) {
     return false;
   }
-  TORCH_CHECK(ref.dim() == 4 && src.dim() == 4 && ref.size(0) == src.size(0) && ref.size(1) == src.size(1) &&
-                  ref.size(1) % groups == 0,
-              "AccumulateWarpedGroupCorrelation: ref ", ref.sizes(), ", src ", src.sizes(), ", ", groups, " groups");
+  CheckInputs(ref, src, groups);
   CheckDepth(ref, depth);
   const int64_t B = ref.size(0), H = ref.size(2), W = ref.size(3), D = depth.size(1);
   if (!numerator->defined()) *numerator = torch::zeros({B, groups, D, H, W}, ref.options());
