@@ -22,3 +22,26 @@ add_library(wtmvs_torch INTERFACE)
 target_link_libraries(wtmvs_torch INTERFACE ${TORCH_LIBRARIES})
 target_include_directories(wtmvs_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
 target_link_options(wtmvs_torch INTERFACE ${WTMVS_TORCH_LINK_OPTIONS})
+
+# ATen's at::parallel_for is a header template: in an OpenMP build of LibTorch (the wheel's and
+# Debian's) it opens `#pragma omp parallel` inside the caller's translation unit, so code that
+# calls it (the project's own kernels) must be compiled with OpenMP or it runs on one thread.
+# The wheel ships its own libgomp.so.1; the soname is the same, so one runtime is loaded.
+find_file(WTMVS_ATEN_CONFIG_H ATen/Config.h PATHS ${TORCH_INCLUDE_DIRS} NO_DEFAULT_PATH)
+set(WTMVS_ATEN_OPENMP OFF)
+if(WTMVS_ATEN_CONFIG_H)
+  file(STRINGS "${WTMVS_ATEN_CONFIG_H}" _wtmvs_aten_openmp REGEX "#define AT_PARALLEL_OPENMP 1")
+  if(_wtmvs_aten_openmp)
+    set(WTMVS_ATEN_OPENMP ON)
+  endif()
+endif()
+if(WTMVS_ATEN_OPENMP)
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+  # The flag only, not OpenMP::OpenMP_CXX's full path to the compiler's libgomp: the runtime is
+  # then found by its soname next to libtorch, without a second copy on the link line.
+  target_compile_options(wtmvs_torch INTERFACE $<$<COMPILE_LANGUAGE:CXX>:${OpenMP_CXX_FLAGS}>)
+  target_link_options(wtmvs_torch INTERFACE ${OpenMP_CXX_FLAGS})
+  message(STATUS "LibTorch parallel backend: OpenMP (project kernels compiled with ${OpenMP_CXX_FLAGS})")
+else()
+  message(STATUS "LibTorch parallel backend: not OpenMP (native thread pool)")
+endif()

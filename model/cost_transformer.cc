@@ -44,10 +44,11 @@ torch::Tensor CostTransformerImpl::forward(const torch::Tensor& volume) {
   const int64_t G = options.in_channels();
   TORCH_CHECK(volume.dim() == 5 && volume.size(1) == G + options.extra_channels(), "CostTransformer expects [B, ",
               G + options.extra_channels(), ", D, H, W], got ", volume.sizes());
-  const int64_t B = volume.size(0), D = volume.size(2), H = volume.size(3), W = volume.size(4);
+  const int64_t D = volume.size(2), H = volume.size(3), W = volume.size(4);
   const int64_t pd = (kPatch[0] - D % kPatch[0]) % kPatch[0], ph = (kPatch[1] - H % kPatch[1]) % kPatch[1],
                 pw = (kPatch[2] - W % kPatch[2]) % kPatch[2];
-  const torch::Tensor padded = F::pad(volume, F::PadFuncOptions({0, pw, 0, ph, 0, pd}));
+  const torch::Tensor padded =
+      pd + ph + pw == 0 ? volume : F::pad(volume, F::PadFuncOptions({0, pw, 0, ph, 0, pd}));
   // [B, C', D', H', W'] -> [B, D', H', W', C']
   torch::Tensor x = embed_norm(patch_embed(padded).permute({0, 2, 3, 4, 1}));
   std::vector<torch::Tensor> skips;
@@ -64,14 +65,28 @@ torch::Tensor CostTransformerImpl::forward(const torch::Tensor& volume) {
     const torch::nn::LinearImpl* fuse = fuses[l]->as<torch::nn::Linear>();
     x = PrecisionLinear(torch::cat({up, skip}, -1), fuse->weight, fuse->bias);  // [B, D', H', W', C]
   }
-  // Patch expansion: [B, D', H', W', 2*4*4*G] -> [B, G, 2D', 4H', 4W'].
-  const int64_t Dp = x.size(1), Hp = x.size(2), Wp = x.size(3);
-  torch::Tensor y = PrecisionLinear(x, expand)
-                        .view({B, Dp, Hp, Wp, kPatch[0], kPatch[1], kPatch[2], G})
-                        .permute({0, 7, 1, 4, 2, 5, 3, 6})
-                        .reshape({B, G, Dp * kPatch[0], Hp * kPatch[1], Wp * kPatch[2]});
-  y = y.slice(2, 0, D).slice(3, 0, H).slice(4, 0, W);
-  return prob(y).squeeze(1);  // [B, D, H, W]
+  return PatchExpansionLogits(x, expand->weight, expand->bias, prob->weight, prob->bias, G)
+      .slice(1, 0, D)
+      .slice(2, 0, H)
+      .slice(3, 0, W);  // [B, D, H, W]
+}
+
+torch::Tensor PatchExpansionLogits(const torch::Tensor& x, const torch::Tensor& expand_weight,
+                                   const torch::Tensor& expand_bias, const torch::Tensor& prob_weight,
+                                   const torch::Tensor& prob_bias, int64_t groups) {
+  // Both maps are linear, so prob(expand(x)) is one Linear C' -> 2*4*4:
+  // weight[p] = sum_g prob_weight[g] * expand_weight[p*G + g], and the same
+  // for the bias; the [.., 2*4*4*G] expansion is never built.
+  const int64_t C = x.size(-1), P = kPatch[0] * kPatch[1] * kPatch[2];
+  const torch::Tensor w_prob = prob_weight.reshape({1, groups, 1});                       // [1, G, 1]
+  const torch::Tensor weight = (expand_weight.view({P, groups, C}) * w_prob).sum(1);      // [P, C']
+  const torch::Tensor bias = (expand_bias.view({P, groups}) * w_prob.squeeze(2)).sum(1) + prob_bias;  // [P]
+  const int64_t B = x.size(0), Dp = x.size(1), Hp = x.size(2), Wp = x.size(3);
+  // [B, D', H', W', 2, 4, 4] -> [B, 2D', 4H', 4W']
+  return PrecisionLinear(x, weight, bias)
+      .view({B, Dp, Hp, Wp, kPatch[0], kPatch[1], kPatch[2]})
+      .permute({0, 1, 4, 2, 5, 3, 6})
+      .reshape({B, Dp * kPatch[0], Hp * kPatch[1], Wp * kPatch[2]});
 }
 
 }  // namespace wtmvs::model

@@ -5,7 +5,8 @@
 //   decoder: per level a (1, 2, 2) deconvolution, concatenation with the
 //            encoder skip and a linear fusion back to C;
 //   head:    linear C' -> 2*4*4*G and patch expansion back to the volume's
-//            shape, then a 1x1x1 convolution to one logit per hypothesis.
+//            shape, then a 1x1x1 convolution to one logit per hypothesis
+//            (computed folded into one linear map, PatchExpansionLogits).
 // Any D x H x W works: padding to patch multiples, window clipping and shift
 // dropping on small axes, cropping back.
 #pragma once
@@ -46,5 +47,15 @@ class CostTransformerImpl : public torch::nn::Module {
   torch::nn::Linear expand{nullptr};
 };
 TORCH_MODULE(CostTransformer);
+
+// The head's patch expansion and per-hypothesis logit in one: the logits
+// prob(expand(x)) of the 2x4x4 voxels under each token, with `expand` a
+// Linear C' -> 2*4*4*G (output index (patch voxel) * G + group) and `prob` a
+// 1x1x1 Conv3d G -> 1, folded into one Linear C' -> 2*4*4 (exact up to
+// rounding; differentiable in all four parameters).
+// Shape: x [B, D', H', W', C'] -> [B, 2D', 4H', 4W']
+torch::Tensor PatchExpansionLogits(const torch::Tensor& x, const torch::Tensor& expand_weight,
+                                   const torch::Tensor& expand_bias, const torch::Tensor& prob_weight,
+                                   const torch::Tensor& prob_bias, int64_t groups);
 
 }  // namespace wtmvs::model

@@ -28,8 +28,16 @@ PixelwiseNetImpl::PixelwiseNetImpl(int64_t groups) {
 }
 
 torch::Tensor PixelwiseNetImpl::forward(const torch::Tensor& correlation) {
-  const torch::Tensor x = conv1(conv0(correlation));
-  return std::get<0>(torch::sigmoid(conv2(x)).squeeze(1).max(1)).unsqueeze(1);  // [B, 1, H, W]
+  // Every layer is per voxel, so at inference the depths go a few at a time
+  // (a running maximum): the 16- and 8-channel volumes exist for those only.
+  const int64_t D = correlation.size(2), step = torch::GradMode::is_enabled() ? D : 8;
+  torch::Tensor best;  // [B, H, W]
+  for (int64_t d = 0; d < D; d += step) {
+    const torch::Tensor x = conv1(conv0(correlation.slice(2, d, std::min(D, d + step))));
+    const torch::Tensor m = std::get<0>(torch::sigmoid(conv2(x)).squeeze(1).max(1));
+    best = best.defined() ? torch::maximum(best, m) : m;
+  }
+  return best.unsqueeze(1);  // [B, 1, H, W]
 }
 
 CostVolumeImpl::CostVolumeImpl(const CostVolumeOptions& options_) : options(options_) {
@@ -76,7 +84,8 @@ torch::Tensor CostVolumeImpl::forward(const torch::Tensor& ref, const std::vecto
     denominator = denominator.defined() ? denominator + weight : weight;
   }
   const torch::Tensor norm = denominator + 1e-5;
-  if (!with_ncc) return numerator / norm;
+  // At inference the mean is taken in place: one [B, G, D, H, W] volume fewer.
+  if (!with_ncc) return torch::GradMode::is_enabled() ? numerator / norm : numerator.div_(norm);
   return torch::cat({numerator / norm, ncc_numerator / norm}, 1);
 }
 

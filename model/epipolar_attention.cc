@@ -71,7 +71,7 @@ torch::Tensor EpipolarInterAttentionImpl::forward(const torch::Tensor& ref, cons
           .reshape({B * M, N, C});
 
   torch::Tensor y = q + attn->forward(norm_q(q), Window3{1, w, w}, torch::Tensor(), norm_kv(kv));
-  y = y + Mlp(norm2(y), fc1, fc2);  // [B * M, N, C]
+  y = AddMlp(y, norm2, fc1, fc2);  // [B * M, N, C]
 
   // Write back around the rounded centres, averaging overlaps.
   const torch::Tensor start = torch::round(centres - (w - 1) / 2.0).to(torch::kInt64);  // [B, M, 2]

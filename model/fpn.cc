@@ -34,17 +34,35 @@ void FeatureNetImpl::reset() {
 std::vector<torch::Tensor> FeatureNetImpl::forward(const torch::Tensor& images) {
   TORCH_CHECK(images.dim() == 4 && images.size(1) == 3, "FeatureNet expects [B, 3, H, W], got ", images.sizes());
   TORCH_CHECK(images.size(2) % 4 == 0 && images.size(3) % 4 == 0, "FeatureNet needs H, W multiples of 4");
+  const int64_t B = images.size(0);
+  if (torch::GradMode::is_enabled() || B == 1) return ExtractFeatures(images);
+  // Inference: one image at a time into the batch's outputs, so that only one
+  // image's full-resolution activations (4b channels) are alive at once.
+  std::vector<torch::Tensor> out;
+  for (int64_t i = 0; i < B; ++i) {
+    const std::vector<torch::Tensor> one = ExtractFeatures(images.slice(0, i, i + 1));
+    if (out.empty()) {
+      for (const torch::Tensor& f : one) out.push_back(torch::empty({B, f.size(1), f.size(2), f.size(3)}, f.options()));
+    }
+    for (size_t s = 0; s < one.size(); ++s) out[s].slice(0, i, i + 1).copy_(one[s]);
+  }
+  return out;
+}
+
+std::vector<torch::Tensor> FeatureNetImpl::ExtractFeatures(const torch::Tensor& images) {
   const torch::Tensor c0 = conv0->forward(images);  // [B, b, H, W]
   const torch::Tensor c1 = conv1->forward(c0);      // [B, 2b, H/2, W/2]
   const torch::Tensor c2 = conv2->forward(c1);      // [B, 4b, H/4, W/4]
   auto up = [](const torch::Tensor& x) {
     return F::interpolate(x, F::InterpolateFuncOptions().scale_factor(std::vector<double>{2, 2}).mode(torch::kNearest));
   };
+  // The lateral sums are added into the 1x1 convolutions' fresh outputs (which
+  // their backward does not need), one full-size buffer fewer each.
   torch::Tensor intra = c2;
   const torch::Tensor f1 = out1(intra);             // [B, 4b, H/4, W/4]
-  intra = up(intra) + inner1(c1);
+  intra = inner1(c1).add_(up(intra));
   const torch::Tensor f2 = out2(intra);             // [B, 2b, H/2, W/2]
-  intra = up(intra) + inner2(c0);
+  intra = inner2(c0).add_(up(intra));
   const torch::Tensor f3 = out3(intra);             // [B, b, H, W]
   return {f1, f2, f3};
 }

@@ -25,6 +25,7 @@ struct FeatureNetOptions {
 // Shape:
 //   input:  [B, 3, H, W], H and W multiples of 4
 //   output: {[B, 4b, H/4, W/4], [B, 2b, H/2, W/2], [B, b, H, W]}
+// Without autograd the images run one at a time (peak memory of one image).
 class FeatureNetImpl : public torch::nn::Module {
  public:
   explicit FeatureNetImpl(const FeatureNetOptions& options = FeatureNetOptions());
@@ -34,6 +35,8 @@ class FeatureNetImpl : public torch::nn::Module {
   FeatureNetOptions options;
 
  private:
+  std::vector<torch::Tensor> ExtractFeatures(const torch::Tensor& images);
+
   torch::nn::Sequential conv0{nullptr}, conv1{nullptr}, conv2{nullptr};
   torch::nn::Conv2d out1{nullptr}, out2{nullptr}, out3{nullptr}, inner1{nullptr}, inner2{nullptr};
 };

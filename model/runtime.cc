@@ -36,6 +36,9 @@ torch::Device ConfigureRuntime(const RuntimeOptions& options) {
   if (options.keep_freed_memory) {
     mallopt(M_MMAP_MAX, 0);
     mallopt(M_TRIM_THRESHOLD, -1);  // never return the heap top to the system
+    // One heap for all threads: the OpenMP workers' allocations reuse what the
+    // main thread freed instead of each keeping a peak heap of its own.
+    mallopt(M_ARENA_MAX, 1);
   }
   const torch::Device device(options.device);
   if (device.is_cuda() && !torch::cuda::is_available()) {

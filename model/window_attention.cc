@@ -75,8 +75,9 @@ torch::Tensor ShiftedWindowMask(int64_t D, int64_t H, int64_t W, const Window3& 
     }
   }
   const torch::Tensor windows = WindowPartition(labels, win).squeeze(-1);  // [nW, N]
-  const torch::Tensor diff = windows.unsqueeze(1) - windows.unsqueeze(2);   // [nW, N, N]
-  return torch::where(diff != 0, torch::full_like(diff, -100.f), torch::zeros_like(diff)).to(options);
+  // -100 between tokens of different regions, built in place: [nW, N, N].
+  return torch::zeros({windows.size(0), windows.size(1), windows.size(1)}, options)
+      .masked_fill_(windows.unsqueeze(1) != windows.unsqueeze(2), -100.f);
 }
 
 void EffectiveWindow(const std::array<int64_t, 3>& size, const Window3& window, const Window3& shift,
@@ -232,8 +233,19 @@ torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3
 
 // ---- SwinBlock ---------------------------------------------------------------
 
-torch::Tensor Mlp(const torch::Tensor& x, torch::nn::Linear& fc1, torch::nn::Linear& fc2) {
-  return PrecisionLinear(F::gelu(PrecisionLinear(x, fc1)), fc2);
+torch::Tensor AddMlp(torch::Tensor x, torch::nn::LayerNorm& norm, torch::nn::Linear& fc1, torch::nn::Linear& fc2) {
+  auto mlp = [&](const torch::Tensor& t) { return PrecisionLinear(F::gelu(PrecisionLinear(norm(t), fc1)), fc2); };
+  if (torch::GradMode::is_enabled()) return x + mlp(x);
+  const int64_t C = x.size(-1);
+  if (!x.is_contiguous()) x = x.contiguous();
+  const torch::Tensor tokens = x.view({-1, C});
+  // ~8 MB of hidden activations a chunk.
+  const int64_t rows = std::max<int64_t>(1024, (int64_t{2} << 20) / std::max<int64_t>(1, fc1->weight.size(0)));
+  for (int64_t r = 0; r < tokens.size(0); r += rows) {
+    torch::Tensor part = tokens.slice(0, r, std::min(tokens.size(0), r + rows));
+    part.add_(mlp(part));
+  }
+  return x;
 }
 
 SwinBlockImpl::SwinBlockImpl(const SwinBlockOptions& options_) : options(options_) { reset(); }
@@ -271,8 +283,7 @@ torch::Tensor SwinBlockImpl::forward(const torch::Tensor& x) {
   y = WindowReverse(windows, win, B, Dp, Hp, Wp);
   if (shifted) y = torch::roll(y, {sh[0], sh[1], sh[2]}, {1, 2, 3});
   if (pd || ph || pw) y = y.slice(1, 0, D).slice(2, 0, H).slice(3, 0, W);
-  torch::Tensor out = x + y;
-  return out + Mlp(norm2(out), fc1, fc2);
+  return AddMlp(x + y, norm2, fc1, fc2);
 }
 
 // ---- PatchMerging -------------------------------------------------------------

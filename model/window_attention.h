@@ -110,9 +110,12 @@ class SwinBlockImpl : public torch::nn::Module {
 };
 TORCH_MODULE(SwinBlock);
 
-// The two-layer GELU MLP of a transformer block (used by SwinBlock and the
-// epipolar inter-attention).
-torch::Tensor Mlp(const torch::Tensor& x, torch::nn::Linear& fc1, torch::nn::Linear& fc2);
+// The residual MLP of a transformer block (used by SwinBlock and the
+// epipolar inter-attention): x + fc2(GELU(fc1(norm(x)))) per token.
+// Without autograd the sum is written into `x` (a fresh tensor the caller
+// hands over) a chunk of tokens at a time, so the 4C-wide hidden layer never
+// exists for all tokens at once.  x: [..., C]
+torch::Tensor AddMlp(torch::Tensor x, torch::nn::LayerNorm& norm, torch::nn::Linear& fc1, torch::nn::Linear& fc2);
 
 // Spatial 2x2 patch merging (Video Swin): pads odd H, W, concatenates the 4
 // neighbours, LN(4C), Linear 4C -> 2C.  [B, D, H, W, C] -> [B, D, H/2, W/2, 2C]

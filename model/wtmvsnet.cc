@@ -152,8 +152,9 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
               "WtMvsNet: K must be [B, V, 3, 3] and E [B, V, 4, 4]");
   // Pad bottom/right to multiples of 4: the origin and K are unchanged.
   const int64_t ph = (4 - H % 4) % 4, pw = (4 - W % 4) % 4;
+  const torch::Tensor flat = images.reshape({B * V, 3, H, W});
   const torch::Tensor padded =
-      F::pad(images.reshape({B * V, 3, H, W}), F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
+      ph + pw == 0 ? flat : F::pad(flat, F::PadFuncOptions({0, pw, 0, ph}).mode(torch::kReplicate));
   const int64_t Hp = H + ph, Wp = W + pw;
 
   // FPN on every view: 3 x [B*V, C_s, h_s, w_s].

@@ -17,7 +17,10 @@
 //  without at::scaled_dot_product_attention, model/window_attention.h)
 //
 // Blocks are timed inside one full forward pass (after a warm-up pass) with
-// the network's own inputs; peak RSS is VmHWM, reset before the timed pass.
+// the network's own inputs; peak RSS is VmHWM, reset before the timed pass;
+// "live" is the peak of tensor memory held at once (model/functional/
+// memory_tracker.h: what the network needs, without the C library's free
+// lists), counted in each warm-up run.
 // FLOPs (model/functional/flop_counter.h: convolutions, matrix products,
 // attention, bilinear sampling; element-wise work not counted) are counted
 // in each warm-up run and shown as GFLOP, GFLOP/s and the share of this
@@ -38,6 +41,7 @@
 
 #include "model/functional/flop_counter.h"
 #include "model/functional/matmul_precision.h"
+#include "model/functional/memory_tracker.h"
 #include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
 #include "model/losses.h"
@@ -171,10 +175,12 @@ int main(int argc, char** argv) {
     SetMatmulPrecision(precision);
     std::vector<double> totals, peaks;
     double pass_flops = 0;
+    int64_t pass_live = 0;
     for (int r = 0; r <= reps; ++r) {
       ResetPeakRss();
       std::optional<FlopCounter> counter;
-      if (r == 0) counter.emplace();
+      std::optional<LiveMemoryTracker> memory;
+      if (r == 0) counter.emplace(), memory.emplace();
       double t = 0;
       if (backward) {
         net->train();
@@ -188,7 +194,7 @@ int main(int argc, char** argv) {
         torch::NoGradGuard no_grad;
         t = Seconds([&] { net->forward(images, K, E, dmin, dmax); });
       }
-      if (r == 0) pass_flops = counter->flops();
+      if (r == 0) pass_flops = counter->flops(), pass_live = memory->peak_bytes();
       if (r > 0) {
         totals.push_back(t);
         peaks.push_back(PeakRssMb());
@@ -196,9 +202,9 @@ int main(int argc, char** argv) {
     }
     std::sort(totals.begin(), totals.end());
     medians[{mode, precision}] = totals[totals.size() / 2];
-    std::printf("full pass (%s, %s matmuls): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB\n",
+    std::printf("full pass (%s, %s matmuls): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB, live %.0f MB\n",
                 mode_names[mode], MatmulPrecisionName(precision), totals[totals.size() / 2], totals[0], reps,
-                *std::max_element(peaks.begin(), peaks.end()));
+                *std::max_element(peaks.begin(), peaks.end()), pass_live / 1048576.0);
     std::printf("  per reference view: %s\n", flop_columns(pass_flops, totals[totals.size() / 2]).c_str());
   }
   const MatmulPrecision first = precisions.front();
@@ -218,15 +224,19 @@ int main(int argc, char** argv) {
     net->eval();
     auto time_block = [&](const char* name, const std::function<void()>& fn) {
       double flops = 0;
+      int64_t live = 0;
       {
         FlopCounter counter;
+        LiveMemoryTracker memory;
         fn();
         flops = counter.flops();
+        live = memory.peak_bytes();
       }
       std::vector<double> ts;
       for (int r = 0; r < reps; ++r) ts.push_back(Seconds(fn));
       std::sort(ts.begin(), ts.end());
-      std::printf("  %-54s %8.3f s %s\n", name, ts[ts.size() / 2], flop_columns(flops, ts[ts.size() / 2]).c_str());
+      std::printf("  %-54s %8.3f s %s %7.0f MB live\n", name, ts[ts.size() / 2],
+                  flop_columns(flops, ts[ts.size() / 2]).c_str(), live / 1048576.0);
     };
     FeatureNet fpn(FeatureNetOptions(options.fpn_base_channels));
     fpn->eval();

@@ -31,6 +31,24 @@ TEST(CostTransformer, GradientsReachEveryParameter) {
   }
 }
 
+TEST(CostTransformer, FoldedHeadEqualsExpansionThenConvolution) {
+  // The head as the paper draws it: Linear C' -> 2*4*4*G, patch expansion to
+  // [B, G, 2D', 4H', 4W'], a 1x1x1 convolution G -> 1.
+  const int64_t B = 2, Dp = 3, Hp = 2, Wp = 5, C = 6, G = 4;
+  torch::manual_seed(3);
+  const torch::Tensor x = torch::randn({B, Dp, Hp, Wp, C});
+  const torch::Tensor ew = torch::randn({32 * G, C}), eb = torch::randn({32 * G});
+  const torch::Tensor pw = torch::randn({1, G, 1, 1, 1}), pb = torch::randn({1});
+  const torch::Tensor expanded = torch::linear(x, ew, eb)
+                                     .view({B, Dp, Hp, Wp, 2, 4, 4, G})
+                                     .permute({0, 7, 1, 4, 2, 5, 3, 6})
+                                     .reshape({B, G, 2 * Dp, 4 * Hp, 4 * Wp});
+  const torch::Tensor expected = torch::conv3d(expanded, pw, pb).squeeze(1);
+  const torch::Tensor folded = PatchExpansionLogits(x, ew, eb, pw, pb, G);
+  ASSERT_EQ(folded.sizes(), expected.sizes());
+  EXPECT_LT((folded - expected).abs().max().item<double>(), 1e-4 * expected.abs().max().item<double>());
+}
+
 TEST(CostRegNet, AnyVolumeSize) {
   CostRegNet net(CostRegNetOptions(4, 4));
   EXPECT_EQ(net->forward(torch::randn({1, 4, 5, 13, 17})).sizes(), torch::IntArrayRef({1, 5, 13, 17}));

@@ -41,3 +41,23 @@ TEST(CostVolume, CorrelationPeaksAtTheTrueDepthOfATexturedPlane) {
 
 }  // namespace
 }  // namespace wtmvs::model
+
+namespace wtmvs::model {
+namespace {
+
+TEST(PixelwiseNet, InferenceDepthChunksEqualTheWholeVolume) {
+  torch::manual_seed(4);
+  PixelwiseNet net(4);
+  net->eval();
+  const torch::Tensor corr = torch::randn({1, 4, 21, 6, 7});  // 21 depths: chunks of 8, 8, 5
+  const torch::Tensor whole = net->forward(corr).detach();   // autograd on: one pass over all depths
+  torch::NoGradGuard no_grad;
+  const torch::Tensor chunked = net->forward(corr);
+  ASSERT_EQ(chunked.sizes(), torch::IntArrayRef({1, 1, 6, 7}));
+  EXPECT_TRUE(torch::allclose(chunked, whole, 1e-5, 1e-6));
+  // Sigmoid weights: in (0, 1].
+  EXPECT_TRUE((chunked <= 1).all().item<bool>() && (chunked > 0).all().item<bool>());
+}
+
+}  // namespace
+}  // namespace wtmvs::model

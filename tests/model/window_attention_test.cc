@@ -118,6 +118,28 @@ TEST(SwinBlock, ShiftedWindowsMixAcrossWindowBorders) {
   EXPECT_EQ(d_shift[0][0].item<float>(), 0.f);  // another shifted window
 }
 
+TEST(AddMlp, ChunkedInPlaceAtInferenceEqualsTheResidualSum) {
+  torch::manual_seed(2);
+  torch::nn::LayerNorm norm(torch::nn::LayerNormOptions({6}));
+  torch::nn::Linear fc1(6, 24), fc2(24, 6);
+  // More tokens than one chunk (2^21 hidden values / 24 = 87381 rows).
+  const torch::Tensor x = torch::randn({3, 50000, 6});
+  const torch::Tensor expected = x + fc2(torch::gelu(fc1(norm(x))));
+  torch::Tensor fresh = x.clone();
+  torch::Tensor out;
+  {
+    torch::NoGradGuard no_grad;
+    out = AddMlp(fresh, norm, fc1, fc2);
+  }
+  EXPECT_EQ(out.data_ptr(), fresh.data_ptr());  // written into the tensor handed over
+  EXPECT_TRUE(torch::allclose(out, expected.detach(), 1e-5, 1e-6));
+  // With autograd: out of place, and gradients reach the MLP.
+  const torch::Tensor y = AddMlp(x, norm, fc1, fc2);
+  EXPECT_NE(y.data_ptr(), x.data_ptr());
+  y.sum().backward();
+  EXPECT_TRUE(fc1->weight.grad().defined());
+}
+
 TEST(PatchMerging, HalvesSpaceAndDoublesChannels) {
   PatchMerging merge(6);
   EXPECT_EQ(merge->forward(torch::randn({2, 3, 7, 10, 6})).sizes(), torch::IntArrayRef({2, 3, 4, 5, 12}));
