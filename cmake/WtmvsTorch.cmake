@@ -27,15 +27,15 @@ target_link_options(wtmvs_torch INTERFACE ${WTMVS_TORCH_LINK_OPTIONS})
 # Debian's) it opens `#pragma omp parallel` inside the caller's translation unit, so code that
 # calls it (the project's own kernels) must be compiled with OpenMP or it runs on one thread.
 # The wheel ships its own libgomp.so.1; the soname is the same, so one runtime is loaded.
-find_file(WTMVS_ATEN_CONFIG_H ATen/Config.h PATHS ${TORCH_INCLUDE_DIRS} NO_DEFAULT_PATH)
-set(WTMVS_ATEN_OPENMP OFF)
-if(WTMVS_ATEN_CONFIG_H)
-  file(STRINGS "${WTMVS_ATEN_CONFIG_H}" _wtmvs_aten_openmp REGEX "#define AT_PARALLEL_OPENMP 1")
-  if(_wtmvs_aten_openmp)
-    set(WTMVS_ATEN_OPENMP ON)
+# (Read on every configure, not cached: a build folder may be reconfigured with another LibTorch.)
+set(_wtmvs_aten_openmp "")
+foreach(_wtmvs_dir IN LISTS TORCH_INCLUDE_DIRS)
+  if(EXISTS "${_wtmvs_dir}/ATen/Config.h")
+    file(STRINGS "${_wtmvs_dir}/ATen/Config.h" _wtmvs_aten_openmp REGEX "#define AT_PARALLEL_OPENMP 1")
+    break()
   endif()
-endif()
-if(WTMVS_ATEN_OPENMP)
+endforeach()
+if(_wtmvs_aten_openmp)
   find_package(OpenMP REQUIRED COMPONENTS CXX)
   # The flag only, not OpenMP::OpenMP_CXX's full path to the compiler's libgomp: the runtime is
   # then found by its soname next to libtorch, without a second copy on the link line.

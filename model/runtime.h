@@ -16,8 +16,9 @@ struct RuntimeOptions {
   int num_threads = -1;
   // Keep freed tensor memory in the process (mallopt M_MMAP_MAX = 0,
   // M_TRIM_THRESHOLD = -1: the heap is never trimmed, so no pass re-faults
-  // what the previous one freed): 1.5-2x faster CPU inference for ~1.5x peak
-  // RSS; the process holds its peak until it exits.
+  // what the previous one freed; M_ARENA_MAX = 1: worker threads reuse the
+  // same heap): 1.5-2x faster CPU inference for ~2x the live tensor memory
+  // in peak RSS; the process holds its peak until it exits.
   bool keep_freed_memory = true;
   // "cpu", "cuda" or "cuda:N".
   std::string device = "cpu";

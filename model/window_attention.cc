@@ -240,7 +240,7 @@ torch::Tensor AddMlp(torch::Tensor x, torch::nn::LayerNorm& norm, torch::nn::Lin
   if (!x.is_contiguous()) x = x.contiguous();
   const torch::Tensor tokens = x.view({-1, C});
   // ~8 MB of hidden activations a chunk.
-  const int64_t rows = std::max<int64_t>(1024, (int64_t{2} << 20) / std::max<int64_t>(1, fc1->weight.size(0)));
+  const int64_t rows = std::max<int64_t>(1024, (int64_t{2} << 20) / fc1->weight.size(0));
   for (int64_t r = 0; r < tokens.size(0); r += rows) {
     torch::Tensor part = tokens.slice(0, r, std::min(tokens.size(0), r + rows));
     part.add_(mlp(part));

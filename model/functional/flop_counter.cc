@@ -127,5 +127,4 @@ FlopCounter::~FlopCounter() {
 
 double FlopCounter::flops() const { return static_cast<double>(g_flops.load()); }
 
-
 }  // namespace wtmvs::model

@@ -71,9 +71,4 @@ int64_t LiveMemoryTracker::peak_bytes() const {
   return state_->peak;
 }
 
-void LiveMemoryTracker::ResetPeak() {
-  std::lock_guard<std::mutex> lock(state_->mutex);
-  state_->peak = state_->current;
-}
-
 }  // namespace wtmvs::model

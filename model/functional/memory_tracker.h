@@ -24,10 +24,8 @@ class LiveMemoryTracker {
 
   // Bytes allocated since construction and not yet freed.
   int64_t current_bytes() const;
-  // Highest current_bytes() since construction (or since ResetPeak()).
+  // Highest current_bytes() since construction.
   int64_t peak_bytes() const;
-  // Starts a new peak at current_bytes().
-  void ResetPeak();
 
   struct State;
 

@@ -6,7 +6,6 @@
 #include <ATen/Parallel.h>
 
 #include <atomic>
-#include <chrono>
 #include <thread>
 
 namespace wtmvs::model {
@@ -31,16 +30,18 @@ TEST(LiveMemoryTracker, CountsLiveTensorsAndTheirPeak) {
   }
   EXPECT_EQ(tracker.current_bytes(), 0);
   EXPECT_EQ(tracker.peak_bytes(), 3 * kBytes);
-  tracker.ResetPeak();
-  EXPECT_EQ(tracker.peak_bytes(), 0);
-  // An out-of-place op holds its input and output at once; an in-place one
-  // holds nothing new.
+}
+
+TEST(LiveMemoryTracker, OutOfPlaceHoldsInputAndOutputInPlaceNothingNew) {
+  {
+    LiveMemoryTracker tracker;
+    torch::Tensor x = torch::ones({kFloats});
+    x = x * 2;
+    EXPECT_NEAR(tracker.peak_bytes(), 2 * kBytes, kSlack);
+    EXPECT_NEAR(tracker.current_bytes(), kBytes, kSlack);
+  }
+  LiveMemoryTracker tracker;
   torch::Tensor x = torch::ones({kFloats});
-  tracker.ResetPeak();
-  x = x * 2;
-  EXPECT_NEAR(tracker.peak_bytes(), 2 * kBytes, kSlack);
-  EXPECT_NEAR(tracker.current_bytes(), kBytes, kSlack);
-  tracker.ResetPeak();
   x.mul_(2);
   EXPECT_NEAR(tracker.peak_bytes(), kBytes, kSlack);
 }
@@ -71,7 +72,6 @@ TEST(LiveMemoryTracker, CountsTheCallingThreadOnly) {
     for (int64_t i = begin; i < end; ++i) {
       held[i] = torch::empty({kFloats});
       (std::this_thread::get_id() == caller ? on_caller : elsewhere)++;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));  // lets the other thread take work
     }
   });
   ASSERT_GT(elsewhere.load(), 0) << "the loop never left the calling thread (project not built with OpenMP?)";
