@@ -50,6 +50,8 @@ target_compile_definitions(wtmvs_e2e_dense_cli PRIVATE
 add_dependencies(wtmvs_e2e_dense_cli colmap-wtmvs)
 wtmvs_add_test(FOLDER e2e NAME shipped_weights SRCS e2e/shipped_weights_test.cc
                LINK wtmvs_model_testing LABELS colmap)
+wtmvs_add_test(FOLDER e2e NAME cuda_device SRCS e2e/cuda_device_test.cc
+               LINK wtmvs_model_testing LABELS cuda)
 target_compile_definitions(wtmvs_e2e_cli PRIVATE
                            WTMVS_CLI_PATH="$<TARGET_FILE:colmap-wtmvs>")
 add_dependencies(wtmvs_e2e_cli colmap-wtmvs)

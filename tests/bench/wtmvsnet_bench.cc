@@ -5,6 +5,7 @@
 //                  [--wet 1] [--ncc 0] [--backward 0]
 //                  [--fused both] [--precision fp32] [--blocks 1]
 //                  [--attention fused|explicit] [--keep_freed_memory 1]
+//                  [--device cpu|cuda]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
 //  --fused 0|1|2|both|aggregation: warp + correlation unfused (0), fused
 //  (1, model/functional/warped_correlation.h), fused and accumulating the
@@ -14,7 +15,10 @@
 //  --precision fp32|bf16|both: the transformer matmuls' precision (model/
 //  functional/matmul_precision.h), both back to back with the ratio;
 //  --blocks 0: only the full passes; --attention explicit: window attention
-//  without at::scaled_dot_product_attention, model/window_attention.h)
+//  without at::scaled_dot_product_attention, model/window_attention.h;
+//  --device cuda: the full passes on the GPU, timed after a synchronisation,
+//  with the caching allocator's peak of GPU memory; blocks, FLOP rates and
+//  the matmul peak are CPU-only and skipped)
 //
 // Blocks are timed inside one full forward pass (after a warm-up pass) with
 // the network's own inputs; peak RSS is VmHWM, reset before the timed pass;
@@ -33,11 +37,15 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
 
 #include <torch/torch.h>
+#ifdef WTMVS_TORCH_HAS_CUDA  // set by CMake where LibTorch ships libc10_cuda
+#include <c10/cuda/CUDACachingAllocator.h>
+#endif
 
 #include "model/functional/flop_counter.h"
 #include "model/functional/matmul_precision.h"
@@ -62,6 +70,26 @@ double PeakRssMb() {
 }
 
 void ResetPeakRss() { std::ofstream("/proc/self/clear_refs") << "5"; }
+
+// Peak GPU memory held by the caching allocator since the last reset, in MB
+// (-1 where this LibTorch has no CUDA).
+double CudaPeakMb(const torch::Device& device) {
+#ifdef WTMVS_TORCH_HAS_CUDA
+  const auto stats = c10::cuda::CUDACachingAllocator::getDeviceStats(device.index() < 0 ? 0 : device.index());
+  return stats.allocated_bytes[0].peak / 1048576.0;  // [0]: the aggregate over pool kinds
+#else
+  (void)device;
+  return -1;
+#endif
+}
+
+void ResetCudaPeak(const torch::Device& device) {
+#ifdef WTMVS_TORCH_HAS_CUDA
+  c10::cuda::CUDACachingAllocator::resetPeakStats(device.index() < 0 ? 0 : device.index());
+#else
+  (void)device;
+#endif
+}
 
 template <typename Fn>
 double Seconds(Fn fn) {
@@ -88,7 +116,7 @@ int main(int argc, char** argv) {
                                              {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"},
                                              {"ncc", "0"},        {"fused", "both"}, {"precision", "fp32"},
                                              {"blocks", "1"},     {"attention", "fused"},
-                                             {"keep_freed_memory", "1"}};
+                                             {"keep_freed_memory", "1"}, {"device", "cpu"}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = std::string(argv[i]).substr(2);
     if (!args.count(key)) {
@@ -117,7 +145,7 @@ int main(int argc, char** argv) {
   for (const auto& p : net->parameters()) params += p.numel();
 
   // Inputs: cameras on a line looking at a plane 5 units away.
-  const torch::Tensor images = torch::rand({1, V, 3, H, W});
+  torch::Tensor images = torch::rand({1, V, 3, H, W});
   torch::Tensor K = torch::zeros({1, V, 3, 3}), E = torch::eye(4).repeat({1, V, 1, 1});
   for (int64_t v = 0; v < V; ++v) {
     K[0][v][0][0] = 0.8 * W;
@@ -127,21 +155,46 @@ int main(int argc, char** argv) {
     K[0][v][2][2] = 1;
     E[0][v][0][3] = -0.1 * v;
   }
-  const torch::Tensor dmin = torch::tensor({4.f}), dmax = torch::tensor({6.f});
+  torch::Tensor dmin = torch::tensor({4.f}), dmax = torch::tensor({6.f});
+  const torch::Device device(args["device"]);
+  const bool on_cuda = device.is_cuda();
+  if (on_cuda) {
+    if (!torch::cuda::is_available()) {
+      std::fprintf(stderr, "--device %s: CUDA is not available to this LibTorch\n", args["device"].c_str());
+      return 2;
+    }
+    net->to(device);
+    images = images.to(device), K = K.to(device), E = E.to(device), dmin = dmin.to(device), dmax = dmax.to(device);
+  }
+  // Wall time of fn, the GPU's queue drained before the clock stops.
+  const auto timed = [&](const std::function<void()>& fn) {
+    return Seconds([&] {
+      fn();
+      if (on_cuda) torch::cuda::synchronize();
+    });
+  };
   std::printf("%s, preset %s (%s, WET %s, NCC %d), %.2f M parameters, %lldx%lld, %lld views, %s\n",
               DescribeRuntime().c_str(), args["preset"].c_str(), RegularizerName(options.regularizer),
               options.use_wet ? "on" : "off", options.ncc_window, params / 1e6, static_cast<long long>(H), static_cast<long long>(W),
               static_cast<long long>(V), backward ? "forward + backward" : "inference (no grad)");
+  if (on_cuda) std::printf("device %s\n", args["device"].c_str());
 
-  const double peak_fp32 = MatmulPeakGflops(torch::kFloat32);
-  const bool has_bf16 = CpuHasNativeBFloat16();
+  // The CPU's matmul peak (not measured for a GPU run: its share is not printed).
+  const double peak_fp32 = on_cuda ? 0 : MatmulPeakGflops(torch::kFloat32);
+  const bool has_bf16 = !on_cuda && CpuHasNativeBFloat16();
   const double peak_bf16 = has_bf16 ? MatmulPeakGflops(torch::kBFloat16) : 0;
-  std::printf("machine peak (2048^3 matmul): %.0f GFLOP/s float32", peak_fp32);
-  if (has_bf16) std::printf(", %.0f GFLOP/s bfloat16", peak_bf16);
-  std::printf("\n");
+  if (!on_cuda) {
+    std::printf("machine peak (2048^3 matmul): %.0f GFLOP/s float32", peak_fp32);
+    if (has_bf16) std::printf(", %.0f GFLOP/s bfloat16", peak_bf16);
+    std::printf("\n");
+  }
   // "GFLOP, GFLOP/s, share of the float32 peak" of `flops` done in `seconds`.
   auto flop_columns = [&](double flops, double seconds) {
     char text[96];
+    if (peak_fp32 <= 0) {
+      std::snprintf(text, sizeof(text), "%8.2f GFLOP %7.1f GFLOP/s", flops / 1e9, flops / 1e9 / seconds);
+      return std::string(text);
+    }
     std::snprintf(text, sizeof(text), "%8.2f GFLOP %7.1f GFLOP/s %5.1f %% of peak", flops / 1e9,
                   flops / 1e9 / seconds, 100.0 * flops / 1e9 / seconds / peak_fp32);
     return std::string(text);
@@ -173,31 +226,33 @@ int main(int argc, char** argv) {
   for (const auto& [mode, precision] : variants) {
     set_mode(mode);
     SetMatmulPrecision(precision);
-    std::vector<double> totals, peaks;
+    std::vector<double> totals, peaks, gpu_peaks;
     double pass_flops = 0;
     int64_t pass_live = 0;
     for (int r = 0; r <= reps; ++r) {
       ResetPeakRss();
+      if (on_cuda) ResetCudaPeak(device);
       std::optional<FlopCounter> counter;
       std::optional<LiveMemoryTracker> memory;
       if (r == 0) counter.emplace(), memory.emplace();
       double t = 0;
       if (backward) {
         net->train();
-        t = Seconds([&] {
+        t = timed([&] {
           const WtMvsNetOutput out = net->forward(images, K, E, dmin, dmax);
-          torch::Tensor gt = torch::full({1, V, H, W}, 5.f);
+          torch::Tensor gt = torch::full({1, V, H, W}, 5.f, images.options());
           WtMvsNetLoss(out, gt, K, E, LossOptions()).total.backward();
         });
       } else {
         net->eval();
         torch::NoGradGuard no_grad;
-        t = Seconds([&] { net->forward(images, K, E, dmin, dmax); });
+        t = timed([&] { net->forward(images, K, E, dmin, dmax); });
       }
       if (r == 0) pass_flops = counter->flops(), pass_live = memory->peak_bytes();
       if (r > 0) {
         totals.push_back(t);
         peaks.push_back(PeakRssMb());
+        if (on_cuda) gpu_peaks.push_back(CudaPeakMb(device));
       }
     }
     std::sort(totals.begin(), totals.end());
@@ -205,6 +260,7 @@ int main(int argc, char** argv) {
     std::printf("full pass (%s, %s matmuls): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB, live %.0f MB\n",
                 mode_names[mode], MatmulPrecisionName(precision), totals[totals.size() / 2], totals[0], reps,
                 *std::max_element(peaks.begin(), peaks.end()), pass_live / 1048576.0);
+    if (on_cuda) std::printf("  peak GPU memory (caching allocator): %.0f MB\n", *std::max_element(gpu_peaks.begin(), gpu_peaks.end()));
     std::printf("  per reference view: %s\n", flop_columns(pass_flops, totals[totals.size() / 2]).c_str());
   }
   const MatmulPrecision first = precisions.front();
@@ -219,7 +275,7 @@ int main(int argc, char** argv) {
   set_mode(modes.back());
 
   // Blocks, each timed alone with the shapes of the full pass (no grad).
-  if (!backward && args["blocks"] != "0") {
+  if (!backward && args["blocks"] != "0" && !on_cuda) {
     torch::NoGradGuard no_grad;
     net->eval();
     auto time_block = [&](const char* name, const std::function<void()>& fn) {
