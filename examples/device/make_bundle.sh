@@ -17,7 +17,7 @@
 # stripped), lib/ (their shared libraries but LibTorch's, CUDA's and the C
 # runtime's; examples/device/bundle_libs.py), textures/ (the texture pool's
 # training half at the absolute paths the synthesizer reads, reduced to 384
-# pixels on the long side as the pool loads them; never the validation half),
+# as Debian ships them, ~15 MB; never the validation half),
 # torch_version (the LibTorch the programs need) and source_dir (the source
 # path compiled into them). examples/device/run_device_checks.sh unpacks it.
 set -euo pipefail
@@ -61,7 +61,7 @@ count=0
 while read -r path; do
   [ -f "$path" ] || continue
   mkdir -p "$stage/textures$(dirname "$path")"
-  convert "$path" -resize '384x384>' -quality 95 "$stage/textures$path"
+  cp "$path" "$stage/textures$path"
   count=$((count + 1))
 done < "$stage/textures.txt"
 echo "textures: $count of $(wc -l < "$stage/textures.txt") training-half photographs"

@@ -12,9 +12,9 @@
 #   1152x864 scene.
 # train: synthesizes 64 recipe-v2 clutter scenes (seeds 13000-13063, never a
 #   validation seed, training-half textures only) and fine-tunes the shipped
-#   weights on the GPU for TRAIN_MINUTES minutes (epochs of 100 steps, so a
-#   checkpoint is written every 100 steps; the run is stopped by `timeout`),
-#   then copies the last checkpoint and its moving average to $OUT.
+#   weights on the GPU for TRAIN_MINUTES minutes (epochs of 100 steps; the run
+#   is stopped by `timeout`, on which the trainer saves its state), then
+#   copies that checkpoint and its moving average to $OUT.
 # Everything it prints goes to $OUT/device.log too (the device tool brings
 # $OUT back). Exit status: 0 when every check passed.
 set -uo pipefail
@@ -82,16 +82,17 @@ if [ "$MODE" = train ] || [ "$MODE" = all ]; then
   (cd "$DATA" && ls -d part_*/scene_*) > "$DATA/list.txt"
   log "$(wc -l < "$DATA/list.txt") scenes; training for $MINUTES minutes"
   rm -rf "$WORK/ckpt"
-  timeout "${MINUTES}m" "$CLI" train --dataset_path "$DATA" --output_path "$WORK/ckpt" --resume 1 \
+  timeout -k 60 "${MINUTES}m" "$CLI" train --dataset_path "$DATA" --output_path "$WORK/ckpt" --resume 1 \
     --init_checkpoint model/weights/wtmvsnet_synth.ckpt --WTMVS.device cuda \
     --Train.num_views 3 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 2e-4 \
-    --Train.num_epochs 1000 --Train.max_steps_per_epoch 100 --Train.seed 5 --Train.ema_decay 0.995 \
+    --Train.num_epochs 1000 --Train.lr_milestones 999 --Train.max_steps_per_epoch 100 --Train.seed 5 --Train.ema_decay 0.995 \
     --Train.log_every 25 2>&1 | tee -a "$LOG" | grep -E "step|epoch|rror" | tail -n 40
-  last=$(ls "$WORK"/ckpt/model_*[0-9].ckpt 2>/dev/null | sort | tail -n 1)
-  if [ -n "$last" ]; then
-    cp "$last" "$OUT/device_model.ckpt"
-    [ -f "${last%.ckpt}.ema.ckpt" ] && cp "${last%.ckpt}.ema.ckpt" "$OUT/device_model.ema.ckpt"
-    log "checkpoint $(basename "$last") -> \$OUT/device_model.ckpt"
+  # `timeout` sends SIGTERM: the trainer ends its step and saves last.ckpt
+  # (with last.ema.ckpt, the moving average), the state to resume from.
+  if [ -f "$WORK/ckpt/last.ckpt" ]; then
+    cp "$WORK/ckpt/last.ckpt" "$OUT/device_model.ckpt"
+    [ -f "$WORK/ckpt/last.ema.ckpt" ] && cp "$WORK/ckpt/last.ema.ckpt" "$OUT/device_model.ema.ckpt"
+    log "checkpoint last.ckpt -> \$OUT/device_model.ckpt (+ .ema.ckpt)"
   else
     log "no checkpoint written"; failed=1
   fi
