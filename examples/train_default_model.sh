@@ -5,7 +5,14 @@
 #
 #   examples/train_default_model.sh PATH/TO/colmap-wtmvs WORK_DIR [threads] [recipe]
 #
-# Recipe v2 (default; docs/model-card.md): fine-tunes the v1 weights
+# Recipe v3 (default; docs/model-card.md): fine-tunes the v2 weights (from
+# git history, commit bb15361) on recipe v2's data with 5 views per sample
+# (the reference and its best 4 sources, as dense feeds the network; v2: 3),
+# 256x320 crops, 3 epochs of 200 steps, Adam 2e-4 halved after epoch 2, and a
+# moving average of the weights (decay 0.995): v3 is
+# WORK/checkpoints_v3/model_000003.ema.ckpt.
+#
+# Recipe v2 (WTMVS_RECIPE=v2): fine-tunes the v1 weights
 # (model/weights/wtmvsnet_synth_v1.ckpt) on recipe v1's data plus
 #   - 120 clutter scenes (seeds 11000-11119) like v1's but with 6-45 deg
 #     between neighbouring views (v1: 3-30);
@@ -35,7 +42,7 @@ HERE="$(cd "$(dirname "$0")" && pwd)"
 CLI="${1:?path to colmap-wtmvs}"
 WORK="${2:?work folder}"
 THREADS="${3:-0}"
-RECIPE="${4:-${WTMVS_RECIPE:-v2}}"
+RECIPE="${4:-${WTMVS_RECIPE:-v3}}"
 DATA="$WORK/train_data"
 WEIGHTS="$HERE/../model/weights"
 
@@ -94,6 +101,15 @@ synth_set v2_a clutter 11000 60 6 45 &
 synth_set v2_b clutter 11060 60 6 45 &
 wait
 write_list v1_a v1_b v2_a v2_b v0
+if [ "$RECIPE" = v3 ]; then
+  [ -f "$WORK/wtmvsnet_synth_v2.ckpt" ] ||
+    git -C "$HERE/.." show bb15361:model/weights/wtmvsnet_synth.ckpt > "$WORK/wtmvsnet_synth_v2.ckpt"
+  exec "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_v3" --resume 1 \
+    --init_checkpoint "$WORK/wtmvsnet_synth_v2.ckpt" --WTMVS.num_threads "$THREADS" \
+    --Train.num_views 5 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 2e-4 \
+    --Train.num_epochs 3 --Train.lr_milestones 2 --Train.max_steps_per_epoch 200 --Train.log_every 25 \
+    --Train.seed 3 --Train.ema_decay 0.995
+fi
 "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints" --resume 1 \
   --init_checkpoint "$WEIGHTS/wtmvsnet_synth_v1.ckpt" --WTMVS.num_threads "$THREADS" \
   --Train.num_views 3 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 3e-4 \
