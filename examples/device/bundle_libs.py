@@ -72,15 +72,15 @@ def closure(programs):
     return kept, stubs
 
 
-def write_stub(soname, real, importers, out_dir):
+def write_stub(soname, real, imports, out_dir):
+    """imports: {symbol: an importing file}, the undefined symbols of every kept file."""
     exported = dynamic_symbols(real, defined=True)
     wanted = set()
-    for path in importers:
-        for name in dynamic_symbols(path, defined=False):
-            if name in exported:
-                if exported[name] not in ("T", "W", "i"):
-                    sys.exit(f"bundle_libs: {path} imports data symbol {name} from {soname}: cannot stub it")
-                wanted.add(name)
+    for name, path in imports.items():
+        if name in exported:
+            if exported[name] not in ("T", "W", "i"):
+                sys.exit(f"bundle_libs: {path} imports data symbol {name} from {soname}: cannot stub it")
+            wanted.add(name)
     with tempfile.TemporaryDirectory() as tmp:
         source = os.path.join(tmp, "stub.c")
         with open(source, "w") as f:
@@ -103,9 +103,12 @@ def main():
     for soname, path in sorted(kept.items()):
         shutil.copy2(os.path.realpath(path), os.path.join(out_dir, soname))
         total += os.path.getsize(os.path.join(out_dir, soname))
-    importers = list(kept.values()) + programs
+    imports = {}
+    for path in list(kept.values()) + programs:
+        for name in dynamic_symbols(path, defined=False):
+            imports.setdefault(name, path)
     for soname, real in sorted(stubs.items()):
-        count = write_stub(soname, real, importers, out_dir)
+        count = write_stub(soname, real, imports, out_dir)
         print(f"stub {soname}: {count} functions")
     print(f"{len(kept)} libraries, {total / 1e6:.1f} MB, {len(stubs)} stubs")
 

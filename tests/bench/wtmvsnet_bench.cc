@@ -73,9 +73,12 @@ void ResetPeakRss() { std::ofstream("/proc/self/clear_refs") << "5"; }
 
 // Peak GPU memory held by the caching allocator since the last reset, in MB
 // (-1 where this LibTorch has no CUDA).
+// The GPU a device names ("cuda" alone: the first).
+c10::DeviceIndex GpuIndex(const torch::Device& device) { return device.has_index() ? device.index() : 0; }
+
 double CudaPeakMb(const torch::Device& device) {
 #ifdef WTMVS_TORCH_HAS_CUDA
-  const auto stats = c10::cuda::CUDACachingAllocator::getDeviceStats(device.index() < 0 ? 0 : device.index());
+  const auto stats = c10::cuda::CUDACachingAllocator::getDeviceStats(GpuIndex(device));
   return stats.allocated_bytes[0].peak / 1048576.0;  // [0]: the aggregate over pool kinds
 #else
   (void)device;
@@ -85,7 +88,7 @@ double CudaPeakMb(const torch::Device& device) {
 
 void ResetCudaPeak(const torch::Device& device) {
 #ifdef WTMVS_TORCH_HAS_CUDA
-  c10::cuda::CUDACachingAllocator::resetPeakStats(device.index() < 0 ? 0 : device.index());
+  c10::cuda::CUDACachingAllocator::resetPeakStats(GpuIndex(device));
 #else
   (void)device;
 #endif

@@ -2,12 +2,11 @@
 // synthesized scene, the same `dense` run on both devices, the photometric
 // depth maps compared pixel by pixel. Skipped where LibTorch sees no GPU
 // (CI, these CPU machines) unless WTMVS_REQUIRE_CUDA=1, which the device
-// script (tools/device/run_device_checks.sh) sets so that a GPU machine
+// script (examples/device/run_device_checks.sh) sets so that a GPU machine
 // cannot pass by skipping.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -22,11 +21,6 @@
 
 namespace wtmvs {
 namespace {
-
-bool CudaRequired() {
-  const char* value = std::getenv("WTMVS_REQUIRE_CUDA");
-  return value != nullptr && std::string(value) == "1";
-}
 
 // Held-out scene 5001 (never a training seed), 8 views of 320x256.
 void MakeScene(const std::string& dir) {
@@ -51,7 +45,7 @@ void RunOn(const std::string& ws, const std::string& device) {
 
 TEST(CudaDevice, PhotometricMapsAgreeWithTheCpu) {
   if (!torch::cuda::is_available()) {
-    if (CudaRequired()) FAIL() << "WTMVS_REQUIRE_CUDA=1 but LibTorch sees no CUDA device";
+    if (testing::CudaRequired()) FAIL() << "WTMVS_REQUIRE_CUDA=1 but LibTorch sees no CUDA device";
     GTEST_SKIP() << "no CUDA device";
   }
   const std::string dir = testing::CreateTestDir();

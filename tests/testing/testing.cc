@@ -36,10 +36,18 @@ std::string ColmapBinary() {
   return path;
 }
 
-bool ToolsRequired() {
-  const char* v = std::getenv("WTMVS_REQUIRE_TOOLS");
+namespace {
+
+bool EnvIsOne(const char* name) {
+  const char* v = std::getenv(name);
   return v != nullptr && std::string(v) == "1";
 }
+
+}  // namespace
+
+bool ToolsRequired() { return EnvIsOne("WTMVS_REQUIRE_TOOLS"); }
+
+bool CudaRequired() { return EnvIsOne("WTMVS_REQUIRE_CUDA"); }
 
 int RunCommand(const std::string& command, std::string* output) {
   const std::string full = command + " 2>&1";

@@ -21,6 +21,9 @@ std::string ColmapBinary();
 // tests that need an external tool (colmap, a Python with torch) then fail
 // instead of skipping when it is absent.
 bool ToolsRequired();
+// WTMVS_REQUIRE_CUDA=1: tests of the CUDA device fail instead of skipping
+// where LibTorch sees no GPU (examples/device/run_device_checks.sh sets it).
+bool CudaRequired();
 
 // Runs a shell command, capturing stdout and stderr into *output.
 int RunCommand(const std::string& command, std::string* output = nullptr);
