@@ -24,11 +24,17 @@ int RunHelp(int argc, char** argv);
 int RunVersion(int argc, char** argv);
 
 // synth: writes synthetic scenes with ground truth: COLMAP workspaces, the
-// BlendedMVS training layout or images alone.
+// BlendedMVS training layout or images alone; output type "texture_list"
+// writes RunSynthTextureListImpl's list instead.
 int RunSynth(int argc, char** argv);
 void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options,
                   const std::string& output_type = "workspace", int num_scenes = 1,
                   const std::string& pair_rule = "mvsnet");
+// Writes WORKSPACE/textures.txt: one line per photograph of the texture
+// pool's `texture_split` ("" = train, val, all), installed or not:
+// "path<TAB>package<TAB>licence<TAB>train|val<TAB>1|0 (installed)", after a
+// '#' header line. Returns the file's path.
+std::string RunSynthTextureListImpl(const std::string& workspace_path, const std::string& texture_split);
 
 // model_converter: sparse model BIN <-> TXT, like `colmap model_converter`.
 int RunModelConverter(int argc, char** argv);

@@ -2,6 +2,7 @@
 
 #include "colmap_bridge/errors.h"
 #include "colmap_bridge/file_utils.h"
+#include "model/synth/texture_pool.h"
 
 #include "plugin/command_util.h"
 #include "plugin/commands.h"
@@ -9,12 +10,32 @@
 
 namespace wtmvs::plugin {
 
+std::string RunSynthTextureListImpl(const std::string& workspace_path, const std::string& texture_split) {
+  const synth::TextureSplit split = synth::ParseTextureSplit(texture_split.empty() ? "train" : texture_split);
+  std::string text = "# path\tpackage\tlicence\tsplit\tinstalled\n";
+  for (const synth::PoolTexture& t : synth::TexturePoolManifest()) {
+    if (split != synth::TextureSplit::kAll && t.validation != (split == synth::TextureSplit::kValidation)) continue;
+    const std::string path = bridge::JoinPaths(t.dir, t.name);
+    text += bridge::Str(path, "\t", t.package, "\t", t.licence, "\t", t.validation ? "val" : "train", "\t",
+                        bridge::FileExists(path) ? 1 : 0, "\n");
+  }
+  const std::string out = bridge::JoinPaths(workspace_path, "textures.txt");
+  bridge::WriteFileAtomically(out, [&](std::ostream& os) { os << text; }, /*binary=*/false);
+  return out;
+}
+
 void RunSynthImpl(const std::string& workspace_path, const synth::SynthOptions& options,
                   const std::string& output_type, int num_scenes, const std::string& pair_rule) {
   const bridge::ViewSelectionRule rule = bridge::ParseViewSelectionRule(pair_rule);
   bridge::CheckOption(num_scenes >= 1, "Synth.num_scenes must be >= 1");
-  bridge::CheckOption(output_type == "workspace" || output_type == "blendedmvs" || output_type == "images",
-                      "Synth.output_type must be workspace, blendedmvs or images, got '" + output_type + "'");
+  bridge::CheckOption(output_type == "workspace" || output_type == "blendedmvs" || output_type == "images" ||
+                          output_type == "texture_list",
+                      "Synth.output_type must be workspace, blendedmvs, images or texture_list, got '" + output_type +
+                          "'");
+  if (output_type == "texture_list") {
+    LOG(INFO) << "Texture pool listed in " << RunSynthTextureListImpl(workspace_path, options.texture_split);
+    return;
+  }
   for (int k = 0; k < num_scenes; ++k) {
     synth::SynthOptions scene_options = options;
     scene_options.seed = options.seed + static_cast<uint32_t>(k);
@@ -42,7 +63,9 @@ int RunSynth(int argc, char** argv) {
   OptionManager manager("synth");
   manager.AddRequiredOption("workspace_path", &workspace_path, "Output folder.");
   manager.AddDefaultOption("Synth.output_type", &output_type,
-                           "workspace (COLMAP dense workspace + GT), blendedmvs (training layout) or images.");
+                           "workspace (COLMAP dense workspace + GT), blendedmvs (training layout), images, or "
+                           "texture_list (WORKSPACE/textures.txt: the photo-texture pool of Synth.texture_split, "
+                           "default train: path, package, licence, split, installed; nothing rendered).");
   manager.AddDefaultOption("Synth.num_scenes", &num_scenes,
                            "Scenes with seeds seed, seed+1, ... (in scene_NNNN sub-folders when > 1).");
   manager.AddDefaultOption("Synth.seed", &seed, "Random seed of the scene and the noise.");

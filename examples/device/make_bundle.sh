@@ -44,19 +44,12 @@ version_py="$torch_dir/../../../version.py"
 sed -n "s/^__version__ = '\(.*\)'/\1/p" "$version_py" > "$stage/torch_version"
 sed -n 's/^CMAKE_HOME_DIRECTORY:INTERNAL=//p' "$CACHE" > "$stage/source_dir"
 
-# The texture pool's training half (model/synth/texture_pool.cc: per source,
-# every even-indexed name; the near-duplicates of the training half are not in
-# the pool at all).
-python3 - "$ROOT/model/synth/texture_pool.cc" > "$stage/textures.txt" <<'EOF'
-import re, sys
-text = open(sys.argv[1]).read()
-block = text[text.index("Sources() {"):text.index("return sources;")]
-skip = set(re.findall(r'name == "([^"]+)"', text[text.index("IsNearDuplicateOfTraining"):]))
-for folder, names in re.findall(r'\{"(/[^"]+)",\s*"[^"]*",\s*"[^"]*",\s*\{([^}]*)\}\}', block):
-    for i, name in enumerate(re.findall(r'"([^"]+)"', names)):
-        if i % 2 == 0 and name not in skip:
-            print(f"{folder}/{name}")
-EOF
+# The texture pool's training half, as the synthesizer lists it (path in the
+# first column of `synth --Synth.output_type texture_list`).
+"$BUILD/plugin/colmap-wtmvs" synth --workspace_path "$stage/pool" --Synth.output_type texture_list \
+  --Synth.texture_split train > /dev/null 2>&1
+grep -v '^#' "$stage/pool/textures.txt" | cut -f1 > "$stage/textures.txt"
+rm -rf "$stage/pool"
 count=0
 while read -r path; do
   [ -f "$path" ] || continue

@@ -1,5 +1,6 @@
 #include "plugin/commands.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -33,6 +34,29 @@ TEST(ModelConverterCommand, BinToTxtAndBack) {
     EXPECT_EQ(testing::ReadBytes(ws + "/sparse/" + f), testing::ReadBytes(out + "/bin/" + f)) << f;
   }
   EXPECT_THROW(RunModelConverterImpl(ws + "/sparse", out + "/x", "PLY"), std::invalid_argument);
+}
+
+TEST(SynthCommand, TextureListNamesEachHalfOfThePoolOnceAndNoEvaluationImage) {
+  const std::string dir = testing::CreateTestDir();
+  std::vector<std::string> train, val;
+  for (const auto& [split, lines] : {std::pair{"train", &train}, std::pair{"val", &val}}) {
+    const std::string path = RunSynthTextureListImpl(dir + "/" + split, split);
+    for (const std::string& line : bridge::ReadTextLines(path)) {
+      if (line.empty() || line[0] == '#') continue;
+      const std::vector<std::string> fields = bridge::Split(line, '\t');
+      ASSERT_EQ(fields.size(), 5u) << line;
+      EXPECT_EQ(fields[3], split) << line;
+      EXPECT_EQ(fields[4], bridge::FileExists(fields[0]) ? "1" : "0") << line;
+      EXPECT_EQ(fields[0].find("motorcycle"), std::string::npos);
+      lines->push_back(fields[0]);
+    }
+  }
+  EXPECT_GT(train.size(), 10u);
+  EXPECT_GT(val.size(), 10u);
+  for (const std::string& t : train) EXPECT_EQ(std::count(val.begin(), val.end(), t), 0) << t;
+  // "" is the training half, as for rendering; other names are refused.
+  EXPECT_EQ(bridge::ReadTextLines(RunSynthTextureListImpl(dir + "/default", "")).size(), train.size() + 1);
+  EXPECT_THROW(RunSynthTextureListImpl(dir + "/bad", "test"), std::invalid_argument);
 }
 
 TEST(ViewSelectionCommand, SelectsSourcesForEveryImageAndWritesPairs) {
