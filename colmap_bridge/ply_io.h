@@ -1,7 +1,9 @@
 // Point clouds in the binary little-endian PLY layout `colmap stereo_fusion`
 // writes: float x, y, z, nx, ny, nz, uchar red, green, blue (27 bytes a
 // vertex). The reader also accepts files with only x, y, z (+ any of the
-// others) in float/uchar, in any order.
+// others) in any order, coordinates and normals in float or double, colours
+// in uchar, and skips other scalar and list vertex properties (OpenMVS's
+// per-point view_indices, say).
 #pragma once
 
 #include <array>
@@ -21,7 +23,8 @@ struct PlyPoint {
 
 void WritePly(const std::string& path, const std::vector<PlyPoint>& points);
 // Throws InputError naming the file for anything but binary little-endian
-// vertex data with float coordinates.
+// vertex data with float or double coordinates, or data shorter than the
+// header (list counts included) says.
 std::vector<PlyPoint> ReadPly(const std::string& path);
 // ReadPly on the bytes of a file; `path` names it in errors.
 std::vector<PlyPoint> ParsePly(const std::vector<uint8_t>& bytes, const std::string& path);
