@@ -39,6 +39,7 @@ void DenseOptions::Check() const {
   bridge::CheckOption(max_image_size >= 32, "max_image_size must be >= 32");
   bridge::CheckOption(min_confidence >= 0 && min_confidence < 1, "min_confidence must be in [0, 1)");
   CheckConfidenceRule(confidence);  // WTMVS.confidence
+  CheckDepthReadout(depth_readout);  // WTMVS.depth_readout
   bridge::CheckOption(orientation == "auto" || orientation == "none",
                       "WTMVS.orientation must be auto or none, got '" + orientation + "'");
   bridge::CheckOption(num_shards >= 1 && shard_index >= 0 && shard_index < num_shards,
@@ -233,7 +234,7 @@ NetworkSize ComputePhotometricMaps(const DenseOptions& options, const DenseJob& 
                        torch::tensor({static_cast<float>(range.max)}).to(device));
   }
   const bridge::Mat confidence = TensorToMap(TurnBack(ConfidenceMap(out, options.confidence), in.turned)[0]);
-  bridge::Mat depth = TensorToMap(TurnBack(out.depth, in.turned)[0]);
+  bridge::Mat depth = TensorToMap(TurnBack(DepthMap(out, options.depth_readout), in.turned)[0]);
   for (size_t k = 0; k < depth.data.size(); ++k) {
     if (confidence.data[k] < options.min_confidence) depth.data[k] = 0;
   }

@@ -142,6 +142,39 @@ StageOutput WtMvsNetImpl::RunStage(int stage, const std::vector<torch::Tensor>& 
   return out;
 }
 
+void CheckDepthReadout(const std::string& rule) {
+  if (rule != "wta" && rule != "local" && rule != "expectation") {
+    throw std::invalid_argument("depth read-out (--WTMVS.depth_readout) must be wta, local or expectation, got '" +
+                                rule + "'");
+  }
+}
+
+torch::Tensor DepthMap(const WtMvsNetOutput& out, const std::string& rule) {
+  CheckDepthReadout(rule);
+  if (rule == "wta") return out.depth;
+  const int64_t H = out.depth.size(1), W = out.depth.size(2);
+  const StageOutput& last = out.stages.back();
+  torch::Tensor depth;
+  if (rule == "expectation") {
+    depth = last.readout.expected_depth;
+  } else {  // local: winner and its two neighbours; [B, 1, h, w] indices clamped to the volume
+    const int64_t D = last.prob.size(1);
+    const torch::Tensor index = last.prob.argmax(1, /*keepdim=*/true);
+    torch::Tensor mass = torch::zeros_like(last.readout.depth).unsqueeze(1);
+    torch::Tensor sum = torch::zeros_like(mass);
+    for (int64_t offset = -1; offset <= 1; ++offset) {
+      const torch::Tensor k = (index + offset).clamp(0, D - 1);
+      // A neighbour outside the volume counts as the winner again with no weight.
+      const torch::Tensor inside = ((index + offset) == k).to(last.prob.scalar_type());
+      const torch::Tensor p = last.prob.gather(1, k) * inside;
+      mass = mass + p;
+      sum = sum + p * last.hypotheses.gather(1, k);
+    }
+    depth = (sum / mass.clamp_min(1e-12)).squeeze(1);
+  }
+  return depth.slice(1, 0, H).slice(2, 0, W);
+}
+
 WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::Tensor& K, const torch::Tensor& E,
                                      const torch::Tensor& depth_min, const torch::Tensor& depth_max) {
   TORCH_CHECK(images.dim() == 5 && images.size(2) == 3, "WtMvsNet expects images [B, V, 3, H, W], got ",

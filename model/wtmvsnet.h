@@ -60,6 +60,17 @@ struct WtMvsNetOutput {
 void CheckConfidenceRule(const std::string& rule);
 torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule);
 
+// The depth written ([B, H, W] at the output size) from the final stage:
+//   "wta"   winner-take-all (the paper; WtMvsNetOutput::depth);
+//   "local" the probability-weighted mean of the winner and its two
+//           neighbouring hypotheses (renormalised over the three): sub-
+//           hypothesis depth where the distribution is peaked, the winner
+//           where a neighbour is outside the volume;
+//   "expectation" the mean over every final-stage hypothesis.
+// Throws std::invalid_argument unless `rule` is one of the three.
+void CheckDepthReadout(const std::string& rule);
+torch::Tensor DepthMap(const WtMvsNetOutput& out, const std::string& rule);
+
 class WtMvsNetImpl : public torch::nn::Module {
  public:
   explicit WtMvsNetImpl(const WtMvsNetOptions& options);

@@ -31,6 +31,9 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
   manager.AddDefaultOption("WTMVS.confidence", &options.confidence,
                            "Confidence map: final (final stage's max probability), sum4 (its mass around the "
                            "winner) or stages (product of every stage's sum4).");
+  manager.AddDefaultOption("WTMVS.depth_readout", &options.depth_readout,
+                           "Depth from the final stage: wta (winner-take-all, the paper), local (probability-"
+                           "weighted mean of the winner and its two neighbours) or expectation (over all).");
   manager.AddDefaultOption("WTMVS.filter_max_reproj_error", &options.geometric.max_reproj_error,
                            "Geometric filter: reprojection error (pixels).");
   manager.AddDefaultOption("WTMVS.filter_max_relative_depth_error", &options.geometric.max_relative_depth_error,

@@ -87,6 +87,30 @@ TEST(ConfidenceMap, StagesMultiplyTheirMassAtTheOutputSize) {
   EXPECT_NEAR(ConfidenceMap(out, "final")[0][2][2].item<float>(), 0.3f, 1e-6);
 }
 
+TEST(DepthMap, ReadOutsOfTheFinalStageCroppedToTheOutputSize) {
+  // One stage over a padded 1x3 grid, the output 1x2: pixel 0 peaked at index
+  // 1, pixel 1 with its winner at the first hypothesis, pixel 2 cropped.
+  StageOutput stage;
+  stage.prob = torch::stack({torch::tensor({0.1f, 0.6f, 0.2f, 0.1f, 0.0f}), torch::tensor({0.5f, 0.3f, 0.1f, 0.1f, 0.0f}),
+                             torch::tensor({0.2f, 0.2f, 0.2f, 0.2f, 0.2f})},
+                            1)
+                   .view({1, 5, 1, 3});
+  stage.hypotheses = torch::arange(1, 6, torch::kFloat32).view({1, 5, 1, 1}).expand({1, 5, 1, 3}).contiguous();
+  stage.readout = ReadDepth(stage.prob, stage.hypotheses);
+  WtMvsNetOutput out;
+  out.stages.push_back(stage);
+  out.depth = stage.readout.depth.slice(2, 0, 2);
+  const torch::Tensor wta = DepthMap(out, "wta"), local = DepthMap(out, "local"), mean = DepthMap(out, "expectation");
+  ASSERT_EQ(local.sizes(), torch::IntArrayRef({1, 1, 2}));
+  ASSERT_EQ(mean.sizes(), torch::IntArrayRef({1, 1, 2}));
+  EXPECT_FLOAT_EQ(wta[0][0][0].item<float>(), 2.f);
+  EXPECT_NEAR(local[0][0][0].item<float>(), (0.1 * 1 + 0.6 * 2 + 0.2 * 3) / 0.9, 1e-6);
+  // Winner at the first hypothesis: only it and the next one count.
+  EXPECT_NEAR(local[0][0][1].item<float>(), (0.5 * 1 + 0.3 * 2) / 0.8, 1e-6);
+  EXPECT_NEAR(mean[0][0][0].item<float>(), 0.1 + 1.2 + 0.6 + 0.4, 1e-6);
+  EXPECT_THROW(DepthMap(out, "median"), std::invalid_argument);
+}
+
 INSTANTIATE_TEST_SUITE_P(Variants, WtMvsNetSizes,
                          ::testing::Values(std::make_tuple(Regularizer::kCostTransformer, true, 2),
                                            std::make_tuple(Regularizer::kCostTransformer, true, 5),
