@@ -35,9 +35,10 @@ struct DenseOptions {
   // Which confidence (model/wtmvsnet.h ConfidenceMap): final, sum4 or stages
   // (chosen by measurement, docs/benchmarks.md "Confidence rules").
   std::string confidence = "stages";
-  // Which depth (model/wtmvsnet.h DepthMap): wta (the paper), local or
-  // expectation.
-  std::string depth_readout = "wta";
+  // Which depth (model/wtmvsnet.h DepthMap): local (chosen by measurement,
+  // docs/model-card.md "Depth read-out"), expectation or wta (the paper's
+  // winner-take-all).
+  std::string depth_readout = "local";
   fusion::ConsistencyFilterOptions geometric;
   // Per-scene self-supervised adaptation before the photometric pass (off by
   // default); the adapted weights are kept in stereo/wtmvs_adapted.ckpt and

@@ -32,8 +32,9 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Confidence map: final (final stage's max probability), sum4 (its mass around the "
                            "winner) or stages (product of every stage's sum4).");
   manager.AddDefaultOption("WTMVS.depth_readout", &options.depth_readout,
-                           "Depth from the final stage: wta (winner-take-all, the paper), local (probability-"
-                           "weighted mean of the winner and its two neighbours) or expectation (over all).");
+                           "Depth from the final stage: local (probability-weighted mean of the winner and its "
+                           "two neighbouring hypotheses), expectation (over all of them) or wta (winner-take-"
+                           "all, the paper).");
   manager.AddDefaultOption("WTMVS.filter_max_reproj_error", &options.geometric.max_reproj_error,
                            "Geometric filter: reprojection error (pixels).");
   manager.AddDefaultOption("WTMVS.filter_max_relative_depth_error", &options.geometric.max_relative_depth_error,
