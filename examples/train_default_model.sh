@@ -5,7 +5,12 @@
 #
 #   examples/train_default_model.sh PATH/TO/colmap-wtmvs WORK_DIR [threads] [recipe]
 #
-# Recipe v3 (default; docs/model-card.md): fine-tunes the v2 weights (from
+# Recipe v4 (default; docs/model-card.md): recipe v3 once more from the v3
+# weights (from git history, commit f15a908), seed 4: same data, 5 views,
+# 256x320 crops, 3 epochs of 200 steps, Adam 2e-4 halved after epoch 2,
+# moving average 0.995; v4 is WORK/checkpoints_v4/model_000003.ema.ckpt.
+#
+# Recipe v3 (WTMVS_RECIPE=v3; docs/model-card.md): fine-tunes the v2 weights (from
 # git history, commit bb15361) on recipe v2's data with 5 views per sample
 # (the reference and its best 4 sources, as dense feeds the network; v2: 3),
 # 256x320 crops, 3 epochs of 200 steps, Adam 2e-4 halved after epoch 2, and a
@@ -42,7 +47,7 @@ HERE="$(cd "$(dirname "$0")" && pwd)"
 CLI="${1:?path to colmap-wtmvs}"
 WORK="${2:?work folder}"
 THREADS="${3:-0}"
-RECIPE="${4:-${WTMVS_RECIPE:-v3}}"
+RECIPE="${4:-${WTMVS_RECIPE:-v4}}"
 DATA="$WORK/train_data"
 WEIGHTS="$HERE/../model/weights"
 
@@ -101,6 +106,15 @@ synth_set v2_a clutter 11000 60 6 45 &
 synth_set v2_b clutter 11060 60 6 45 &
 wait
 write_list v1_a v1_b v2_a v2_b v0
+if [ "$RECIPE" = v4 ]; then
+  [ -f "$WORK/wtmvsnet_synth_v3.ckpt" ] ||
+    git -C "$HERE/.." show f15a908:model/weights/wtmvsnet_synth.ckpt > "$WORK/wtmvsnet_synth_v3.ckpt"
+  exec "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_v4" --resume 1 \
+    --init_checkpoint "$WORK/wtmvsnet_synth_v3.ckpt" --WTMVS.num_threads "$THREADS" \
+    --Train.num_views 5 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 2e-4 \
+    --Train.num_epochs 3 --Train.lr_milestones 2 --Train.max_steps_per_epoch 200 --Train.log_every 25 \
+    --Train.seed 4 --Train.ema_decay 0.995
+fi
 if [ "$RECIPE" = v3 ]; then
   [ -f "$WORK/wtmvsnet_synth_v2.ckpt" ] ||
     git -C "$HERE/.." show bb15361:model/weights/wtmvsnet_synth.ckpt > "$WORK/wtmvsnet_synth_v2.ckpt"

@@ -79,8 +79,8 @@ TEST(ShippedWeights, BeatAnUntrainedNetworkOnAHeldOutScene) {
 
   std::printf("shipped: %.1f%% within 1%% of the range, mae/range %.4f; untrained: %.1f%%, %.4f\n",
               100 * trained.within_1, trained.mae_over_range, 100 * untrained.within_1, untrained.mae_over_range);
-  // At 160x128 the shipped model reaches ~85 % (v3 measured 85.2 % with the local read-out, 85.0 % with
-  // winner-take-all; v2 84.7 %; v0: ~75 %);
+  // At 160x128 the shipped model reaches ~86 % (v4 measured 86.0 %; v3 85.2 % with the local read-out,
+  // 85.0 % with winner-take-all; v2 84.7 %; v0: ~75 %);
   // random weights ~3 %.
   EXPECT_GT(trained.within_1, 0.6);
   EXPECT_LT(trained.mae_over_range, 0.03);
@@ -114,9 +114,10 @@ TEST(ShippedWeights, HoldUpOnAHeldOutRingWithHeldOutTextures) {
   const fusion::DepthErrors geometric = Score(ws, InputType::kGeometric);
   std::printf("held-out ring: photometric %.1f%% within 1%% of the range; geometric coverage %.1f%%, %.1f%% within 1%%\n",
               100 * photometric.within_1, 100 * geometric.coverage, 100 * geometric.within_1);
-  EXPECT_GT(photometric.within_1, 0.74);  // measured 0.819 with v3, local read-out (0.818 wta; v2 0.803, v1 0.780)
-  EXPECT_GT(geometric.coverage, 0.65);    // measured 0.758 with v3, local read-out (0.750 wta; v2 0.732, v1 0.698)
-  EXPECT_GT(geometric.within_1, 0.9);      // measured 0.950 with v3, both read-outs (v2 0.947, v1 0.932)
+  // Measured with v4 and the local read-out (v3 local / v3 winner-take-all; v2, v1 winner-take-all):
+  EXPECT_GT(photometric.within_1, 0.74);  // 0.825 (0.819 / 0.818; 0.803, 0.780)
+  EXPECT_GT(geometric.coverage, 0.65);    // 0.759 (0.758 / 0.750; 0.732, 0.698)
+  EXPECT_GT(geometric.within_1, 0.9);      // 0.954 (0.950 / 0.950; 0.947, 0.932)
 }
 
 TEST(ShippedWeights, FusedCloudsLieOnTheGroundTruthSurface) {
