@@ -2,9 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
-#include <filesystem>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <functional>
 #include <map>
 #include <sstream>
 #include <utility>
@@ -19,6 +20,7 @@
 #include "colmap_bridge/workspace.h"
 #include "colmap_bridge/colmap_process.h"
 #include "fusion/builtin_fusion.h"
+#include "fusion/consistency_filter.h"
 #include "fusion/normals.h"
 #include "model/adapt/scene_adaptation.h"
 #include "model/checkpoint.h"
@@ -213,7 +215,36 @@ NetworkInputs ReadNetworkInputs(const DenseJob& job, const bridge::SourceViews& 
   return in;
 }
 
-// The network input size of one reference and whether it was turned.
+// The network's maps of one reference at its network size, in the image's
+// orientation: depth (0 below WTMVS.min_confidence) and confidence.
+struct PredictedMaps {
+  NetworkInputs in;
+  bridge::Mat depth, confidence;
+};
+
+PredictedMaps PredictMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
+                          const torch::Device& device, WtMvsNet& net, bool keep_reference_image) {
+  PredictedMaps maps;
+  maps.in = ReadNetworkInputs(job, problem, options.max_image_size, keep_reference_image,
+                              TurnForNetwork(options, job, problem));
+  const NetworkInputs& in = maps.in;
+  const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
+  WtMvsNetOutput out;
+  {
+    torch::NoGradGuard no_grad;
+    out = net->forward(in.images.to(device), in.K.to(device), in.E.to(device),
+                       torch::tensor({static_cast<float>(range.min)}).to(device),
+                       torch::tensor({static_cast<float>(range.max)}).to(device));
+  }
+  maps.confidence = TensorToMap(TurnBack(ConfidenceMap(out, options.confidence), in.turned)[0]);
+  maps.depth = TensorToMap(TurnBack(DepthMap(out, options.depth_readout), in.turned)[0]);
+  for (size_t k = 0; k < maps.depth.data.size(); ++k) {
+    if (maps.confidence.data[k] < options.min_confidence) maps.depth.data[k] = 0;
+  }
+  return maps;
+}
+
+// The network size of one reference and whether it was turned.
 struct NetworkSize {
   int width = 0, height = 0;
   bool turned = false;
@@ -223,31 +254,67 @@ struct NetworkSize {
 NetworkSize ComputePhotometricMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
                                    const torch::Device& device, WtMvsNet& net) {
   const std::string& name = job.Name(problem.ref_id);
-  const NetworkInputs in = ReadNetworkInputs(job, problem, options.max_image_size, options.write_previews,
-                                             TurnForNetwork(options, job, problem));
-  const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
-  WtMvsNetOutput out;
-  {
-    torch::NoGradGuard no_grad;
-    out = net->forward(in.images.to(device), in.K.to(device), in.E.to(device),
-                       torch::tensor({static_cast<float>(range.min)}).to(device),
-                       torch::tensor({static_cast<float>(range.max)}).to(device));
-  }
-  const bridge::Mat confidence = TensorToMap(TurnBack(ConfidenceMap(out, options.confidence), in.turned)[0]);
-  bridge::Mat depth = TensorToMap(TurnBack(DepthMap(out, options.depth_readout), in.turned)[0]);
-  for (size_t k = 0; k < depth.data.size(); ++k) {
-    if (confidence.data[k] < options.min_confidence) depth.data[k] = 0;
-  }
+  const PredictedMaps maps = PredictMaps(options, job, problem, device, net, options.write_previews);
+  const NetworkInputs& in = maps.in;
   const bridge::Workspace& ws = job.ws;
-  bridge::WriteMat(ws.ConfidenceMapPath(name), confidence, bridge::MapKind::kConfidence);
-  WriteDepthAndNormals(ws, name, InputType::kPhotometric, depth,
+  bridge::WriteMat(ws.ConfidenceMapPath(name), maps.confidence, bridge::MapKind::kConfidence);
+  WriteDepthAndNormals(ws, name, InputType::kPhotometric, maps.depth,
                        job.cameras.at(problem.ref_id).Rescaled(in.width, in.height));
   if (options.write_previews) {
     const std::string dir = bridge::JoinPaths(ws.StereoDir(), "previews");
     bridge::CreateDirs(dir);
-    bridge::WriteDepthPreviewPanel(bridge::JoinPaths(dir, name + ".png"), in.reference_image, depth, confidence);
+    bridge::WriteDepthPreviewPanel(bridge::JoinPaths(dir, name + ".png"), in.reference_image, maps.depth,
+                                   maps.confidence);
   }
   return {in.width, in.height, in.turned};
+}
+
+// The reference's depth (from `load`) filtered for agreement with its
+// sources' (those `load` finds); an empty Mat when the reference has none.
+using DepthLoader = std::function<const bridge::Mat*(bridge::image_t)>;
+bridge::Mat FilterAgainstSources(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
+                                 const DepthLoader& load) {
+  const bridge::Mat* ref_depth = load(problem.ref_id);
+  if (ref_depth == nullptr) return bridge::Mat();
+  std::vector<fusion::DepthView> views = {
+      {ref_depth, job.cameras.at(problem.ref_id).Rescaled(ref_depth->width, ref_depth->height)}};
+  std::vector<size_t> neighbours;
+  for (bridge::image_t id : problem.src_ids) {
+    if (const bridge::Mat* d = load(id)) {
+      views.push_back({d, job.cameras.at(id).Rescaled(d->width, d->height)});
+      neighbours.push_back(views.size() - 1);
+    }
+  }
+  fusion::ConsistencyFilterOptions geometric = options.geometric;
+  geometric.min_num_consistent = std::min<int>(geometric.min_num_consistent, std::max<size_t>(1, neighbours.size()));
+  return fusion::FilterDepthMap(0, views, neighbours, geometric);
+}
+
+// Self-training labels (WTMVS.adapt_pseudo_label_rounds): every reference's
+// depth with the network as it is now, kept where the geometric filter finds
+// agreement with its sources; at the network size, in the image's orientation.
+std::map<bridge::image_t, bridge::Mat> ComputePseudoLabels(const DenseOptions& options, const DenseJob& job,
+                                                           const torch::Device& device, WtMvsNet& net) {
+  const auto start = std::chrono::steady_clock::now();
+  std::map<bridge::image_t, bridge::Mat> depths;
+  for (const bridge::SourceViews& problem : job.all_problems) {
+    depths[problem.ref_id] = PredictMaps(options, job, problem, device, net, false).depth;
+  }
+  const DepthLoader load = [&](bridge::image_t id) -> const bridge::Mat* {
+    const auto it = depths.find(id);
+    return it == depths.end() ? nullptr : &it->second;
+  };
+  std::map<bridge::image_t, bridge::Mat> labels;
+  size_t labelled = 0, pixels = 0;
+  for (const bridge::SourceViews& problem : job.all_problems) {
+    bridge::Mat& label = labels[problem.ref_id] = FilterAgainstSources(options, job, problem, load);
+    labelled += static_cast<size_t>(std::count_if(label.data.begin(), label.data.end(), [](float d) { return d > 0; }));
+    pixels += label.data.size();
+  }
+  LOG(INFO) << "Pseudo-labels: " << labelled << " of " << pixels << " pixels ("
+            << 100.0 * labelled / std::max<size_t>(1, pixels) << " %) of " << labels.size() << " references, "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s";
+  return labels;
 }
 
 // What adapted weights depend on, one "name value" per line: the base
@@ -265,7 +332,15 @@ std::string AdaptedWeightsKey(const DenseOptions& options, const DenseJob& job) 
       << "adapt_steps " << a.num_steps << "\nadapt_learning_rate " << a.learning_rate << "\nadapt_crop "
       << a.crop_width << "x" << a.crop_height << "\nadapt_num_views " << a.num_views << "\nadapt_stage_weights";
   for (const double w : a.stage_weights) key << " " << w;
-  key << "\nadapt_smoothness_weight " << a.smoothness_weight << "\nadapt_seed " << a.seed
+  key << "\nadapt_smoothness_weight " << a.smoothness_weight << "\nadapt_photometric_weight " << a.photometric_weight
+      << "\nadapt_pseudo_label_rounds " << a.pseudo_label_rounds;
+  if (a.pseudo_label_rounds > 0) {  // what the labels depend on
+    key << "\nadapt_pseudo_label_weight " << a.pseudo_label_weight << "\nconfidence " << options.confidence
+        << "\nmin_confidence " << options.min_confidence << "\ndepth_readout " << options.depth_readout
+        << "\nfilter " << options.geometric.max_reproj_error << " " << options.geometric.max_relative_depth_error
+        << " " << options.geometric.min_num_consistent;
+  }
+  key << "\nadapt_seed " << a.seed
       << "\nmax_image_size " << options.max_image_size << "\norientation " << options.orientation
       << "\nprecision " << MatmulPrecisionName(GetMatmulPrecision()) << "\nviews";
   for (const bridge::SourceViews& problem : job.all_problems) {
@@ -303,17 +378,38 @@ void AdaptNetworkToWorkspace(const DenseOptions& options, const DenseJob& job, c
   }
   // The key goes first and comes back last: a run cut off in between leaves no key, so no stale weights.
   std::filesystem::remove(key_path);
+  std::map<bridge::image_t, bridge::Mat> labels;  // self-training's, empty for the photometric loss alone
   const AdaptSampleLoader load = [&](size_t index) {
     const bridge::SourceViews& problem = job.all_problems.at(index);
     // Only the views a step uses are read; the turn is decided on all sources, as for the maps.
     bridge::SourceViews used = problem;
     used.src_ids.resize(std::min(used.src_ids.size(), static_cast<size_t>(options.adapt.num_views - 1)));
-    const NetworkInputs in =
-        ReadNetworkInputs(job, used, options.max_image_size, false, TurnForNetwork(options, job, problem));
+    const bool turned = TurnForNetwork(options, job, problem);
+    const NetworkInputs in = ReadNetworkInputs(job, used, options.max_image_size, false, turned);
     const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
-    return AdaptSample{in.images, in.K, in.E, static_cast<float>(range.min), static_cast<float>(range.max)};
+    AdaptSample sample{in.images, in.K, in.E, static_cast<float>(range.min), static_cast<float>(range.max)};
+    const auto label = labels.find(problem.ref_id);
+    if (label != labels.end() && !label->second.data.empty()) {
+      const torch::Tensor depth = MapToTensor(label->second);  // [H, W], the image's orientation
+      sample.labels = (turned ? torch::rot90(depth, 1, {0, 1}) : depth).contiguous().unsqueeze(0);
+    }
+    return sample;
   };
-  const AdaptSummary summary = AdaptNetwork(options.adapt, job.all_problems.size(), load, device, net);
+  const int rounds = std::max(1, options.adapt.pseudo_label_rounds);
+  AdaptSummary summary;
+  for (int round = 0; round < rounds; ++round) {
+    if (options.adapt.pseudo_label_rounds > 0) {
+      LOG(INFO) << "Self-training round " << round + 1 << "/" << rounds;
+      labels = ComputePseudoLabels(options, job, device, net);
+    }
+    AdaptOptions round_options = options.adapt;
+    round_options.seed = options.adapt.seed + static_cast<uint64_t>(round);
+    const AdaptSummary done = AdaptNetwork(round_options, job.all_problems.size(), load, device, net);
+    if (round == 0) summary.first_loss = done.first_loss;
+    summary.last_loss = done.last_loss;
+    summary.steps += done.steps;
+    summary.seconds += done.seconds;
+  }
   SaveCheckpoint(path, *net, net->options);
   bridge::WriteFileAtomically(key_path, [&](std::ostream& out) { out << key; }, false);
   LOG(INFO) << "Adapted to the workspace in " << summary.steps << " steps (" << summary.seconds << " s, loss "
@@ -353,7 +449,7 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
 // with its sources' (recomputed when missing or stale).
 void RunGeometricPass(const DenseOptions& options, const DenseJob& job, DenseSummary* summary) {
   std::map<bridge::image_t, bridge::Mat> maps;
-  auto load = [&](bridge::image_t id) -> const bridge::Mat* {
+  const DepthLoader load = [&](bridge::image_t id) -> const bridge::Mat* {
     auto it = maps.find(id);
     if (it != maps.end()) return &it->second;
     const std::string path = job.ws.DepthMapPath(job.Name(id), InputType::kPhotometric);
@@ -363,21 +459,10 @@ void RunGeometricPass(const DenseOptions& options, const DenseJob& job, DenseSum
   for (const bridge::SourceViews& problem : job.problems) {
     const std::string& name = job.Name(problem.ref_id);
     if (!options.overwrite && !GeometricStale(job.ws, job.model, problem)) continue;
-    const bridge::Mat* ref_depth = load(problem.ref_id);
-    if (ref_depth == nullptr) continue;
-    std::vector<fusion::DepthView> views = {
-        {ref_depth, job.cameras.at(problem.ref_id).Rescaled(ref_depth->width, ref_depth->height)}};
-    std::vector<size_t> neighbours;
-    for (bridge::image_t id : problem.src_ids) {
-      if (const bridge::Mat* d = load(id)) {
-        views.push_back({d, job.cameras.at(id).Rescaled(d->width, d->height)});
-        neighbours.push_back(views.size() - 1);
-      }
-    }
-    fusion::ConsistencyFilterOptions geometric = options.geometric;
-    geometric.min_num_consistent = std::min<int>(geometric.min_num_consistent, std::max<size_t>(1, neighbours.size()));
-    const bridge::Mat filtered = fusion::FilterDepthMap(0, views, neighbours, geometric);
-    WriteDepthAndNormals(job.ws, name, InputType::kGeometric, filtered, views[0].camera);
+    const bridge::Mat filtered = FilterAgainstSources(options, job, problem, load);
+    if (filtered.data.empty()) continue;
+    WriteDepthAndNormals(job.ws, name, InputType::kGeometric, filtered,
+                         job.cameras.at(problem.ref_id).Rescaled(filtered.width, filtered.height));
     summary->filtered.push_back(name);
   }
 }

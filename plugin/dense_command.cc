@@ -52,6 +52,13 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Adaptation: crop height (multiple of 32).");
   manager.AddDefaultOption("WTMVS.adapt_smoothness_weight", &options.adapt.smoothness_weight,
                            "Adaptation: weight of the edge-aware depth smoothness.");
+  manager.AddDefaultOption("WTMVS.adapt_photometric_weight", &options.adapt.photometric_weight,
+                           "Adaptation: weight of the photometric loss (0: pseudo-labels alone).");
+  manager.AddDefaultOption("WTMVS.adapt_pseudo_label_rounds", &options.adapt.pseudo_label_rounds,
+                           "Adaptation: self-training rounds, each labelling every reference with the depth the "
+                           "geometric filter keeps, then adapt_steps steps on those labels (0: off).");
+  manager.AddDefaultOption("WTMVS.adapt_pseudo_label_weight", &options.adapt.pseudo_label_weight,
+                           "Adaptation: weight of the cross-entropy on the pseudo-labels.");
   manager.AddDefaultOption("WTMVS.overwrite", &options.overwrite, "Recompute images whose outputs exist.");
   manager.AddDefaultOption("WTMVS.image_names", &image_names, "Comma-separated subset of reference images.");
   manager.AddDefaultOption("WTMVS.shard_index", &options.shard_index, "This machine's shard (0-based).");

@@ -13,6 +13,13 @@ void AdaptOptions::Check() const {
                       Str("WTMVS.adapt_crop_width and adapt_crop_height must be multiples of 32 (>= 32), got ", crop_width, "x", crop_height));
   bridge::CheckOption(num_views >= 2, Str("WTMVS.adapt_num_views must be >= 2, got ", num_views));
   bridge::CheckOption(smoothness_weight >= 0, "WTMVS.adapt_smoothness_weight must be >= 0");
+  bridge::CheckOption(photometric_weight >= 0, Str("WTMVS.adapt_photometric_weight must be >= 0, got ", photometric_weight));
+  bridge::CheckOption(pseudo_label_rounds >= 0,
+                      Str("WTMVS.adapt_pseudo_label_rounds must be >= 0, got ", pseudo_label_rounds));
+  bridge::CheckOption(pseudo_label_weight >= 0, Str("WTMVS.adapt_pseudo_label_weight must be >= 0, got ", pseudo_label_weight));
+  bridge::CheckOption(photometric_weight > 0 || (pseudo_label_rounds > 0 && pseudo_label_weight > 0),
+                      "WTMVS.adapt_photometric_weight 0 needs adapt_pseudo_label_rounds and adapt_pseudo_label_weight > 0 "
+                      "(nothing to learn from)");
   for (double w : stage_weights) bridge::CheckOption(w >= 0, "adaptation stage weights must be >= 0");
 }
 

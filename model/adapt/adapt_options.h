@@ -21,6 +21,16 @@ struct AdaptOptions {
   // Loss = sum over stages of stage_weights[s] * (photometric + smoothness_weight * smoothness).
   std::vector<double> stage_weights = {0.5, 1.0, 2.0};
   double smoothness_weight = 1e-3;
+  // Weight of the photometric loss (and its smoothness term); 0 with
+  // pseudo_label_rounds > 0 learns from the pseudo-labels alone.
+  double photometric_weight = 1.0;
+  // Self-training on pseudo-labels (0: off, the photometric loss alone).
+  // Each round computes every reference's depth with the current weights,
+  // keeps what passes the geometric filter (WTMVS.filter_*) as labels, then
+  // runs num_steps steps of photometric_weight * photometric +
+  // pseudo_label_weight * the training cross-entropy on the labels.
+  int pseudo_label_rounds = 0;
+  double pseudo_label_weight = 1.0;
   uint64_t seed = 0;
 
   bool enabled() const { return num_steps > 0; }

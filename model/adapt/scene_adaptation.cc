@@ -5,6 +5,7 @@
 
 #include "model/adapt/photometric_loss.h"
 #include "model/functional/warping.h"
+#include "model/losses.h"
 // After the LibTorch headers: glog's LOG must win over c10's (docs/building.md).
 #include <glog/logging.h>
 
@@ -25,6 +26,7 @@ AdaptSample RandomCrop(const AdaptSample& s, int height, int width, std::mt19937
   out.K = s.K.clone();
   out.K.select(2, 0).select(2, 2).sub_(static_cast<double>(x0));  // cx
   out.K.select(2, 1).select(2, 2).sub_(static_cast<double>(y0));  // cy
+  if (s.labels.defined()) out.labels = s.labels.slice(1, y0, y0 + h).slice(2, x0, x0 + w).contiguous();
   return out;
 }
 
@@ -56,6 +58,30 @@ torch::Tensor SelfSupervisedLoss(const WtMvsNetOutput& out, const torch::Tensor&
   return total;
 }
 
+torch::Tensor PseudoLabelLoss(const WtMvsNetOutput& out, const torch::Tensor& labels, const AdaptOptions& options) {
+  LossOptions ce_only;
+  ce_only.ce_weight = 1.0;
+  ce_only.geo_weight = 0.0;
+  // Without the Geo term the cameras are not read: none are passed.
+  const LossTerms terms = WtMvsNetLoss(out, labels.unsqueeze(1), torch::Tensor(), torch::Tensor(), ce_only);
+  torch::Tensor total = torch::zeros({}, labels.options());
+  for (size_t s = 0; s < terms.ce.size() && s < options.stage_weights.size(); ++s) {
+    total = total + options.stage_weights[s] * terms.ce[s];
+  }
+  return total;
+}
+
+torch::Tensor AdaptationLoss(const WtMvsNetOutput& out, const AdaptSample& sample, const AdaptOptions& options) {
+  torch::Tensor total = torch::zeros({}, sample.images.options());
+  if (options.photometric_weight > 0) {
+    total = total + options.photometric_weight * SelfSupervisedLoss(out, sample.images, sample.K, sample.E, options);
+  }
+  if (options.pseudo_label_weight > 0 && sample.labels.defined()) {
+    total = total + options.pseudo_label_weight * PseudoLabelLoss(out, sample.labels, options);
+  }
+  return total;
+}
+
 AdaptSummary AdaptNetwork(const AdaptOptions& options, size_t count, const AdaptSampleLoader& load,
                           const torch::Device& device, WtMvsNet& net) {
   options.Check();
@@ -71,14 +97,19 @@ AdaptSummary AdaptNetwork(const AdaptOptions& options, size_t count, const Adapt
     sample.images = sample.images.slice(1, 0, views);
     sample.K = sample.K.slice(1, 0, views);
     sample.E = sample.E.slice(1, 0, views);
-    const AdaptSample crop = RandomCrop(sample, options.crop_height, options.crop_width, &rng);
-    const torch::Tensor images = crop.images.to(device), K = crop.K.to(device), E = crop.E.to(device);
+    AdaptSample crop = RandomCrop(sample, options.crop_height, options.crop_width, &rng);
+    crop.images = crop.images.to(device);
+    crop.K = crop.K.to(device);
+    crop.E = crop.E.to(device);
+    if (crop.labels.defined()) crop.labels = crop.labels.to(device);
     adam.zero_grad();
-    const WtMvsNetOutput out = net->forward(images, K, E, torch::tensor({crop.depth_min}).to(device),
+    const WtMvsNetOutput out = net->forward(crop.images, crop.K, crop.E, torch::tensor({crop.depth_min}).to(device),
                                             torch::tensor({crop.depth_max}).to(device));
-    const torch::Tensor loss = SelfSupervisedLoss(out, images, K, E, options);
-    loss.backward();
-    adam.step();
+    const torch::Tensor loss = AdaptationLoss(out, crop, options);
+    if (loss.requires_grad()) {  // not when only labels count and this sample has none
+      loss.backward();
+      adam.step();
+    }
     const double value = loss.item<double>();
     if (step == 0) summary.first_loss = value;
     summary.last_loss = value;

@@ -1,7 +1,9 @@
 // Per-scene self-supervised adaptation: a few Adam steps of the network on
 // the images it is about to reconstruct, with the photometric loss of
-// model/adapt/photometric_loss.h at every cascade stage. No ground truth; the
-// network's batch-norm statistics stay as loaded (eval mode, gradients on).
+// model/adapt/photometric_loss.h at every cascade stage and, for
+// self-training, the training cross-entropy on pseudo-labels (depth the
+// geometric filter kept). No ground truth; the network's batch-norm
+// statistics stay as loaded (eval mode, gradients on).
 #pragma once
 
 #include <cstdint>
@@ -20,6 +22,7 @@ struct AdaptSample {
   torch::Tensor K;       // [1, V, 3, 3]
   torch::Tensor E;       // [1, V, 4, 4]
   float depth_min = 0, depth_max = 0;
+  torch::Tensor labels;  // [1, H, W] pseudo-label depth of the reference, 0: none; undefined: no labels
 };
 // Loads sample `index` of `count` (e.g. one reference image of a workspace).
 using AdaptSampleLoader = std::function<AdaptSample(size_t index)>;
@@ -31,9 +34,19 @@ struct AdaptSummary {
   double seconds = 0;
 };
 
-// The loss of one sample at every stage (what AdaptNetwork minimises).
+// The photometric loss of one sample at every stage, weighted by
+// options.stage_weights (not by photometric_weight).
 torch::Tensor SelfSupervisedLoss(const WtMvsNetOutput& out, const torch::Tensor& images, const torch::Tensor& K,
                                  const torch::Tensor& E, const AdaptOptions& options);
+
+// The training cross-entropy (model/losses.h) against labels [1, H, W]
+// (0: unlabelled) at every stage, weighted by options.stage_weights.
+torch::Tensor PseudoLabelLoss(const WtMvsNetOutput& out, const torch::Tensor& labels, const AdaptOptions& options);
+
+// What AdaptNetwork minimises for one sample: photometric_weight *
+// SelfSupervisedLoss + pseudo_label_weight * PseudoLabelLoss (when the sample
+// has labels).
+torch::Tensor AdaptationLoss(const WtMvsNetOutput& out, const AdaptSample& sample, const AdaptOptions& options);
 
 // Runs options.num_steps steps over samples drawn at random from `count`
 // (crop, first num_views views), updating `net` in place; it is left in eval mode.

@@ -179,6 +179,40 @@ TEST(Dense, AdaptationWritesAndReusesItsWeights) {
   EXPECT_THROW(RunDense(options), std::invalid_argument);
 }
 
+// Self-training learns from the depth the geometric filter keeps: with a
+// filter that keeps nothing there is nothing to learn (photometric weight 0,
+// the maps stay the network's own), with one that keeps every pixel the maps
+// change; the filter's settings are part of the adapted weights' key.
+TEST(Dense, SelfTrainingLearnsFromTheGeometricFiltersLabels) {
+  const Fixture f = Make();
+  const bridge::Workspace ws(f.ws);
+  const auto photometric = [&] {
+    return bridge::ReadMat(ws.DepthMapPath(f.names[0], InputType::kPhotometric), bridge::MapKind::kDepth).data;
+  };
+  RunDense(Options(f));
+  const std::vector<float> plain = photometric();
+  DenseOptions options = Options(f);
+  options.overwrite = true;
+  options.adapt.num_steps = 3;
+  options.adapt.learning_rate = 1e-3;
+  options.adapt.photometric_weight = 0;
+  options.adapt.pseudo_label_rounds = 1;
+  options.geometric.max_reproj_error = 1e-9;  // nothing agrees this well
+  options.geometric.max_relative_depth_error = 1e-9;
+  RunDense(options);
+  EXPECT_EQ(photometric(), plain);
+  options.geometric.max_reproj_error = 1e9;  // everything agrees
+  options.geometric.max_relative_depth_error = 1e9;
+  RunDense(options);
+  EXPECT_NE(photometric(), plain);
+  const std::vector<std::string> key = bridge::ReadTextLines(ws.StereoDir() + "/wtmvs_adapted.ckpt.key");
+  const auto has = [&](const std::string& text) {
+    return std::any_of(key.begin(), key.end(), [&](const std::string& l) { return l.find(text) != std::string::npos; });
+  };
+  EXPECT_TRUE(has("adapt_pseudo_label_rounds 1"));
+  EXPECT_TRUE(has("filter 1000000000 1000000000"));
+}
+
 // The workspace with every image and camera turned a quarter clockwise
 // (a camera rolled 90 deg): RgbImage planes and the sparse model rewritten.
 void WriteRolledWorkspace(const std::string& from, const std::string& to) {
