@@ -7,58 +7,55 @@
 namespace wtmvs::model {
 namespace {
 
-// A few steps on one sample lower the self-supervised loss of that sample
-// (stage 1 only: later stages centre their hypotheses on the winner of the
-// stage before, so their loss jumps between steps), and the network is left
-// in eval mode with finite weights.
-TEST(AdaptNetwork, LowersTheSelfSupervisedLossOfItsScene) {
-  const testing::SyntheticBatch b = testing::MakeSyntheticBatch(3, 64, 96);
-  torch::manual_seed(0);
-  WtMvsNet net(WtMvsNetOptions::Tiny());
-  net->eval();
+// A small scene as one sample, a tiny network in eval mode, and options for
+// 12 steps at stage 1 only (later stages centre their hypotheses on the
+// winner of the stage before, so their loss jumps between steps).
+struct TinyScene {
+  testing::SyntheticBatch b = testing::MakeSyntheticBatch(3, 64, 96);
+  WtMvsNet net{nullptr};
   AdaptOptions options;
-  options.num_steps = 12;
-  options.learning_rate = 1e-3;
-  options.stage_weights = {1.0, 0.0, 0.0};
-  auto loss_now = [&] {
-    const WtMvsNetOutput out = net->forward(b.images, b.K, b.E, b.depth_min, b.depth_max);
-    return SelfSupervisedLoss(out, b.images, b.K, b.E, options).item<double>();
-  };
+  AdaptSample sample{b.images, b.K, b.E, b.depth_min.item<float>(), b.depth_max.item<float>()};
+
+  TinyScene() {
+    torch::manual_seed(0);
+    net = WtMvsNet(WtMvsNetOptions::Tiny());
+    net->eval();
+    options.num_steps = 12;
+    options.learning_rate = 1e-3;
+    options.stage_weights = {1.0, 0.0, 0.0};
+  }
+  WtMvsNetOutput Forward() { return net->forward(b.images, b.K, b.E, b.depth_min, b.depth_max); }
+  AdaptSummary Adapt() {
+    return AdaptNetwork(options, 1, [&](size_t) { return sample; }, torch::Device(torch::kCPU), net);
+  }
+};
+
+// A few steps on one sample lower the self-supervised loss of that sample,
+// and the network is left in eval mode with finite weights.
+TEST(AdaptNetwork, LowersTheSelfSupervisedLossOfItsScene) {
+  TinyScene scene;
+  const testing::SyntheticBatch& b = scene.b;
+  auto loss_now = [&] { return SelfSupervisedLoss(scene.Forward(), b.images, b.K, b.E, scene.options).item<double>(); };
   const double before = loss_now();
-  const AdaptSample sample{b.images, b.K, b.E, b.depth_min.item<float>(), b.depth_max.item<float>()};
-  const AdaptSummary summary =
-      AdaptNetwork(options, 1, [&](size_t) { return sample; }, torch::Device(torch::kCPU), net);
-  EXPECT_EQ(summary.steps, 12);
-  EXPECT_FALSE(net->is_training());
+  EXPECT_EQ(scene.Adapt().steps, 12);
+  EXPECT_FALSE(scene.net->is_training());
   const double after = loss_now();
   EXPECT_LT(after, before * 0.995) << before << " -> " << after;
-  for (const auto& p : net->parameters()) ASSERT_TRUE(torch::isfinite(p).all().item<bool>());
+  for (const auto& p : scene.net->parameters()) ASSERT_TRUE(torch::isfinite(p).all().item<bool>());
 }
 
 // Self-training: with the photometric weight 0, steps on labels (here the
 // scene's true depth on the left half of the reference, unlabelled on the
 // right) lower the cross-entropy against them.
 TEST(AdaptNetwork, PseudoLabelsAloneLowerTheLossAgainstThem) {
-  const testing::SyntheticBatch b = testing::MakeSyntheticBatch(3, 64, 96);
-  torch::manual_seed(0);
-  WtMvsNet net(WtMvsNetOptions::Tiny());
-  net->eval();
-  AdaptOptions options;
-  options.num_steps = 12;
-  options.learning_rate = 1e-3;
-  options.stage_weights = {1.0, 0.0, 0.0};
-  options.photometric_weight = 0;
-  options.pseudo_label_rounds = 1;
-  torch::Tensor labels = b.depth.select(1, 0).clone();  // [1, H, W]
-  labels.slice(2, 48, 96).zero_();
-  auto loss_now = [&] {
-    const WtMvsNetOutput out = net->forward(b.images, b.K, b.E, b.depth_min, b.depth_max);
-    return PseudoLabelLoss(out, labels, options).item<double>();
-  };
+  TinyScene scene;
+  scene.options.photometric_weight = 0;
+  scene.options.pseudo_label_rounds = 1;
+  scene.sample.labels = scene.b.depth.select(1, 0).clone();  // [1, H, W]
+  scene.sample.labels.slice(2, 48, 96).zero_();
+  auto loss_now = [&] { return PseudoLabelLoss(scene.Forward(), scene.sample.labels, scene.options).item<double>(); };
   const double before = loss_now();
-  AdaptSample sample{b.images, b.K, b.E, b.depth_min.item<float>(), b.depth_max.item<float>()};
-  sample.labels = labels;
-  AdaptNetwork(options, 1, [&](size_t) { return sample; }, torch::Device(torch::kCPU), net);
+  scene.Adapt();
   const double after = loss_now();
   EXPECT_LT(after, before * 0.99) << before << " -> " << after;  // no gradient without the labels
 }
@@ -66,26 +63,20 @@ TEST(AdaptNetwork, PseudoLabelsAloneLowerTheLossAgainstThem) {
 // Unlabelled pixels carry no loss (all-zero labels give 0); with the
 // photometric weight 0 the adaptation loss is the weighted label loss.
 TEST(PseudoLabelLoss, CountsOnlyLabelledPixels) {
-  const testing::SyntheticBatch b = testing::MakeSyntheticBatch(3, 64, 96);
-  torch::manual_seed(0);
-  WtMvsNet net(WtMvsNetOptions::Tiny());
-  net->eval();
+  TinyScene scene;
   torch::NoGradGuard no_grad;
-  const WtMvsNetOutput out = net->forward(b.images, b.K, b.E, b.depth_min, b.depth_max);
+  const WtMvsNetOutput out = scene.Forward();
   const AdaptOptions options;
-  const torch::Tensor none = torch::zeros({1, 64, 96});
-  EXPECT_EQ(PseudoLabelLoss(out, none, options).item<double>(), 0.0);
-  const torch::Tensor left = b.depth.select(1, 0).clone();
-  left.slice(2, 48, 96).zero_();
-  const double on_left = PseudoLabelLoss(out, left, options).item<double>();
+  EXPECT_EQ(PseudoLabelLoss(out, torch::zeros({1, 64, 96}), options).item<double>(), 0.0);
+  scene.sample.labels = scene.b.depth.select(1, 0).clone();
+  scene.sample.labels.slice(2, 48, 96).zero_();
+  const double on_left = PseudoLabelLoss(out, scene.sample.labels, options).item<double>();
   EXPECT_GT(on_left, 0.0);
-  AdaptSample sample{b.images, b.K, b.E, b.depth_min.item<float>(), b.depth_max.item<float>()};
-  sample.labels = left;
   AdaptOptions labels_only = options;
   labels_only.photometric_weight = 0;
   labels_only.pseudo_label_rounds = 1;
   labels_only.pseudo_label_weight = 2.0;
-  EXPECT_NEAR(AdaptationLoss(out, sample, labels_only).item<double>(), 2.0 * on_left, 1e-5 * on_left);
+  EXPECT_NEAR(AdaptationLoss(out, scene.sample, labels_only).item<double>(), 2.0 * on_left, 1e-5 * on_left);
 }
 
 TEST(AdaptNetwork, ZeroStepsLeaveTheNetworkUnchanged) {
