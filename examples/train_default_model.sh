@@ -106,24 +106,20 @@ synth_set v2_a clutter 11000 60 6 45 &
 synth_set v2_b clutter 11060 60 6 45 &
 wait
 write_list v1_a v1_b v2_a v2_b v0
-if [ "$RECIPE" = v4 ]; then
-  [ -f "$WORK/wtmvsnet_synth_v3.ckpt" ] ||
-    git -C "$HERE/.." show f15a908:model/weights/wtmvsnet_synth.ckpt > "$WORK/wtmvsnet_synth_v3.ckpt"
-  exec "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_v4" --resume 1 \
-    --init_checkpoint "$WORK/wtmvsnet_synth_v3.ckpt" --WTMVS.num_threads "$THREADS" \
+# five_view_fine_tune COMMIT BASE_NAME RECIPE SEED: recipes v3 and v4, the
+# five-view fine-tuning of the weights committed at COMMIT (saved as
+# WORK/wtmvsnet_synth_BASE_NAME.ckpt) into WORK/checkpoints_RECIPE.
+five_view_fine_tune() {
+  local commit="$1" base="$WORK/wtmvsnet_synth_$2.ckpt" recipe="$3" seed="$4"
+  [ -f "$base" ] || git -C "$HERE/.." show "$commit:model/weights/wtmvsnet_synth.ckpt" > "$base"
+  exec "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_$recipe" --resume 1 \
+    --init_checkpoint "$base" --WTMVS.num_threads "$THREADS" \
     --Train.num_views 5 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 2e-4 \
     --Train.num_epochs 3 --Train.lr_milestones 2 --Train.max_steps_per_epoch 200 --Train.log_every 25 \
-    --Train.seed 4 --Train.ema_decay 0.995
-fi
-if [ "$RECIPE" = v3 ]; then
-  [ -f "$WORK/wtmvsnet_synth_v2.ckpt" ] ||
-    git -C "$HERE/.." show bb15361:model/weights/wtmvsnet_synth.ckpt > "$WORK/wtmvsnet_synth_v2.ckpt"
-  exec "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_v3" --resume 1 \
-    --init_checkpoint "$WORK/wtmvsnet_synth_v2.ckpt" --WTMVS.num_threads "$THREADS" \
-    --Train.num_views 5 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 2e-4 \
-    --Train.num_epochs 3 --Train.lr_milestones 2 --Train.max_steps_per_epoch 200 --Train.log_every 25 \
-    --Train.seed 3 --Train.ema_decay 0.995
-fi
+    --Train.seed "$seed" --Train.ema_decay 0.995
+}
+if [ "$RECIPE" = v4 ]; then five_view_fine_tune f15a908 v3 v4 4; fi
+if [ "$RECIPE" = v3 ]; then five_view_fine_tune bb15361 v2 v3 3; fi
 "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints" --resume 1 \
   --init_checkpoint "$WEIGHTS/wtmvsnet_synth_v1.ckpt" --WTMVS.num_threads "$THREADS" \
   --Train.num_views 3 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 3e-4 \

@@ -18,6 +18,9 @@ import sys
 import imageio
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "temple"))
+from make_workspace import object_mask  # noqa: E402  (the temple's object rule, one place)
+
 
 def read_dmap(path):
     with open(path, "rb") as f:
@@ -40,13 +43,7 @@ def main():
     total = covered = 0
     for path in sorted(glob.glob(os.path.join(work, "depth*.dmap"))):
         image_name, depth = read_dmap(path)
-        image = imageio.imread(os.path.join(images, os.path.basename(image_name)))
-        grey = image.max(axis=2) if image.ndim == 3 else image
-        h, w = grey.shape
-        dh, dw = depth.shape
-        rr = np.minimum(h - 1, np.rint(np.arange(dh) * h / dh).astype(int))
-        cc = np.minimum(w - 1, np.rint(np.arange(dw) * w / dw).astype(int))
-        obj = grey[np.ix_(rr, cc)] > 30
+        obj = object_mask(imageio.imread(os.path.join(images, os.path.basename(image_name))), depth.shape)
         total += obj.sum()
         covered += (obj & np.isfinite(depth) & (depth > 0)).sum()
     print(f"openmvs depth maps: object coverage {100 * covered / max(1, total):.1f}%")

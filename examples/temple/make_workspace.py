@@ -132,6 +132,16 @@ def read_ply_xyz(path):
     return xyz
 
 
+def object_mask(image, shape):
+    """The temple's pixels (grey > 30: it lies on black), sampled at a map's
+    (rows, cols) `shape` by the nearest image pixel."""
+    grey = image.max(axis=2) if image.ndim == 3 else image
+    h, w = grey.shape
+    rr = np.minimum(h - 1, np.rint(np.arange(shape[0]) * h / shape[0]).astype(int))
+    cc = np.minimum(w - 1, np.rint(np.arange(shape[1]) * w / shape[1]).astype(int))
+    return grey[np.ix_(rr, cc)] > 30
+
+
 def score(ws, gt_frame=True):
     cams = read_sparse_cameras(os.path.join(ws, "sparse"))
     total_obj = covered = depth_px = boxed = 0
@@ -143,12 +153,8 @@ def score(ws, gt_frame=True):
         if not os.path.exists(path):
             continue
         depth = read_mat(path)
-        image = imageio.imread(os.path.join(ws, "images", name))
-        grey = image.max(axis=2) if image.ndim == 3 else image
+        obj = object_mask(imageio.imread(os.path.join(ws, "images", name)), depth.shape)
         dh, dw = depth.shape
-        rr = np.minimum(h - 1, np.rint(np.arange(dh) * h / dh).astype(int))
-        cc = np.minimum(w - 1, np.rint(np.arange(dw) * w / dw).astype(int))
-        obj = grey[np.ix_(rr, cc)] > 30
         total_obj += obj.sum()
         covered += (obj & (depth > 0)).sum()
         if gt_frame:
