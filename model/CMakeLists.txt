@@ -15,7 +15,7 @@ wtmvs_add_library(
 
 wtmvs_add_library(
   NAME wtmvs_model_options
-  SRCS wtmvsnet_options.cc default_weights.cc adapt/adapt_options.cc
+  SRCS wtmvsnet_options.cc default_weights.cc adapt/adapt_options.cc refine/refine_options.cc
   PUBLIC_LINK wtmvs_colmap_bridge)
 include(GNUInstallDirs)
 target_compile_definitions(wtmvs_model_options PRIVATE
@@ -36,6 +36,11 @@ wtmvs_add_library(
   PUBLIC_LINK wtmvs_model wtmvs_mvsnet_io)
 
 wtmvs_add_library(
+  NAME wtmvs_refine
+  SRCS refine/patch_match_refinement.cc
+  PUBLIC_LINK wtmvs_colmap_bridge wtmvs_model_options wtmvs_fusion wtmvs_torch)
+
+wtmvs_add_library(
   NAME wtmvs_dense
   SRCS dense_controller.cc
-  PUBLIC_LINK wtmvs_model wtmvs_fusion)
+  PUBLIC_LINK wtmvs_model wtmvs_refine wtmvs_fusion)

@@ -26,6 +26,7 @@
 #include "model/checkpoint.h"
 #include "model/default_weights.h"
 #include "model/image_tensor.h"
+#include "model/refine/patch_match_refinement.h"
 #include "model/runtime.h"
 #include "model/wtmvsnet.h"
 // After the LibTorch headers: glog's LOG must win over c10's (docs/building.md).
@@ -55,6 +56,7 @@ void DenseOptions::Check() const {
   depth_range.Check();
   geometric.Check();
   adapt.Check();
+  refine.Check();
 }
 
 namespace {
@@ -216,10 +218,11 @@ NetworkInputs ReadNetworkInputs(const DenseJob& job, const bridge::SourceViews& 
 }
 
 // The network's maps of one reference at its network size, in the image's
-// orientation: depth (0 below WTMVS.min_confidence) and confidence.
+// orientation: depth (0 below WTMVS.min_confidence), the depth before that
+// threshold, and confidence.
 struct PredictedMaps {
   NetworkInputs in;
-  bridge::Mat depth, confidence;
+  bridge::Mat depth, network_depth, confidence;
 };
 
 PredictedMaps PredictMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
@@ -237,7 +240,8 @@ PredictedMaps PredictMaps(const DenseOptions& options, const DenseJob& job, cons
                        torch::tensor({static_cast<float>(range.max)}).to(device));
   }
   maps.confidence = TensorToMap(TurnBack(ConfidenceMap(out, options.confidence), in.turned)[0]);
-  maps.depth = TensorToMap(TurnBack(DepthMap(out, options.depth_readout), in.turned)[0]);
+  maps.network_depth = TensorToMap(TurnBack(DepthMap(out, options.depth_readout), in.turned)[0]);
+  maps.depth = maps.network_depth;
   for (size_t k = 0; k < maps.depth.data.size(); ++k) {
     if (maps.confidence.data[k] < options.min_confidence) maps.depth.data[k] = 0;
   }
@@ -250,11 +254,51 @@ struct NetworkSize {
   bool turned = false;
 };
 
-// One reference: network, confidence threshold, maps (and preview) written.
+// One view of the workspace as grey at the maps' size, for the refinement.
+GreyView ReadGreyView(const DenseJob& job, bridge::image_t id, int width, int height) {
+  const bridge::RgbImage image = bridge::ResizeRgbImage(bridge::ReadRgbImage(job.ws.ImagePath(job.Name(id))), width, height);
+  GreyView view;
+  view.width = width;
+  view.height = height;
+  view.grey = GreyFromPlanarRgb(image.data, width, height);
+  view.camera = job.cameras.at(id).Rescaled(width, height);
+  return view;
+}
+
+// WTMVS.refine_iterations > 0: the network's depth (before the confidence
+// threshold) refined against the sources (model/refine/patch_match_refinement.h);
+// pixels the refinement matches take its depth, the others keep the network's.
+void RefineAgainstSources(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
+                          PredictedMaps* maps) {
+  const auto start = std::chrono::steady_clock::now();
+  const int width = maps->depth.width, height = maps->depth.height;
+  const GreyView reference = ReadGreyView(job, problem.ref_id, width, height);
+  std::vector<GreyView> sources;
+  for (bridge::image_t id : problem.src_ids) sources.push_back(ReadGreyView(job, id, width, height));
+  const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
+  RefineOptions refine = options.refine;
+  refine.seed = options.refine.seed + problem.ref_id;
+  const bridge::Mat start_depth =
+      refine.init == "network" ? maps->network_depth : bridge::Mat(width, height, 1, 0.f);  // 0: random planes
+  const RefinedDepth refined = RefineDepthMap(reference, sources, start_depth, range.min, range.max, refine);
+  size_t matched = 0;
+  for (size_t k = 0; k < maps->depth.data.size(); ++k) {
+    if (refined.depth.data[k] > 0) {
+      maps->depth.data[k] = refined.depth.data[k];
+      ++matched;
+    }
+  }
+  LOG(INFO) << job.Name(problem.ref_id) << ": refinement matched " << 100.0 * matched / maps->depth.data.size()
+          << " % of the pixels in "
+          << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s";
+}
+
+// One reference: network, confidence threshold, refinement, maps (and preview) written.
 NetworkSize ComputePhotometricMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
                                    const torch::Device& device, WtMvsNet& net) {
   const std::string& name = job.Name(problem.ref_id);
-  const PredictedMaps maps = PredictMaps(options, job, problem, device, net, options.write_previews);
+  PredictedMaps maps = PredictMaps(options, job, problem, device, net, options.write_previews);
+  if (options.refine.enabled()) RefineAgainstSources(options, job, problem, &maps);
   const NetworkInputs& in = maps.in;
   const bridge::Workspace& ws = job.ws;
   bridge::WriteMat(ws.ConfidenceMapPath(name), maps.confidence, bridge::MapKind::kConfidence);

@@ -7,6 +7,7 @@
 
 #include "colmap_bridge/view_selection.h"
 #include "model/adapt/adapt_options.h"
+#include "model/refine/refine_options.h"
 #include "fusion/builtin_fusion.h"
 #include "fusion/consistency_filter.h"
 #include "fusion/stereo_fusion_runner.h"
@@ -45,6 +46,9 @@ struct DenseOptions {
   // reused by later runs (shards, resume) unless `overwrite` or they were
   // adapted from another checkpoint, options or views (the .key beside them).
   AdaptOptions adapt;
+  // Photometric refinement of each photometric map against its sources after
+  // the network (model/refine/patch_match_refinement.h; off by default).
+  RefineOptions refine;
   // Redo images whose outputs exist.
   bool overwrite = false;
   // Only these reference images (empty: all), and the shard_index-th of

@@ -59,6 +59,27 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "geometric filter keeps, then adapt_steps steps on those labels (0: off).");
   manager.AddDefaultOption("WTMVS.adapt_pseudo_label_weight", &options.adapt.pseudo_label_weight,
                            "Adaptation: weight of the cross-entropy on the pseudo-labels.");
+  manager.AddDefaultOption("WTMVS.refine_iterations", &options.refine.num_iterations,
+                           "Photometric refinement after the network: red-black PatchMatch sweeps (plane "
+                           "propagation, perturbation) on the NCC against the sources, from the network's "
+                           "depth; 0: off (docs/model.md).");
+  manager.AddDefaultOption("WTMVS.refine_init", &options.refine.init,
+                           "Refinement: starting planes, network (its depth) or random (PatchMatch alone, an "
+                           "ablation).");
+  manager.AddDefaultOption("WTMVS.refine_window_radius", &options.refine.window_radius,
+                           "Refinement: NCC window radius (pixels; the window is 2 r + 1 wide).");
+  manager.AddDefaultOption("WTMVS.refine_num_best_sources", &options.refine.num_best_sources,
+                           "Refinement: a plane's cost is the mean of this many best sources' 1 - NCC.");
+  manager.AddDefaultOption("WTMVS.refine_max_cost", &options.refine.max_cost,
+                           "Refinement: pixels matched at most this cost (1 - NCC) take the refined depth; "
+                           "the others keep the network's.");
+  manager.AddDefaultOption("WTMVS.refine_depth_perturbation", &options.refine.depth_perturbation,
+                           "Refinement: first sweep's random depth change (share of the depth; halved each sweep).");
+  manager.AddDefaultOption("WTMVS.refine_normal_perturbation_deg", &options.refine.normal_perturbation_deg,
+                           "Refinement: first sweep's random normal change (degrees; halved each sweep).");
+  manager.AddDefaultOption("WTMVS.refine_min_texture_stddev", &options.refine.min_texture_stddev,
+                           "Refinement: windows with a grey standard deviation below this (images in [0, 1]) "
+                           "are not matched.");
   manager.AddDefaultOption("WTMVS.overwrite", &options.overwrite, "Recompute images whose outputs exist.");
   manager.AddDefaultOption("WTMVS.image_names", &image_names, "Comma-separated subset of reference images.");
   manager.AddDefaultOption("WTMVS.shard_index", &options.shard_index, "This machine's shard (0-based).");

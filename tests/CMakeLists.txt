@@ -25,6 +25,8 @@ endforeach()
 foreach(name photometric_loss scene_adaptation)
   wtmvs_add_test(FOLDER model/adapt NAME ${name} SRCS model/adapt/${name}_test.cc LINK wtmvs_model_testing)
 endforeach()
+wtmvs_add_test(FOLDER model/refine NAME patch_match_refinement SRCS model/refine/patch_match_refinement_test.cc
+               LINK wtmvs_refine wtmvs_synth)
 foreach(name warping warped_correlation matmul_precision flop_counter memory_tracker)
   wtmvs_add_test(FOLDER model/functional NAME ${name} SRCS model/functional/${name}_test.cc
                  LINK wtmvs_model_testing)

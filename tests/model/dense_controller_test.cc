@@ -1,6 +1,7 @@
 #include "model/dense_controller.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include <gtest/gtest.h>
@@ -211,6 +212,42 @@ TEST(Dense, SelfTrainingLearnsFromTheGeometricFiltersLabels) {
   };
   EXPECT_TRUE(has("adapt_pseudo_label_rounds 1"));
   EXPECT_TRUE(has("filter 1000000000 1000000000"));
+}
+
+// Share of the synthesizer's GT pixels (DIR/gt/depth_maps) of `name` whose
+// photometric depth is within 1 % of it.
+double PhotometricShareWithinOnePercent(const Fixture& f, const std::string& name) {
+  const bridge::Workspace ws(f.ws);
+  const bridge::Mat depth = bridge::ReadMat(ws.DepthMapPath(name, InputType::kPhotometric), bridge::MapKind::kDepth);
+  const bridge::Mat gt = bridge::ReadMat(f.ws + "/gt/depth_maps/" + name + ".bin", bridge::MapKind::kDepth);
+  EXPECT_TRUE(depth.SameSize(gt));
+  long long n = 0, ok = 0;
+  for (size_t k = 0; k < gt.data.size(); ++k) {
+    if (!(gt.data[k] > 0)) continue;
+    ++n;
+    ok += depth.data[k] > 0 && std::abs(depth.data[k] - gt.data[k]) <= 0.01 * gt.data[k];
+  }
+  return static_cast<double>(ok) / std::max<long long>(1, n);
+}
+
+// The refinement (WTMVS.refine_iterations) starts from the untrained test
+// network's depth and ends near the truth; with refine_init random it does
+// without the network; it keeps COLMAP's normal contract (first test).
+TEST(Dense, RefinementMovesTheNetworksDepthToTheTruth) {
+  const Fixture f = Make();
+  RunDense(Options(f));
+  const double network = PhotometricShareWithinOnePercent(f, f.names[2]);
+  DenseOptions options = Options(f);
+  options.overwrite = true;
+  options.refine.num_iterations = 3;
+  RunDense(options);
+  const double refined = PhotometricShareWithinOnePercent(f, f.names[2]);
+  EXPECT_GT(refined, network + 0.2) << network;
+  options.refine.init = "random";
+  RunDense(options);
+  EXPECT_GT(PhotometricShareWithinOnePercent(f, f.names[2]), network + 0.2);
+  options.refine.window_radius = 0;
+  EXPECT_THROW(RunDense(options), std::invalid_argument);
 }
 
 // The workspace with every image and camera turned a quarter clockwise

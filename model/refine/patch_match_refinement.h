@@ -1,0 +1,45 @@
+// Photometric refinement of a depth map against its source images: the
+// network's depth and normals are the starting planes of a PatchMatch
+// (Bleyer et al. 2011; Galliani et al.'s red-black scheme, Gipuma 2015):
+// every pixel holds a plane (depth, normal), scored by the zero-mean NCC of
+// its window warped into each source by the plane's homography; each sweep
+// first tries the planes of 8 neighbours (1 and 5 pixels away along each
+// axis), then random perturbations of its own, keeping whatever lowers the
+// cost. Not in the paper; off by default (docs/model.md "Refinement").
+#pragma once
+
+#include <vector>
+
+#include "colmap_bridge/mat_io.h"
+#include "colmap_bridge/mvs_camera.h"
+#include "model/refine/refine_options.h"
+
+namespace wtmvs::model {
+
+// A grey image in [0, 1], row-major [height, width], and its camera at that size.
+struct GreyView {
+  int width = 0;
+  int height = 0;
+  std::vector<float> grey;
+  bridge::MvsCamera camera;
+};
+
+// The grey (channel mean) of a planar RGB image (colmap_bridge/image_io.h layout).
+std::vector<float> GreyFromPlanarRgb(const std::vector<float>& rgb, int width, int height);
+
+struct RefinedDepth {
+  bridge::Mat depth;    // [H, W]: the refined depth, 0 where unmatched or cost > max_cost
+  bridge::Mat normals;  // [H, W, 3]: camera-frame unit normals facing the camera; 0 where depth is 0
+  bridge::Mat cost;     // [H, W]: the final cost, 1 - NCC in [0, 2] (2: no match)
+};
+
+// Refines `initial_depth` (the reference's size; <= 0: no estimate, drawn at
+// random in [depth_min, depth_max]) against `sources`. Pixels whose window has
+// no texture (options.min_texture_stddev) or whose best cost stays above
+// options.max_cost get depth 0. Deterministic for a given options.seed,
+// whatever the number of threads (at::parallel_for over rows).
+RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyView>& sources,
+                            const bridge::Mat& initial_depth, double depth_min, double depth_max,
+                            const RefineOptions& options);
+
+}  // namespace wtmvs::model

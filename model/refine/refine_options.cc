@@ -1,0 +1,24 @@
+#include "model/refine/refine_options.h"
+
+#include "colmap_bridge/errors.h"
+
+namespace wtmvs::model {
+
+using bridge::Str;
+
+void RefineOptions::Check() const {
+  bridge::CheckOption(num_iterations >= 0, Str("WTMVS.refine_iterations must be >= 0, got ", num_iterations));
+  bridge::CheckOption(init == "network" || init == "random",
+                      "WTMVS.refine_init must be network or random, got '" + init + "'");
+  bridge::CheckOption(window_radius >= 1 && window_radius <= 10,
+                      Str("WTMVS.refine_window_radius must be in [1, 10], got ", window_radius));
+  bridge::CheckOption(num_best_sources >= 1, Str("WTMVS.refine_num_best_sources must be >= 1, got ", num_best_sources));
+  bridge::CheckOption(max_cost >= 0 && max_cost <= 2, Str("WTMVS.refine_max_cost must be in [0, 2], got ", max_cost));
+  bridge::CheckOption(depth_perturbation >= 0 && depth_perturbation < 1,
+                      Str("WTMVS.refine_depth_perturbation must be in [0, 1), got ", depth_perturbation));
+  bridge::CheckOption(normal_perturbation_deg >= 0 && normal_perturbation_deg <= 90,
+                      Str("WTMVS.refine_normal_perturbation_deg must be in [0, 90], got ", normal_perturbation_deg));
+  bridge::CheckOption(min_texture_stddev >= 0, Str("WTMVS.refine_min_texture_stddev must be >= 0, got ", min_texture_stddev));
+}
+
+}  // namespace wtmvs::model

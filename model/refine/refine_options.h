@@ -1,0 +1,41 @@
+// Options of the photometric refinement of the network's depth
+// (`dense --WTMVS.refine_*`, model/refine/patch_match_refinement.h), without
+// LibTorch.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace wtmvs::model {
+
+struct RefineOptions {
+  // Red-black sweeps of plane propagation and random perturbation after the
+  // network (0: off, the network's depth as it is).
+  int num_iterations = 0;
+  // Starting planes: "network" (the network's depth and normals from it) or
+  // "random" (random planes in the depth range: PatchMatch alone, without the
+  // network; for ablations).
+  std::string init = "network";
+  // Zero-mean NCC over a (2 r + 1)^2 window, the plane's homography per source.
+  int window_radius = 3;
+  // A plane's cost: the mean of the best this many sources' 1 - NCC (the rest
+  // may be occluded); clamped to the sources available.
+  int num_best_sources = 2;
+  // A refined pixel keeps its depth when its cost (1 - NCC, in [0, 2]) is at
+  // most this; above it the pixel keeps what the network alone gives it (its
+  // depth where its confidence passes WTMVS.min_confidence, else none).
+  double max_cost = 0.5;
+  // Random perturbation of the first sweep: depth by up to this share of the
+  // depth, normal by up to normal_perturbation_deg; both halve every sweep.
+  double depth_perturbation = 0.02;
+  double normal_perturbation_deg = 20.0;
+  // Reference windows whose grey-level standard deviation (images in [0, 1])
+  // is below this are not matched: nothing to correlate.
+  double min_texture_stddev = 0.005;
+  uint64_t seed = 0;
+
+  bool enabled() const { return num_iterations > 0; }
+  void Check() const;  // throws std::invalid_argument
+};
+
+}  // namespace wtmvs::model

@@ -1,0 +1,183 @@
+#include "model/refine/patch_match_refinement.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <ATen/Parallel.h>
+#include <gtest/gtest.h>
+
+#include "model/synth/renderer.h"
+#include "model/synth/scene.h"
+#include "model/synth/synth_workspace.h"
+
+namespace wtmvs::model {
+namespace {
+
+// Three rendered views of the synthesizer's object scene on a short arc (8
+// degrees apart) and the reference's exact depth.
+struct Views {
+  GreyView reference;
+  std::vector<GreyView> sources;
+  bridge::Mat gt;
+  double depth_min = 0, depth_max = 0;
+};
+
+GreyView ToGrey(const synth::RenderedView& view, const bridge::MvsCamera& camera) {
+  GreyView g;
+  g.width = camera.width;
+  g.height = camera.height;
+  g.grey = GreyFromPlanarRgb(view.image.data, g.width, g.height);
+  g.camera = camera;
+  return g;
+}
+
+Views MakeViews() {
+  synth::SynthOptions options;
+  options.num_images = 3;
+  options.width = 128;
+  options.height = 96;
+  options.arc_deg = 16;
+  const synth::Scene scene = synth::MakeObjectScene(0);
+  const auto cameras = synth::MakeArcCameras(options);
+  Views v;
+  for (int i : {1, 0, 2}) {
+    const synth::RenderedView view = synth::Render(scene, cameras[i], synth::RenderOptions());
+    if (i == 1) {
+      v.reference = ToGrey(view, cameras[i]);
+      v.gt = view.depth;
+    } else {
+      v.sources.push_back(ToGrey(view, cameras[i]));
+    }
+  }
+  double lo = 1e9, hi = 0;
+  for (float d : v.gt.data) {
+    if (d > 0) lo = std::min<double>(lo, d), hi = std::max<double>(hi, d);
+  }
+  v.depth_min = 0.9 * lo;
+  v.depth_max = 1.1 * hi;
+  return v;
+}
+
+// Share of the GT pixels whose depth is within `tolerance` (relative) of it.
+double ShareWithin(const bridge::Mat& depth, const bridge::Mat& gt, double tolerance) {
+  long long n = 0, ok = 0;
+  for (size_t k = 0; k < gt.data.size(); ++k) {
+    if (!(gt.data[k] > 0)) continue;
+    ++n;
+    if (depth.data[k] > 0 && std::abs(depth.data[k] - gt.data[k]) <= tolerance * gt.data[k]) ++ok;
+  }
+  return static_cast<double>(ok) / std::max<long long>(1, n);
+}
+
+// GT depth wrong by +-3 % in 16-pixel blocks: no pixel within 1 %.
+bridge::Mat Disturbed(const bridge::Mat& gt) {
+  bridge::Mat d = gt;
+  for (int r = 0; r < gt.height; ++r) {
+    for (int c = 0; c < gt.width; ++c) d.At(r, c) *= ((r / 16 + c / 16) % 2) ? 1.03f : 0.97f;
+  }
+  return d;
+}
+
+RefineOptions Iterations(int n) {
+  RefineOptions options;
+  options.num_iterations = n;
+  return options;
+}
+
+TEST(PatchMatchRefinement, BringsADisturbedDepthBackToTheTruth) {
+  const Views v = MakeViews();
+  const bridge::Mat start = Disturbed(v.gt);
+  ASSERT_EQ(ShareWithin(start, v.gt, 0.01), 0.0);
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, start, v.depth_min, v.depth_max, Iterations(4));
+  EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.01), 0.7);
+  EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.003), 0.4);
+  // No iterations: the starting planes are only scored.
+  const RefinedDepth scored = RefineDepthMap(v.reference, v.sources, start, v.depth_min, v.depth_max, Iterations(0));
+  EXPECT_EQ(ShareWithin(scored.depth, v.gt, 0.01), 0.0);
+}
+
+TEST(PatchMatchRefinement, RandomPlanesConvergeWithoutAStartingDepth) {
+  const Views v = MakeViews();
+  const bridge::Mat none(v.reference.width, v.reference.height, 1, 0.f);
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, none, v.depth_min, v.depth_max, Iterations(6));
+  EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.01), 0.6);
+}
+
+TEST(PatchMatchRefinement, KeepsColmapsNormalContractAndFiniteMaps) {
+  const Views v = MakeViews();
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), v.depth_min, v.depth_max,
+                                              Iterations(2));
+  const Eigen::Matrix3d K_inv = v.reference.camera.K.inverse();
+  long long with_depth = 0;
+  for (int r = 0; r < v.gt.height; ++r) {
+    for (int c = 0; c < v.gt.width; ++c) {
+      const float d = refined.depth.At(r, c), cost = refined.cost.At(r, c);
+      ASSERT_TRUE(std::isfinite(d) && std::isfinite(cost));
+      ASSERT_GE(cost, 0.f);
+      ASSERT_LE(cost, 2.f);
+      const Eigen::Vector3d n(refined.normals.At(r, c, 0), refined.normals.At(r, c, 1), refined.normals.At(r, c, 2));
+      if (!(d > 0)) {
+        ASSERT_EQ(n, Eigen::Vector3d::Zero());
+        continue;
+      }
+      ++with_depth;
+      ASSERT_LE(cost, 0.5f);
+      ASSERT_NEAR(n.norm(), 1.0, 1e-5);
+      ASSERT_LT(n.dot(K_inv * Eigen::Vector3d(c, r, 1)), 0);
+    }
+  }
+  EXPECT_GT(with_depth, v.gt.width * v.gt.height / 4);
+}
+
+TEST(PatchMatchRefinement, UntexturedWindowsGetNoDepth) {
+  Views v = MakeViews();
+  for (int r = 20; r < 60; ++r) {
+    for (int c = 30; c < 90; ++c) v.reference.grey[static_cast<size_t>(r) * v.reference.width + c] = 0.5f;
+  }
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, v.gt, v.depth_min, v.depth_max, Iterations(2));
+  for (int r = 20 + 3; r < 60 - 3; ++r) {
+    for (int c = 30 + 3; c < 90 - 3; ++c) {
+      ASSERT_EQ(refined.depth.At(r, c), 0.f) << r << "," << c;
+      ASSERT_EQ(refined.cost.At(r, c), 2.f);
+    }
+  }
+  EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.01), 0.3);  // the textured rest is matched
+}
+
+TEST(PatchMatchRefinement, SameMapsOnOneThreadAndTwo) {
+  const Views v = MakeViews();
+  const int threads = at::get_num_threads();
+  at::set_num_threads(1);
+  const RefinedDepth one = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), v.depth_min, v.depth_max, Iterations(2));
+  at::set_num_threads(2);
+  const RefinedDepth two = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), v.depth_min, v.depth_max, Iterations(2));
+  at::set_num_threads(threads);
+  EXPECT_EQ(one.depth.data, two.depth.data);
+  EXPECT_EQ(one.normals.data, two.normals.data);
+  RefineOptions other = Iterations(2);
+  other.seed = 7;
+  const RefinedDepth reseeded = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), v.depth_min, v.depth_max, other);
+  EXPECT_NE(one.depth.data, reseeded.depth.data);
+}
+
+TEST(PatchMatchRefinement, BadInputIsAClearError) {
+  const Views v = MakeViews();
+  const bridge::Mat wrong_size(10, 10, 1, 1.f);
+  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, wrong_size, v.depth_min, v.depth_max, Iterations(1)),
+               std::invalid_argument);
+  EXPECT_THROW(RefineDepthMap(v.reference, {}, v.gt, v.depth_min, v.depth_max, Iterations(1)), std::invalid_argument);
+  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, v.gt, 2.0, 1.0, Iterations(1)), std::invalid_argument);
+  RefineOptions options;
+  EXPECT_NO_THROW(options.Check());
+  for (auto bad : {+[](RefineOptions* o) { o->num_iterations = -1; }, +[](RefineOptions* o) { o->window_radius = 0; },
+                   +[](RefineOptions* o) { o->num_best_sources = 0; }, +[](RefineOptions* o) { o->max_cost = 2.5; },
+                   +[](RefineOptions* o) { o->init = "zeros"; }, +[](RefineOptions* o) { o->depth_perturbation = -1; },
+                   +[](RefineOptions* o) { o->normal_perturbation_deg = 100; }}) {
+    RefineOptions o;
+    bad(&o);
+    EXPECT_THROW(o.Check(), std::invalid_argument);
+  }
+}
+
+}  // namespace
+}  // namespace wtmvs::model
