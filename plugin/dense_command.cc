@@ -68,6 +68,8 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "ablation).");
   manager.AddDefaultOption("WTMVS.refine_window_radius", &options.refine.window_radius,
                            "Refinement: NCC window radius (pixels; the window is 2 r + 1 wide).");
+  manager.AddDefaultOption("WTMVS.refine_window_step", &options.refine.window_step,
+                           "Refinement: NCC taps every this many pixels of the window (2: a quarter of them).");
   manager.AddDefaultOption("WTMVS.refine_num_best_sources", &options.refine.num_best_sources,
                            "Refinement: a plane's cost is the mean of this many best sources' 1 - NCC.");
   manager.AddDefaultOption("WTMVS.refine_max_cost", &options.refine.max_cost,

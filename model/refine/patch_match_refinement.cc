@@ -33,19 +33,26 @@ struct ReferenceWindows {
   std::vector<float> mean, stddev;
 };
 
-ReferenceWindows ComputeReferenceWindows(const GreyView& ref, int radius) {
+// Taps of a window of radius `radius` every `step` pixels along each axis.
+int NumTaps(int radius, int step) {
+  const int per_axis = 2 * (radius / step) + 1;
+  return per_axis * per_axis;
+}
+
+ReferenceWindows ComputeReferenceWindows(const GreyView& ref, int radius, int step) {
   const int W = ref.width, H = ref.height;
   ReferenceWindows win;
   win.mean.assign(static_cast<size_t>(W) * H, 0.f);
   win.stddev.assign(static_cast<size_t>(W) * H, 0.f);
-  const float n = static_cast<float>((2 * radius + 1) * (2 * radius + 1));
+  const float n = static_cast<float>(NumTaps(radius, step));
+  const int reach = radius / step * step;
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = 0; c < W; ++c) {
         double sum = 0, sum2 = 0;
-        for (int dy = -radius; dy <= radius; ++dy) {
+        for (int dy = -reach; dy <= reach; dy += step) {
           const int rr = std::clamp(r + dy, 0, H - 1);
-          for (int dx = -radius; dx <= radius; ++dx) {
+          for (int dx = -reach; dx <= reach; dx += step) {
             const float v = ref.grey[static_cast<size_t>(rr) * W + std::clamp(c + dx, 0, W - 1)];
             sum += v;
             sum2 += static_cast<double>(v) * v;
@@ -81,7 +88,7 @@ float Bilinear(const GreyView& v, float u, float w) {
 class PlaneScorer {
  public:
   PlaneScorer(const GreyView& ref, const std::vector<GreyView>& sources, const RefineOptions& options)
-      : ref_(ref), options_(options), windows_(ComputeReferenceWindows(ref, options.window_radius)) {
+      : ref_(ref), options_(options), windows_(ComputeReferenceWindows(ref, options.window_radius, options.window_step)) {
     K_inv_ = ref.camera.K.inverse();
     for (const GreyView& s : sources) {
       const Eigen::Matrix3d R_rel = s.camera.R * ref.camera.R.transpose();
@@ -122,27 +129,31 @@ class PlaneScorer {
     if (!(centre.z() > 0)) return kNoMatch;
     const double cu = centre.x() / centre.z(), cv = centre.y() / centre.z();
     if (!(cu >= 0 && cu <= s.width - 1 && cv >= 0 && cv <= s.height - 1)) return kNoMatch;
-    const int radius = options_.window_radius, W = ref_.width, Hh = ref_.height;
+    const int step = options_.window_step, reach = options_.window_radius / step * step;
+    const int W = ref_.width, Hh = ref_.height;
     const float max_u = static_cast<float>(s.width - 1), max_v = static_cast<float>(s.height - 1);
-    double sum_s = 0, sum_ss = 0, sum_rs = 0;
-    for (int dy = -radius; dy <= radius; ++dy) {
+    // H (c + dx, r + dy, 1) = centre + dx H.col(0) + dy H.col(1), stepped in float.
+    const float h00 = static_cast<float>(H(0, 0)), h10 = static_cast<float>(H(1, 0)), h20 = static_cast<float>(H(2, 0));
+    const float h01 = static_cast<float>(H(0, 1)), h11 = static_cast<float>(H(1, 1)), h21 = static_cast<float>(H(2, 1));
+    float sum_s = 0, sum_ss = 0, sum_rs = 0;
+    const float sx0 = step * h00, sx1 = step * h10, sx2 = step * h20;
+    for (int dy = -reach; dy <= reach; dy += step) {
       const int rr = std::clamp(r + dy, 0, Hh - 1);
       const float* ref_row = ref_.grey.data() + static_cast<size_t>(rr) * W;
-      // H (c + dx, r + dy, 1) = row_start + dx * H.col(0)
-      const Eigen::Vector3d row_start = centre + dy * H.col(1);
-      for (int dx = -radius; dx <= radius; ++dx) {
-        const Eigen::Vector3d h = row_start + dx * H.col(0);
-        if (!(h.z() > 0)) return kNoMatch;
-        const float u = std::clamp(static_cast<float>(h.x() / h.z()), 0.f, max_u);
-        const float v = std::clamp(static_cast<float>(h.y() / h.z()), 0.f, max_v);
-        const float sv = Bilinear(s, u, v);
+      float hx = static_cast<float>(centre.x()) + dy * h01 - reach * h00;
+      float hy = static_cast<float>(centre.y()) + dy * h11 - reach * h10;
+      float hz = static_cast<float>(centre.z()) + dy * h21 - reach * h20;
+      for (int dx = -reach; dx <= reach; dx += step, hx += sx0, hy += sx1, hz += sx2) {
+        if (!(hz > 0)) return kNoMatch;
+        const float inv = 1.f / hz;
+        const float sv = Bilinear(s, std::clamp(hx * inv, 0.f, max_u), std::clamp(hy * inv, 0.f, max_v));
         const float rv = ref_row[std::clamp(c + dx, 0, W - 1)];
         sum_s += sv;
         sum_ss += sv * sv;
         sum_rs += rv * sv;
       }
     }
-    const double n = (2 * radius + 1) * (2 * radius + 1);
+    const double n = NumTaps(options_.window_radius, step);
     const double mean_s = sum_s / n;
     const double var_s = sum_ss / n - mean_s * mean_s;
     if (var_s < min_var_ || var_s <= 0) return kNoMatch;

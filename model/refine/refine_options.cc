@@ -12,6 +12,8 @@ void RefineOptions::Check() const {
                       "WTMVS.refine_init must be network or random, got '" + init + "'");
   bridge::CheckOption(window_radius >= 1 && window_radius <= 10,
                       Str("WTMVS.refine_window_radius must be in [1, 10], got ", window_radius));
+  bridge::CheckOption(window_step >= 1 && window_step <= window_radius,
+                      Str("WTMVS.refine_window_step must be in [1, refine_window_radius], got ", window_step));
   bridge::CheckOption(num_best_sources >= 1, Str("WTMVS.refine_num_best_sources must be >= 1, got ", num_best_sources));
   bridge::CheckOption(max_cost >= 0 && max_cost <= 2, Str("WTMVS.refine_max_cost must be in [0, 2], got ", max_cost));
   bridge::CheckOption(depth_perturbation >= 0 && depth_perturbation < 1,

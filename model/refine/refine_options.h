@@ -18,6 +18,9 @@ struct RefineOptions {
   std::string init = "network";
   // Zero-mean NCC over a (2 r + 1)^2 window, the plane's homography per source.
   int window_radius = 3;
+  // Every this many pixels of the window along each axis (1: all of it; 2:
+  // a quarter of the taps over the same area, as Gipuma's sparse windows).
+  int window_step = 1;
   // A plane's cost: the mean of the best this many sources' 1 - NCC (the rest
   // may be occluded); clamped to the sources available.
   int num_best_sources = 2;

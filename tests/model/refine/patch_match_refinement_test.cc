@@ -91,6 +91,12 @@ TEST(PatchMatchRefinement, BringsADisturbedDepthBackToTheTruth) {
   const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, start, v.depth_min, v.depth_max, Iterations(4));
   EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.01), 0.7);
   EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.003), 0.4);
+  // A sparse window (every other pixel of a 9 x 9 one: 25 taps) does as well.
+  RefineOptions sparse = Iterations(4);
+  sparse.window_radius = 4;
+  sparse.window_step = 2;
+  EXPECT_GT(ShareWithin(RefineDepthMap(v.reference, v.sources, start, v.depth_min, v.depth_max, sparse).depth, v.gt, 0.01),
+            0.7);
   // No iterations: the starting planes are only scored.
   const RefinedDepth scored = RefineDepthMap(v.reference, v.sources, start, v.depth_min, v.depth_max, Iterations(0));
   EXPECT_EQ(ShareWithin(scored.depth, v.gt, 0.01), 0.0);
@@ -170,6 +176,7 @@ TEST(PatchMatchRefinement, BadInputIsAClearError) {
   RefineOptions options;
   EXPECT_NO_THROW(options.Check());
   for (auto bad : {+[](RefineOptions* o) { o->num_iterations = -1; }, +[](RefineOptions* o) { o->window_radius = 0; },
+                   +[](RefineOptions* o) { o->window_step = 0; }, +[](RefineOptions* o) { o->window_step = 4; },
                    +[](RefineOptions* o) { o->num_best_sources = 0; }, +[](RefineOptions* o) { o->max_cost = 2.5; },
                    +[](RefineOptions* o) { o->init = "zeros"; }, +[](RefineOptions* o) { o->depth_perturbation = -1; },
                    +[](RefineOptions* o) { o->normal_perturbation_deg = 100; }}) {
