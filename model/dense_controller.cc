@@ -278,9 +278,10 @@ void RefineAgainstSources(const DenseOptions& options, const DenseJob& job, cons
   const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
   RefineOptions refine = options.refine;
   refine.seed = options.refine.seed + problem.ref_id;
-  const bridge::Mat start_depth =
-      refine.init == "network" ? maps->network_depth : bridge::Mat(width, height, 1, 0.f);  // 0: random planes
-  const RefinedDepth refined = RefineDepthMap(reference, sources, start_depth, range.min, range.max, refine);
+  const bool from_network = refine.init == "network";
+  const bridge::Mat start_depth = from_network ? maps->network_depth : bridge::Mat(width, height, 1, 0.f);  // 0: random
+  const RefinedDepth refined = RefineDepthMap(reference, sources, start_depth,
+                                              from_network ? maps->confidence : bridge::Mat(), range.min, range.max, refine);
   size_t matched = 0;
   for (size_t k = 0; k < maps->depth.data.size(); ++k) {
     if (refined.depth.data[k] > 0) {

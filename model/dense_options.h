@@ -47,7 +47,7 @@ struct DenseOptions {
   // adapted from another checkpoint, options or views (the .key beside them).
   AdaptOptions adapt;
   // Photometric refinement of each photometric map against its sources after
-  // the network (model/refine/patch_match_refinement.h; off by default).
+  // the network (model/refine/patch_match_refinement.h; 4 sweeps by default).
   RefineOptions refine;
   // Redo images whose outputs exist.
   bool overwrite = false;

@@ -79,6 +79,11 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Refinement: first sweep's random depth change (share of the depth; halved each sweep).");
   manager.AddDefaultOption("WTMVS.refine_normal_perturbation_deg", &options.refine.normal_perturbation_deg,
                            "Refinement: first sweep's random normal change (degrees; halved each sweep).");
+  manager.AddDefaultOption("WTMVS.refine_trust_confidence", &options.refine.trust_confidence,
+                           "Refinement: where the network's confidence is at least this, the depth stays within "
+                           "refine_trust_band of the network's (> 1: nowhere).");
+  manager.AddDefaultOption("WTMVS.refine_trust_band", &options.refine.trust_band,
+                           "Refinement: the band around a trusted network depth (share of the depth).");
   manager.AddDefaultOption("WTMVS.refine_min_texture_stddev", &options.refine.min_texture_stddev,
                            "Refinement: windows with a grey standard deviation below this (images in [0, 1]) "
                            "are not matched.");

@@ -182,6 +182,9 @@ struct Planes {
   std::vector<double> depth;
   std::vector<Eigen::Vector3d> normal;
   std::vector<float> cost;
+  // The depths a pixel's plane may take there: the trusted band around the
+  // starting depth, or the whole (widened) range.
+  std::vector<float> lower, upper;
 };
 
 void CheckInputs(const GreyView& reference, const std::vector<GreyView>& sources, const bridge::Mat& initial_depth,
@@ -209,13 +212,15 @@ void CheckInputs(const GreyView& reference, const std::vector<GreyView>& sources
 // Starting planes: the initial depth (random in the range where it has none)
 // with normals from it (fusion/normals.h; facing the camera where it has none).
 Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridge::Mat& initial_depth,
-                     double depth_min, double depth_max, const RefineOptions& options) {
+                     const bridge::Mat& confidence, double depth_min, double depth_max, const RefineOptions& options) {
   const int W = ref.width, H = ref.height;
   const bridge::Mat normals = fusion::NormalsFromDepth(initial_depth, ref.camera);
   Planes planes;
   planes.depth.resize(static_cast<size_t>(W) * H);
   planes.normal.resize(planes.depth.size());
   planes.cost.assign(planes.depth.size(), kNoMatch);
+  planes.lower.assign(planes.depth.size(), static_cast<float>(0.5 * depth_min));
+  planes.upper.assign(planes.depth.size(), static_cast<float>(2.0 * depth_max));
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = 0; c < W; ++c) {
@@ -226,6 +231,10 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
           planes.depth[i] = d;
           const Eigen::Vector3d n(normals.At(r, c, 0), normals.At(r, c, 1), normals.At(r, c, 2));
           planes.normal[i] = n.squaredNorm() > 0.5 ? FacingCamera(n, ray) : FacingCamera(-ray, ray);
+          if (!confidence.data.empty() && confidence.At(r, c) >= options.trust_confidence) {
+            planes.lower[i] = static_cast<float>(d * (1 - options.trust_band));
+            planes.upper[i] = static_cast<float>(d * (1 + options.trust_band));
+          }
         } else {
           planes.depth[i] = depth_min + (depth_max - depth_min) * Uniform(options.seed, i, 0, 0);
           planes.normal[i] = FacingCamera(-ray, ray);
@@ -255,7 +264,6 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
   static const int kOffsets[8][2] = {{0, -1}, {0, 1}, {-1, 0}, {1, 0}, {0, -5}, {0, 5}, {-5, 0}, {5, 0}};
   const double depth_scale = options.depth_perturbation * std::pow(0.5, iteration);
   const double normal_scale = options.normal_perturbation_deg * std::pow(0.5, iteration);
-  const double lo = 0.5 * depth_min, hi = 2.0 * depth_max;
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = (r + colour) & 1; c < W; c += 2) {
@@ -265,6 +273,7 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
         double best_depth = planes->depth[i];
         Eigen::Vector3d best_normal = planes->normal[i];
         float best_cost = planes->cost[i];
+        const double lo = planes->lower[i], hi = planes->upper[i];
         auto consider = [&](double depth, const Eigen::Vector3d& normal) {
           if (!(depth >= lo && depth <= hi)) return;
           const float cost = scorer.Cost(r, c, depth, normal);
@@ -317,12 +326,15 @@ std::vector<float> GreyFromPlanarRgb(const std::vector<float>& rgb, int width, i
 }
 
 RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyView>& sources,
-                            const bridge::Mat& initial_depth, double depth_min, double depth_max,
-                            const RefineOptions& options) {
+                            const bridge::Mat& initial_depth, const bridge::Mat& confidence, double depth_min,
+                            double depth_max, const RefineOptions& options) {
   options.Check();
   CheckInputs(reference, sources, initial_depth, depth_min, depth_max);
+  if (!confidence.data.empty() && !confidence.SameSize(initial_depth)) {
+    throw std::invalid_argument("RefineDepthMap: the confidence must be empty or the initial depth's size");
+  }
   const PlaneScorer scorer(reference, sources, options);
-  Planes planes = InitialPlanes(reference, scorer, initial_depth, depth_min, depth_max, options);
+  Planes planes = InitialPlanes(reference, scorer, initial_depth, confidence, depth_min, depth_max, options);
   for (int iteration = 0; iteration < options.num_iterations; ++iteration) {
     for (int colour = 0; colour < 2; ++colour) {
       Sweep(iteration, colour, reference, scorer, depth_min, depth_max, options, &planes);

@@ -5,7 +5,7 @@
 // its window warped into each source by the plane's homography; each sweep
 // first tries the planes of 8 neighbours (1 and 5 pixels away along each
 // axis), then random perturbations of its own, keeping whatever lowers the
-// cost. Not in the paper; off by default (docs/model.md "Refinement").
+// cost. Not in the paper; on by default (docs/model.md "Photometric refinement").
 #pragma once
 
 #include <vector>
@@ -34,12 +34,15 @@ struct RefinedDepth {
 };
 
 // Refines `initial_depth` (the reference's size; <= 0: no estimate, drawn at
-// random in [depth_min, depth_max]) against `sources`. Pixels whose window has
-// no texture (options.min_texture_stddev) or whose best cost stays above
-// options.max_cost get depth 0. Deterministic for a given options.seed,
-// whatever the number of threads (at::parallel_for over rows).
+// random in [depth_min, depth_max]) against `sources`. Where `confidence`
+// (empty, or the initial depth's size) is at least options.trust_confidence,
+// the plane's depth stays within options.trust_band of the initial depth;
+// elsewhere it may go anywhere in [depth_min / 2, 2 depth_max]. Pixels whose
+// window has no texture (options.min_texture_stddev) or whose best cost stays
+// above options.max_cost get depth 0. Deterministic for a given
+// options.seed, whatever the number of threads (at::parallel_for over rows).
 RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyView>& sources,
-                            const bridge::Mat& initial_depth, double depth_min, double depth_max,
-                            const RefineOptions& options);
+                            const bridge::Mat& initial_depth, const bridge::Mat& confidence, double depth_min,
+                            double depth_max, const RefineOptions& options);
 
 }  // namespace wtmvs::model

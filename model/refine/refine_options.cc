@@ -20,6 +20,8 @@ void RefineOptions::Check() const {
                       Str("WTMVS.refine_depth_perturbation must be in [0, 1), got ", depth_perturbation));
   bridge::CheckOption(normal_perturbation_deg >= 0 && normal_perturbation_deg <= 90,
                       Str("WTMVS.refine_normal_perturbation_deg must be in [0, 90], got ", normal_perturbation_deg));
+  bridge::CheckOption(trust_confidence >= 0, Str("WTMVS.refine_trust_confidence must be >= 0, got ", trust_confidence));
+  bridge::CheckOption(trust_band >= 0 && trust_band < 1, Str("WTMVS.refine_trust_band must be in [0, 1), got ", trust_band));
   bridge::CheckOption(min_texture_stddev >= 0, Str("WTMVS.refine_min_texture_stddev must be >= 0, got ", min_texture_stddev));
 }
 

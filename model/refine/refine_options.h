@@ -10,8 +10,9 @@ namespace wtmvs::model {
 
 struct RefineOptions {
   // Red-black sweeps of plane propagation and random perturbation after the
-  // network (0: off, the network's depth as it is).
-  int num_iterations = 0;
+  // network (0: off, the network's depth as it is). On by default since
+  // 2026-12-17 (docs/model-card.md "Photometric refinement").
+  int num_iterations = 4;
   // Starting planes: "network" (the network's depth and normals from it) or
   // "random" (random planes in the depth range: PatchMatch alone, without the
   // network; for ablations).
@@ -35,6 +36,13 @@ struct RefineOptions {
   // Reference windows whose grey-level standard deviation (images in [0, 1])
   // is below this are not matched: nothing to correlate.
   double min_texture_stddev = 0.005;
+  // Where the network's confidence is at least trust_confidence, the refined
+  // depth stays within trust_band (a share of the network's depth) of the
+  // network's: a polish, not a new match, where NCC is ambiguous (repeated
+  // texture, far low-parallax ground) and the network was sure. > 1: no
+  // pixel is trusted.
+  double trust_confidence = 0.5;
+  double trust_band = 0.02;
   uint64_t seed = 0;
 
   bool enabled() const { return num_iterations > 0; }

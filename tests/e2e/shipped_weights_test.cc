@@ -42,6 +42,7 @@ model::DenseOptions Options(const std::string& ws, const std::string& checkpoint
   options.checkpoint = checkpoint;  // "": the shipped weights
   options.fusion = "none";
   options.num_threads = 2;
+  options.refine.num_iterations = 0;  // the weights alone; the ring test also runs the default refinement
   return options;
 }
 
@@ -112,12 +113,28 @@ TEST(ShippedWeights, HoldUpOnAHeldOutRingWithHeldOutTextures) {
   model::RunDense(options);
   const fusion::DepthErrors photometric = Score(ws, InputType::kPhotometric);
   const fusion::DepthErrors geometric = Score(ws, InputType::kGeometric);
-  std::printf("held-out ring: photometric %.1f%% within 1%% of the range; geometric coverage %.1f%%, %.1f%% within 1%%\n",
-              100 * photometric.within_1, 100 * geometric.coverage, 100 * geometric.within_1);
+  std::printf("held-out ring, network: photometric %.1f%% within 1%% of the range; geometric coverage %.1f%%, "
+              "%.1f%% within 1%%\n", 100 * photometric.within_1, 100 * geometric.coverage, 100 * geometric.within_1);
   // Measured with v4 and the local read-out (v3 local / v3 winner-take-all; v2, v1 winner-take-all):
   EXPECT_GT(photometric.within_1, 0.74);  // 0.825 (0.819 / 0.818; 0.803, 0.780)
   EXPECT_GT(geometric.coverage, 0.65);    // 0.759 (0.758 / 0.750; 0.732, 0.698)
   EXPECT_GT(geometric.within_1, 0.9);      // 0.954 (0.950 / 0.950; 0.947, 0.932)
+
+  // dense's defaults: the network's maps refined against the sources (model/refine/).
+  options.refine = model::RefineOptions();
+  options.overwrite = true;
+  model::RunDense(options);
+  const fusion::DepthErrors refined = Score(ws, InputType::kPhotometric);
+  const fusion::DepthErrors refined_geometric = Score(ws, InputType::kGeometric);
+  std::printf("held-out ring, refined: photometric %.1f%% within 1%% of the range; geometric coverage %.1f%%, "
+              "%.1f%% within 1%%\n", 100 * refined.within_1, 100 * refined_geometric.coverage,
+              100 * refined_geometric.within_1);
+  // Measured with v4 and 4 sweeps: 0.910, 0.886, 0.970.
+  EXPECT_GT(refined.within_1, 0.87);
+  EXPECT_GT(refined_geometric.coverage, 0.84);
+  EXPECT_GT(refined_geometric.within_1, 0.93);
+  EXPECT_GT(refined.within_1, photometric.within_1);
+  EXPECT_GT(refined_geometric.coverage, geometric.coverage);
 }
 
 TEST(ShippedWeights, FusedCloudsLieOnTheGroundTruthSurface) {

@@ -235,9 +235,10 @@ double PhotometricShareWithinOnePercent(const Fixture& f, const std::string& nam
 // without the network; it keeps COLMAP's normal contract (first test).
 TEST(Dense, RefinementMovesTheNetworksDepthToTheTruth) {
   const Fixture f = Make();
-  RunDense(Options(f));
-  const double network = PhotometricShareWithinOnePercent(f, f.names[2]);
   DenseOptions options = Options(f);
+  options.refine.num_iterations = 0;  // the network alone
+  RunDense(options);
+  const double network = PhotometricShareWithinOnePercent(f, f.names[2]);
   options.overwrite = true;
   options.refine.num_iterations = 3;
   RunDense(options);
@@ -293,6 +294,7 @@ TEST(Dense, RolledCamerasAreTurnedForTheNetworkAndTheirMapsBack) {
   const std::string rolled_ws = f.dir + "/rolled";
   WriteRolledWorkspace(f.ws, rolled_ws);
   DenseOptions options = Options(f);
+  options.refine.num_iterations = 0;  // the network's maps (the refinement's random draws are per pixel)
   RunDense(options);
   options.workspace_path = rolled_ws;
   RunDense(options);

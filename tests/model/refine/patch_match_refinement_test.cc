@@ -88,30 +88,60 @@ TEST(PatchMatchRefinement, BringsADisturbedDepthBackToTheTruth) {
   const Views v = MakeViews();
   const bridge::Mat start = Disturbed(v.gt);
   ASSERT_EQ(ShareWithin(start, v.gt, 0.01), 0.0);
-  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, start, v.depth_min, v.depth_max, Iterations(4));
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, Iterations(4));
   EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.01), 0.7);
   EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.003), 0.4);
   // A sparse window (every other pixel of a 9 x 9 one: 25 taps) does as well.
   RefineOptions sparse = Iterations(4);
   sparse.window_radius = 4;
   sparse.window_step = 2;
-  EXPECT_GT(ShareWithin(RefineDepthMap(v.reference, v.sources, start, v.depth_min, v.depth_max, sparse).depth, v.gt, 0.01),
+  EXPECT_GT(ShareWithin(RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, sparse).depth, v.gt, 0.01),
             0.7);
   // No iterations: the starting planes are only scored.
-  const RefinedDepth scored = RefineDepthMap(v.reference, v.sources, start, v.depth_min, v.depth_max, Iterations(0));
+  const RefinedDepth scored = RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, Iterations(0));
   EXPECT_EQ(ShareWithin(scored.depth, v.gt, 0.01), 0.0);
+}
+
+// Where the confidence says the start is trusted, the depth stays in its band
+// even when it is wrong; elsewhere it moves to the truth.
+TEST(PatchMatchRefinement, TrustedPixelsStayInTheirBand) {
+  const Views v = MakeViews();
+  const bridge::Mat start = Disturbed(v.gt);
+  bridge::Mat confidence(v.gt.width, v.gt.height, 1, 0.f);
+  for (int r = 0; r < v.gt.height; ++r) {
+    for (int c = 0; c < v.gt.width / 2; ++c) confidence.At(r, c) = 0.9f;  // the left half
+  }
+  RefineOptions options = Iterations(4);
+  options.trust_band = 0.01;
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, start, confidence, v.depth_min, v.depth_max, options);
+  long long right_ok = 0, right = 0;
+  for (int r = 0; r < v.gt.height; ++r) {
+    for (int c = 0; c < v.gt.width; ++c) {
+      const float d = refined.depth.At(r, c), s = start.At(r, c), gt = v.gt.At(r, c);
+      if (!(d > 0) || !(gt > 0)) continue;
+      if (c < v.gt.width / 2) {
+        ASSERT_LE(std::abs(d - s), 0.0101 * s) << r << "," << c;  // 3 % off the truth, 1 % band: stays off
+      } else {
+        ++right;
+        right_ok += std::abs(d - gt) <= 0.01 * gt;
+      }
+    }
+  }
+  EXPECT_GT(static_cast<double>(right_ok) / right, 0.7);
+  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, start, bridge::Mat(3, 3, 1), v.depth_min, v.depth_max, options),
+               std::invalid_argument);
 }
 
 TEST(PatchMatchRefinement, RandomPlanesConvergeWithoutAStartingDepth) {
   const Views v = MakeViews();
   const bridge::Mat none(v.reference.width, v.reference.height, 1, 0.f);
-  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, none, v.depth_min, v.depth_max, Iterations(6));
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, none, {}, v.depth_min, v.depth_max, Iterations(6));
   EXPECT_GT(ShareWithin(refined.depth, v.gt, 0.01), 0.6);
 }
 
 TEST(PatchMatchRefinement, KeepsColmapsNormalContractAndFiniteMaps) {
   const Views v = MakeViews();
-  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), v.depth_min, v.depth_max,
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), {}, v.depth_min, v.depth_max,
                                               Iterations(2));
   const Eigen::Matrix3d K_inv = v.reference.camera.K.inverse();
   long long with_depth = 0;
@@ -140,7 +170,7 @@ TEST(PatchMatchRefinement, UntexturedWindowsGetNoDepth) {
   for (int r = 20; r < 60; ++r) {
     for (int c = 30; c < 90; ++c) v.reference.grey[static_cast<size_t>(r) * v.reference.width + c] = 0.5f;
   }
-  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, v.gt, v.depth_min, v.depth_max, Iterations(2));
+  const RefinedDepth refined = RefineDepthMap(v.reference, v.sources, v.gt, {}, v.depth_min, v.depth_max, Iterations(2));
   for (int r = 20 + 3; r < 60 - 3; ++r) {
     for (int c = 30 + 3; c < 90 - 3; ++c) {
       ASSERT_EQ(refined.depth.At(r, c), 0.f) << r << "," << c;
@@ -154,32 +184,34 @@ TEST(PatchMatchRefinement, SameMapsOnOneThreadAndTwo) {
   const Views v = MakeViews();
   const int threads = at::get_num_threads();
   at::set_num_threads(1);
-  const RefinedDepth one = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), v.depth_min, v.depth_max, Iterations(2));
+  const RefinedDepth one = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), {}, v.depth_min, v.depth_max, Iterations(2));
   at::set_num_threads(2);
-  const RefinedDepth two = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), v.depth_min, v.depth_max, Iterations(2));
+  const RefinedDepth two = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), {}, v.depth_min, v.depth_max, Iterations(2));
   at::set_num_threads(threads);
   EXPECT_EQ(one.depth.data, two.depth.data);
   EXPECT_EQ(one.normals.data, two.normals.data);
   RefineOptions other = Iterations(2);
   other.seed = 7;
-  const RefinedDepth reseeded = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), v.depth_min, v.depth_max, other);
+  const RefinedDepth reseeded = RefineDepthMap(v.reference, v.sources, Disturbed(v.gt), {}, v.depth_min, v.depth_max, other);
   EXPECT_NE(one.depth.data, reseeded.depth.data);
 }
 
 TEST(PatchMatchRefinement, BadInputIsAClearError) {
   const Views v = MakeViews();
   const bridge::Mat wrong_size(10, 10, 1, 1.f);
-  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, wrong_size, v.depth_min, v.depth_max, Iterations(1)),
+  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, wrong_size, {}, v.depth_min, v.depth_max, Iterations(1)),
                std::invalid_argument);
-  EXPECT_THROW(RefineDepthMap(v.reference, {}, v.gt, v.depth_min, v.depth_max, Iterations(1)), std::invalid_argument);
-  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, v.gt, 2.0, 1.0, Iterations(1)), std::invalid_argument);
+  EXPECT_THROW(RefineDepthMap(v.reference, {}, v.gt, {}, v.depth_min, v.depth_max, Iterations(1)), std::invalid_argument);
+  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, v.gt, {}, 2.0, 1.0, Iterations(1)), std::invalid_argument);
   RefineOptions options;
   EXPECT_NO_THROW(options.Check());
+  EXPECT_TRUE(options.enabled());  // on by default
   for (auto bad : {+[](RefineOptions* o) { o->num_iterations = -1; }, +[](RefineOptions* o) { o->window_radius = 0; },
                    +[](RefineOptions* o) { o->window_step = 0; }, +[](RefineOptions* o) { o->window_step = 4; },
                    +[](RefineOptions* o) { o->num_best_sources = 0; }, +[](RefineOptions* o) { o->max_cost = 2.5; },
                    +[](RefineOptions* o) { o->init = "zeros"; }, +[](RefineOptions* o) { o->depth_perturbation = -1; },
-                   +[](RefineOptions* o) { o->normal_perturbation_deg = 100; }}) {
+                   +[](RefineOptions* o) { o->normal_perturbation_deg = 100; },
+                   +[](RefineOptions* o) { o->trust_band = 1; }, +[](RefineOptions* o) { o->trust_confidence = -1; }}) {
     RefineOptions o;
     bad(&o);
     EXPECT_THROW(o.Check(), std::invalid_argument);
