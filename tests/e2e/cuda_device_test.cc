@@ -40,6 +40,7 @@ void RunOn(const std::string& ws, const std::string& device) {
   options.min_confidence = 0;  // every pixel
   options.device = device;
   options.num_threads = 2;
+  options.refine.num_iterations = 0;  // the network's maps: the refinement runs on the CPU for both
   model::RunDense(options);
 }
 
