@@ -490,8 +490,51 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
   }
 }
 
-// Geometric maps: each reference's photometric depth filtered for agreement
-// with its sources' (recomputed when missing or stale).
+// WTMVS.refine_geometric_iterations > 0: the reference's photometric depth
+// refined against its sources' images and photometric depth maps (the
+// geometric term, model/refine/patch_match_refinement.h); pixels the
+// refinement matches take its depth, the others keep the photometric one.
+bridge::Mat RefineForConsistency(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
+                                 const DepthLoader& load) {
+  const auto start = std::chrono::steady_clock::now();
+  bridge::Mat depth = *load(problem.ref_id);
+  const int width = depth.width, height = depth.height;
+  const GreyView reference = ReadGreyView(job, problem.ref_id, width, height);
+  std::vector<GreyView> sources;
+  std::vector<fusion::DepthView> source_depths;
+  for (bridge::image_t id : problem.src_ids) {
+    const bridge::Mat* d = load(id);
+    if (d == nullptr) continue;
+    sources.push_back(ReadGreyView(job, id, width, height));
+    source_depths.push_back({d, job.cameras.at(id).Rescaled(d->width, d->height)});
+  }
+  if (sources.empty()) return depth;
+  const std::string confidence_path = job.ws.ConfidenceMapPath(job.Name(problem.ref_id));
+  bridge::Mat confidence;
+  if (bridge::FileExists(confidence_path)) confidence = bridge::ReadMat(confidence_path, bridge::MapKind::kConfidence);
+  if (!confidence.SameSize(depth)) confidence = bridge::Mat();
+  RefineOptions refine = options.refine;
+  refine.num_iterations = options.refine.geometric_iterations;
+  refine.seed = options.refine.seed + problem.ref_id + (uint64_t{1} << 32);
+  const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
+  const RefinedDepth refined =
+      RefineDepthMap(reference, sources, depth, confidence, range.min, range.max, refine, source_depths);
+  size_t matched = 0;
+  for (size_t k = 0; k < depth.data.size(); ++k) {
+    if (refined.depth.data[k] > 0) {
+      depth.data[k] = refined.depth.data[k];
+      ++matched;
+    }
+  }
+  LOG(INFO) << job.Name(problem.ref_id) << ": geometric refinement matched " << 100.0 * matched / depth.data.size()
+            << " % of the pixels in " << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
+            << " s";
+  return depth;
+}
+
+// Geometric maps: each reference's photometric depth (refined for
+// consistency first, WTMVS.refine_geometric_iterations) filtered for
+// agreement with its sources' (recomputed when missing or stale).
 void RunGeometricPass(const DenseOptions& options, const DenseJob& job, DenseSummary* summary) {
   std::map<bridge::image_t, bridge::Mat> maps;
   const DepthLoader load = [&](bridge::image_t id) -> const bridge::Mat* {
@@ -504,7 +547,13 @@ void RunGeometricPass(const DenseOptions& options, const DenseJob& job, DenseSum
   for (const bridge::SourceViews& problem : job.problems) {
     const std::string& name = job.Name(problem.ref_id);
     if (!options.overwrite && !GeometricStale(job.ws, job.model, problem)) continue;
-    const bridge::Mat filtered = FilterAgainstSources(options, job, problem, load);
+    bridge::Mat consistent;  // WTMVS.refine_geometric_iterations: the reference's depth, refined
+    const DepthLoader load_refined = [&](bridge::image_t id) -> const bridge::Mat* {
+      return id == problem.ref_id ? &consistent : load(id);
+    };
+    const bool refine = options.refine.geometric_iterations > 0 && load(problem.ref_id) != nullptr;
+    if (refine) consistent = RefineForConsistency(options, job, problem, load);
+    const bridge::Mat filtered = FilterAgainstSources(options, job, problem, refine ? load_refined : load);
     if (filtered.data.empty()) continue;
     WriteDepthAndNormals(job.ws, name, InputType::kGeometric, filtered,
                          job.cameras.at(problem.ref_id).Rescaled(filtered.width, filtered.height));

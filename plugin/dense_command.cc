@@ -84,6 +84,14 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "refine_trust_band of the network's (> 1: nowhere).");
   manager.AddDefaultOption("WTMVS.refine_trust_band", &options.refine.trust_band,
                            "Refinement: the band around a trusted network depth (share of the depth).");
+  manager.AddDefaultOption("WTMVS.refine_geometric_iterations", &options.refine.geometric_iterations,
+                           "Geometric pass (COLMAP's geom_consistency): sweeps refining each photometric map "
+                           "against its sources' images and photometric depth maps before the geometric filter "
+                           "(0: off).");
+  manager.AddDefaultOption("WTMVS.refine_geometric_weight", &options.refine.geometric_weight,
+                           "Geometric pass: cost per pixel of forward-backward reprojection error, added to 1 - NCC.");
+  manager.AddDefaultOption("WTMVS.refine_geometric_max_error", &options.refine.geometric_max_error,
+                           "Geometric pass: the reprojection error's cap (pixels).");
   manager.AddDefaultOption("WTMVS.refine_min_texture_stddev", &options.refine.min_texture_stddev,
                            "Refinement: windows with a grey standard deviation below this (images in [0, 1]) "
                            "are not matched.");

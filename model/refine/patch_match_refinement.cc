@@ -10,12 +10,13 @@
 
 #include "colmap_bridge/errors.h"
 #include "fusion/normals.h"
+#include "model/refine/window_cost.h"
 
 namespace wtmvs::model {
 
 namespace {
 
-constexpr float kNoMatch = 2.0f;
+constexpr float kNoMatch = kNoMatchCost;
 constexpr int kMaxSources = 32;
 
 // Deterministic uniform in [0, 1) from a counter (splitmix64).
@@ -33,34 +34,25 @@ struct ReferenceWindows {
   std::vector<float> mean, stddev;
 };
 
-// Taps of a window of radius `radius` every `step` pixels along each axis.
-int NumTaps(int radius, int step) {
-  const int per_axis = 2 * (radius / step) + 1;
-  return per_axis * per_axis;
-}
-
-ReferenceWindows ComputeReferenceWindows(const GreyView& ref, int radius, int step) {
+ReferenceWindows ComputeReferenceWindows(const GreyView& ref, const WindowLayout& layout) {
   const int W = ref.width, H = ref.height;
   ReferenceWindows win;
   win.mean.assign(static_cast<size_t>(W) * H, 0.f);
   win.stddev.assign(static_cast<size_t>(W) * H, 0.f);
-  const float n = static_cast<float>(NumTaps(radius, step));
-  const int reach = radius / step * step;
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = 0; c < W; ++c) {
         double sum = 0, sum2 = 0;
-        for (int dy = -reach; dy <= reach; dy += step) {
-          const int rr = std::clamp(r + dy, 0, H - 1);
-          for (int dx = -reach; dx <= reach; dx += step) {
-            const float v = ref.grey[static_cast<size_t>(rr) * W + std::clamp(c + dx, 0, W - 1)];
-            sum += v;
-            sum2 += static_cast<double>(v) * v;
-          }
+        for (int k = 0; k < layout.num_taps; ++k) {
+          const int rr = std::clamp(r + static_cast<int>(layout.dy[k]), 0, H - 1);
+          const float v = ref.grey[static_cast<size_t>(rr) * W + std::clamp(c + static_cast<int>(layout.dx[k]), 0, W - 1)];
+          sum += v;
+          sum2 += static_cast<double>(v) * v;
         }
-        const double mean = sum / n;
+        const double mean = sum / layout.num_taps;
         win.mean[static_cast<size_t>(r) * W + c] = static_cast<float>(mean);
-        win.stddev[static_cast<size_t>(r) * W + c] = static_cast<float>(std::sqrt(std::max(0.0, sum2 / n - mean * mean)));
+        win.stddev[static_cast<size_t>(r) * W + c] =
+            static_cast<float>(std::sqrt(std::max(0.0, sum2 / layout.num_taps - mean * mean)));
       }
     }
   });
@@ -73,27 +65,54 @@ ReferenceWindows ComputeReferenceWindows(const GreyView& ref, int radius, int st
 struct SourceProjection {
   Eigen::Matrix3d A;
   Eigen::Vector3d b;
-  const GreyView* view = nullptr;
+  GreyImage image;
 };
 
-float Bilinear(const GreyView& v, float u, float w) {
-  const int x0 = static_cast<int>(u), y0 = static_cast<int>(w);
-  const int x1 = std::min(x0 + 1, v.width - 1), y1 = std::min(y0 + 1, v.height - 1);
-  const float fx = u - x0, fy = w - y0;
-  const float* row0 = v.grey.data() + static_cast<size_t>(y0) * v.width;
-  const float* row1 = v.grey.data() + static_cast<size_t>(y1) * v.width;
-  return (1 - fy) * ((1 - fx) * row0[x0] + fx * row0[x1]) + fy * ((1 - fx) * row1[x0] + fx * row1[x1]);
+// The round trip of a reference pixel through one source's depth map: to
+// the map by x_s ~ d F p + f (p = (c, r, 1), d its depth), back by
+// x_r ~ d_s B q - g (q = (u, v, 1) in the map, d_s the map's depth there).
+struct SourceDepthProjection {
+  Eigen::Matrix3d F, B;
+  Eigen::Vector3d f, g;
+  const bridge::Mat* depth = nullptr;
+};
+
+// Reference pixels from (c, r) to its round trip through the source's depth
+// at the plane's depth d; `max_error` where the map has no depth there.
+double RoundTripError(const SourceDepthProjection& p, double c, double r, double d, double max_error) {
+  const Eigen::Vector3d x = d * (p.F * Eigen::Vector3d(c, r, 1.0)) + p.f;
+  if (!(x.z() > 0)) return max_error;
+  const double u = x.x() / x.z(), v = x.y() / x.z();
+  const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
+  if (!(u > -0.5 && v > -0.5) || iu >= p.depth->width || iv >= p.depth->height) return max_error;
+  const double d_s = p.depth->At(iv, iu);
+  if (!(d_s > 0)) return max_error;
+  const Eigen::Vector3d back = d_s * (p.B * Eigen::Vector3d(u, v, 1.0)) - p.g;
+  if (!(back.z() > 0)) return max_error;
+  const double e = std::hypot(back.x() / back.z() - c, back.y() / back.z() - r);
+  return std::min(e, max_error);
 }
 
 class PlaneScorer {
  public:
-  PlaneScorer(const GreyView& ref, const std::vector<GreyView>& sources, const RefineOptions& options)
-      : ref_(ref), options_(options), windows_(ComputeReferenceWindows(ref, options.window_radius, options.window_step)) {
+  PlaneScorer(const GreyView& ref, const std::vector<GreyView>& sources, const RefineOptions& options,
+              const std::vector<fusion::DepthView>& source_depths)
+      : ref_(ref),
+        options_(options),
+        layout_(options.window_radius, options.window_step),
+        windows_(ComputeReferenceWindows(ref, layout_)) {
     K_inv_ = ref.camera.K.inverse();
     for (const GreyView& s : sources) {
       const Eigen::Matrix3d R_rel = s.camera.R * ref.camera.R.transpose();
       const Eigen::Vector3d t_rel = s.camera.t - R_rel * ref.camera.t;
-      projections_.push_back({s.camera.K * R_rel * K_inv_, s.camera.K * t_rel, &s});
+      projections_.push_back({s.camera.K * R_rel * K_inv_, s.camera.K * t_rel, {s.grey.data(), s.width, s.height}});
+    }
+    for (const fusion::DepthView& v : source_depths) {
+      const Eigen::Matrix3d R_rel = v.camera.R * ref.camera.R.transpose();
+      const Eigen::Vector3d t_rel = v.camera.t - R_rel * ref.camera.t;
+      const Eigen::Matrix3d back = ref.camera.K * R_rel.transpose();
+      depth_projections_.push_back(
+          {v.camera.K * R_rel * K_inv_, back * v.camera.K.inverse(), v.camera.K * t_rel, back * t_rel, v.depth});
     }
     num_best_ = std::min<int>(options.num_best_sources, static_cast<int>(projections_.size()));
     min_var_ = static_cast<float>(options.min_texture_stddev * options.min_texture_stddev);
@@ -103,16 +122,40 @@ class PlaneScorer {
   bool Textured(int r, int c) const {
     return windows_.stddev[Index(r, c)] >= options_.min_texture_stddev && windows_.stddev[Index(r, c)] > 0;
   }
+  int NumPaddedTaps() const { return layout_.num_padded; }
 
-  // The cost of the plane (depth at this pixel, normal) at pixel (r, c).
-  float Cost(int r, int c, double depth, const Eigen::Vector3d& normal) const {
+  // The reference's window at a textured pixel (r, c), as WindowCost takes
+  // it (zero mean, unit variance; borders clamped) into `taps`
+  // [NumPaddedTaps()].
+  void ReferenceTaps(int r, int c, float* taps) const {
+    const size_t i = Index(r, c);
+    const float mean = windows_.mean[i], inv_stddev = 1.f / windows_.stddev[i];
+    for (int k = 0; k < layout_.num_padded; ++k) {
+      const int rr = std::clamp(r + static_cast<int>(layout_.dy[k]), 0, ref_.height - 1);
+      const int cc = std::clamp(c + static_cast<int>(layout_.dx[k]), 0, ref_.width - 1);
+      taps[k] = layout_.weight[k] * (ref_.grey[static_cast<size_t>(rr) * ref_.width + cc] - mean) * inv_stddev;
+    }
+  }
+
+  // The cost of the plane (depth at this pixel, normal) at pixel (r, c) whose
+  // reference window is `taps` (ReferenceTaps).
+  float Cost(const float* taps, int r, int c, double depth, const Eigen::Vector3d& normal) const {
     const Eigen::Vector3d ray = Ray(r, c);
     const double n_dot_x = depth * normal.dot(ray);
     if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatch;
     const Eigen::Vector3d m = K_inv_.transpose() * normal / n_dot_x;
     std::array<float, kMaxSources> costs;
     int num = 0;
-    for (const SourceProjection& p : projections_) costs[num++] = SourceCost(r, c, p, m);
+    for (const SourceProjection& p : projections_) {
+      const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> H = p.A + p.b * m.transpose();
+      costs[num] = WindowCost(layout_, taps, p.image, H.data(), c, r, min_var_);
+      if (!depth_projections_.empty()) {
+        costs[num] += static_cast<float>(
+            options_.geometric_weight *
+            RoundTripError(depth_projections_[num], c, r, depth, options_.geometric_max_error));
+      }
+      ++num;
+    }
     std::partial_sort(costs.begin(), costs.begin() + num_best_, costs.begin() + num);
     float sum = 0;
     for (int k = 0; k < num_best_; ++k) sum += costs[k];
@@ -122,51 +165,13 @@ class PlaneScorer {
  private:
   size_t Index(int r, int c) const { return static_cast<size_t>(r) * ref_.width + c; }
 
-  float SourceCost(int r, int c, const SourceProjection& p, const Eigen::Vector3d& m) const {
-    const Eigen::Matrix3d H = p.A + p.b * m.transpose();
-    const Eigen::Vector3d centre = H * Eigen::Vector3d(c, r, 1.0);
-    const GreyView& s = *p.view;
-    if (!(centre.z() > 0)) return kNoMatch;
-    const double cu = centre.x() / centre.z(), cv = centre.y() / centre.z();
-    if (!(cu >= 0 && cu <= s.width - 1 && cv >= 0 && cv <= s.height - 1)) return kNoMatch;
-    const int step = options_.window_step, reach = options_.window_radius / step * step;
-    const int W = ref_.width, Hh = ref_.height;
-    const float max_u = static_cast<float>(s.width - 1), max_v = static_cast<float>(s.height - 1);
-    // H (c + dx, r + dy, 1) = centre + dx H.col(0) + dy H.col(1), stepped in float.
-    const float h00 = static_cast<float>(H(0, 0)), h10 = static_cast<float>(H(1, 0)), h20 = static_cast<float>(H(2, 0));
-    const float h01 = static_cast<float>(H(0, 1)), h11 = static_cast<float>(H(1, 1)), h21 = static_cast<float>(H(2, 1));
-    float sum_s = 0, sum_ss = 0, sum_rs = 0;
-    const float sx0 = step * h00, sx1 = step * h10, sx2 = step * h20;
-    for (int dy = -reach; dy <= reach; dy += step) {
-      const int rr = std::clamp(r + dy, 0, Hh - 1);
-      const float* ref_row = ref_.grey.data() + static_cast<size_t>(rr) * W;
-      float hx = static_cast<float>(centre.x()) + dy * h01 - reach * h00;
-      float hy = static_cast<float>(centre.y()) + dy * h11 - reach * h10;
-      float hz = static_cast<float>(centre.z()) + dy * h21 - reach * h20;
-      for (int dx = -reach; dx <= reach; dx += step, hx += sx0, hy += sx1, hz += sx2) {
-        if (!(hz > 0)) return kNoMatch;
-        const float inv = 1.f / hz;
-        const float sv = Bilinear(s, std::clamp(hx * inv, 0.f, max_u), std::clamp(hy * inv, 0.f, max_v));
-        const float rv = ref_row[std::clamp(c + dx, 0, W - 1)];
-        sum_s += sv;
-        sum_ss += sv * sv;
-        sum_rs += rv * sv;
-      }
-    }
-    const double n = NumTaps(options_.window_radius, step);
-    const double mean_s = sum_s / n;
-    const double var_s = sum_ss / n - mean_s * mean_s;
-    if (var_s < min_var_ || var_s <= 0) return kNoMatch;
-    const size_t i = Index(r, c);
-    const double ncc = (sum_rs / n - windows_.mean[i] * mean_s) / (windows_.stddev[i] * std::sqrt(var_s));
-    return static_cast<float>(1.0 - std::clamp(ncc, -1.0, 1.0));
-  }
-
   const GreyView& ref_;
   const RefineOptions& options_;
+  WindowLayout layout_;
   ReferenceWindows windows_;
   Eigen::Matrix3d K_inv_;
   std::vector<SourceProjection> projections_;
+  std::vector<SourceDepthProjection> depth_projections_;  // empty: no geometric term
   int num_best_ = 1;
   float min_var_ = 0;
 };
@@ -185,6 +190,8 @@ struct Planes {
   // The depths a pixel's plane may take there: the trusted band around the
   // starting depth, or the whole (widened) range.
   std::vector<float> lower, upper;
+  // The half-sweep that last changed a pixel's plane (-1: none yet).
+  std::vector<int> changed_at;
 };
 
 void CheckInputs(const GreyView& reference, const std::vector<GreyView>& sources, const bridge::Mat& initial_depth,
@@ -221,7 +228,9 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
   planes.cost.assign(planes.depth.size(), kNoMatch);
   planes.lower.assign(planes.depth.size(), static_cast<float>(0.5 * depth_min));
   planes.upper.assign(planes.depth.size(), static_cast<float>(2.0 * depth_max));
+  planes.changed_at.assign(planes.depth.size(), -1);
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
+    std::vector<float> taps(scorer.NumPaddedTaps());
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = 0; c < W; ++c) {
         const size_t i = static_cast<size_t>(r) * W + c;
@@ -239,7 +248,9 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
           planes.depth[i] = depth_min + (depth_max - depth_min) * Uniform(options.seed, i, 0, 0);
           planes.normal[i] = FacingCamera(-ray, ray);
         }
-        if (scorer.Textured(r, c)) planes.cost[i] = scorer.Cost(r, c, planes.depth[i], planes.normal[i]);
+        if (!scorer.Textured(r, c)) continue;
+        scorer.ReferenceTaps(r, c, taps.data());
+        planes.cost[i] = scorer.Cost(taps.data(), r, c, planes.depth[i], planes.normal[i]);
       }
     }
   });
@@ -257,17 +268,25 @@ Eigen::Vector3d PerturbNormal(const Eigen::Vector3d& n, const Eigen::Vector3d& r
 
 // One half-sweep: every pixel of one colour of the checkerboard tries its
 // neighbours' planes (the other colour, so no pixel reads what is written),
-// then perturbations of its own.
+// then perturbations of its own. A neighbour whose plane has not changed
+// since the pixel's previous half-sweep is not tried again: its cost is what
+// it was then, no lower than the pixel's best since (the result is the same,
+// the work is not).
 void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& scorer, double depth_min,
            double depth_max, const RefineOptions& options, Planes* planes) {
   const int W = ref.width, H = ref.height;
   static const int kOffsets[8][2] = {{0, -1}, {0, 1}, {-1, 0}, {1, 0}, {0, -5}, {0, 5}, {-5, 0}, {5, 0}};
   const double depth_scale = options.depth_perturbation * std::pow(0.5, iteration);
   const double normal_scale = options.normal_perturbation_deg * std::pow(0.5, iteration);
+  const int half_sweep = 2 * iteration + colour;
+  // Neighbours (the other colour) changed before this are unchanged since the pixel's last visit.
+  const int unchanged_before = half_sweep >= 2 ? half_sweep - 1 : -1;
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
+    std::vector<float> taps(scorer.NumPaddedTaps());
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = (r + colour) & 1; c < W; c += 2) {
         if (!scorer.Textured(r, c)) continue;
+        scorer.ReferenceTaps(r, c, taps.data());
         const size_t i = static_cast<size_t>(r) * W + c;
         const Eigen::Vector3d ray = scorer.Ray(r, c);
         double best_depth = planes->depth[i];
@@ -276,7 +295,7 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
         const double lo = planes->lower[i], hi = planes->upper[i];
         auto consider = [&](double depth, const Eigen::Vector3d& normal) {
           if (!(depth >= lo && depth <= hi)) return;
-          const float cost = scorer.Cost(r, c, depth, normal);
+          const float cost = scorer.Cost(taps.data(), r, c, depth, normal);
           if (cost < best_cost) {
             best_cost = cost;
             best_depth = depth;
@@ -287,7 +306,7 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
           const int rr = r + o[0], cc = c + o[1];
           if (rr < 0 || rr >= H || cc < 0 || cc >= W) continue;
           const size_t j = static_cast<size_t>(rr) * W + cc;
-          if (planes->cost[j] >= kNoMatch) continue;
+          if (planes->cost[j] >= kNoMatch || planes->changed_at[j] < unchanged_before) continue;
           // The neighbour's plane, at this pixel's ray.
           const Eigen::Vector3d& n = planes->normal[j];
           const double n_dot_ray = n.dot(ray);
@@ -307,9 +326,11 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
                             -Uniform(options.seed, i, salt, 7) - 0.2),
             ray);
         consider(depth_min + (depth_max - depth_min) * Uniform(options.seed, i, salt, 8), random_normal);
+        if (!(best_cost < planes->cost[i])) continue;
         planes->depth[i] = best_depth;
         planes->normal[i] = best_normal;
         planes->cost[i] = best_cost;
+        planes->changed_at[i] = half_sweep;
       }
     }
   });
@@ -327,13 +348,24 @@ std::vector<float> GreyFromPlanarRgb(const std::vector<float>& rgb, int width, i
 
 RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyView>& sources,
                             const bridge::Mat& initial_depth, const bridge::Mat& confidence, double depth_min,
-                            double depth_max, const RefineOptions& options) {
+                            double depth_max, const RefineOptions& options,
+                            const std::vector<fusion::DepthView>& source_depths) {
   options.Check();
   CheckInputs(reference, sources, initial_depth, depth_min, depth_max);
+  if (!source_depths.empty() && source_depths.size() != sources.size()) {
+    throw std::invalid_argument(bridge::Str("RefineDepthMap: ", source_depths.size(), " source depth maps for ",
+                                            sources.size(), " sources"));
+  }
+  for (const fusion::DepthView& v : source_depths) {
+    if (v.depth == nullptr || v.depth->channels != 1 || v.depth->width != v.camera.width ||
+        v.depth->height != v.camera.height) {
+      throw std::invalid_argument("RefineDepthMap: a source depth map is missing or not at its camera's size");
+    }
+  }
   if (!confidence.data.empty() && !confidence.SameSize(initial_depth)) {
     throw std::invalid_argument("RefineDepthMap: the confidence must be empty or the initial depth's size");
   }
-  const PlaneScorer scorer(reference, sources, options);
+  const PlaneScorer scorer(reference, sources, options, source_depths);
   Planes planes = InitialPlanes(reference, scorer, initial_depth, confidence, depth_min, depth_max, options);
   for (int iteration = 0; iteration < options.num_iterations; ++iteration) {
     for (int colour = 0; colour < 2; ++colour) {

@@ -12,6 +12,7 @@
 
 #include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/mvs_camera.h"
+#include "fusion/consistency_filter.h"
 #include "model/refine/refine_options.h"
 
 namespace wtmvs::model {
@@ -41,8 +42,16 @@ struct RefinedDepth {
 // window has no texture (options.min_texture_stddev) or whose best cost stays
 // above options.max_cost get depth 0. Deterministic for a given
 // options.seed, whatever the number of threads (at::parallel_for over rows).
+//
+// `source_depths` (empty, or one per source: its depth map and the camera
+// at the map's size) adds the geometric term: a plane's cost in source s is
+// then 1 - NCC + options.geometric_weight x min(e_s,
+// options.geometric_max_error), e_s the distance (reference pixels) from
+// the pixel to its round trip through s's depth map (options.max_cost then
+// bounds that sum).
 RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyView>& sources,
                             const bridge::Mat& initial_depth, const bridge::Mat& confidence, double depth_min,
-                            double depth_max, const RefineOptions& options);
+                            double depth_max, const RefineOptions& options,
+                            const std::vector<fusion::DepthView>& source_depths = {});
 
 }  // namespace wtmvs::model

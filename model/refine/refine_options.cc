@@ -22,6 +22,11 @@ void RefineOptions::Check() const {
                       Str("WTMVS.refine_normal_perturbation_deg must be in [0, 90], got ", normal_perturbation_deg));
   bridge::CheckOption(trust_confidence >= 0, Str("WTMVS.refine_trust_confidence must be >= 0, got ", trust_confidence));
   bridge::CheckOption(trust_band >= 0 && trust_band < 1, Str("WTMVS.refine_trust_band must be in [0, 1), got ", trust_band));
+  bridge::CheckOption(geometric_iterations >= 0,
+                      Str("WTMVS.refine_geometric_iterations must be >= 0, got ", geometric_iterations));
+  bridge::CheckOption(geometric_weight >= 0, Str("WTMVS.refine_geometric_weight must be >= 0, got ", geometric_weight));
+  bridge::CheckOption(geometric_max_error > 0,
+                      Str("WTMVS.refine_geometric_max_error must be > 0, got ", geometric_max_error));
   bridge::CheckOption(min_texture_stddev >= 0, Str("WTMVS.refine_min_texture_stddev must be >= 0, got ", min_texture_stddev));
 }
 

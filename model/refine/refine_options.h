@@ -43,6 +43,15 @@ struct RefineOptions {
   // pixel is trusted.
   double trust_confidence = 0.5;
   double trust_band = 0.02;
+  // The geometric pass (COLMAP's geom_consistency): sweeps that refine each
+  // photometric map once every source has one, a plane's cost per source
+  // then being its 1 - NCC plus geometric_weight x its forward-backward
+  // reprojection error through that source's photometric depth (pixels,
+  // capped at geometric_max_error). 0: the photometric maps go to the
+  // geometric filter as they are.
+  int geometric_iterations = 0;
+  double geometric_weight = 0.3;
+  double geometric_max_error = 3.0;
   uint64_t seed = 0;
 
   bool enabled() const { return num_iterations > 0; }

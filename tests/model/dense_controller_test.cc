@@ -216,9 +216,9 @@ TEST(Dense, SelfTrainingLearnsFromTheGeometricFiltersLabels) {
 
 // Share of the synthesizer's GT pixels (DIR/gt/depth_maps) of `name` whose
 // photometric depth is within 1 % of it.
-double PhotometricShareWithinOnePercent(const Fixture& f, const std::string& name) {
+double ShareWithinOnePercent(const Fixture& f, const std::string& name, InputType type) {
   const bridge::Workspace ws(f.ws);
-  const bridge::Mat depth = bridge::ReadMat(ws.DepthMapPath(name, InputType::kPhotometric), bridge::MapKind::kDepth);
+  const bridge::Mat depth = bridge::ReadMat(ws.DepthMapPath(name, type), bridge::MapKind::kDepth);
   const bridge::Mat gt = bridge::ReadMat(f.ws + "/gt/depth_maps/" + name + ".bin", bridge::MapKind::kDepth);
   EXPECT_TRUE(depth.SameSize(gt));
   long long n = 0, ok = 0;
@@ -238,17 +238,42 @@ TEST(Dense, RefinementMovesTheNetworksDepthToTheTruth) {
   DenseOptions options = Options(f);
   options.refine.num_iterations = 0;  // the network alone
   RunDense(options);
-  const double network = PhotometricShareWithinOnePercent(f, f.names[2]);
+  const double network = ShareWithinOnePercent(f, f.names[2], InputType::kPhotometric);
   options.overwrite = true;
   options.refine.num_iterations = 3;
   RunDense(options);
-  const double refined = PhotometricShareWithinOnePercent(f, f.names[2]);
+  const double refined = ShareWithinOnePercent(f, f.names[2], InputType::kPhotometric);
   EXPECT_GT(refined, network + 0.2) << network;
   options.refine.init = "random";
   RunDense(options);
-  EXPECT_GT(PhotometricShareWithinOnePercent(f, f.names[2]), network + 0.2);
+  EXPECT_GT(ShareWithinOnePercent(f, f.names[2], InputType::kPhotometric), network + 0.2);
   options.refine.window_radius = 0;
   EXPECT_THROW(RunDense(options), std::invalid_argument);
+}
+
+// The geometric pass (WTMVS.refine_geometric_iterations) refines each
+// photometric map against its sources' before the geometric filter: more
+// of the geometric map within 1 % of the truth than the filter alone keeps
+// (after 3 photometric sweeps from the untrained test network); the
+// photometric maps are left as they were.
+TEST(Dense, GeometricPassRaisesTheConsistentShare) {
+  const Fixture f = Make();
+  DenseOptions options = Options(f);
+  options.refine.num_iterations = 3;
+  RunDense(options);
+  const double filtered = ShareWithinOnePercent(f, f.names[2], InputType::kGeometric);
+  const bridge::Workspace ws(f.ws);
+  const std::vector<float> photometric =
+      bridge::ReadMat(ws.DepthMapPath(f.names[2], InputType::kPhotometric), bridge::MapKind::kDepth).data;
+  for (const std::string& name : f.names) std::filesystem::remove(ws.DepthMapPath(name, InputType::kGeometric));
+  options.refine.geometric_iterations = 2;
+  const DenseSummary summary = RunDense(options);
+  EXPECT_TRUE(summary.processed.empty());  // the photometric maps are reused
+  EXPECT_EQ(summary.filtered.size(), f.names.size());
+  const double refined = ShareWithinOnePercent(f, f.names[2], InputType::kGeometric);
+  EXPECT_GT(refined, filtered + 0.025) << filtered;  // measured 26.3 -> 31.5 %
+  EXPECT_EQ(bridge::ReadMat(ws.DepthMapPath(f.names[2], InputType::kPhotometric), bridge::MapKind::kDepth).data,
+            photometric);
 }
 
 // The workspace with every image and camera turned a quarter clockwise

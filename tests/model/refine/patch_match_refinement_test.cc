@@ -1,5 +1,6 @@
 #include "model/refine/patch_match_refinement.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -19,6 +20,7 @@ struct Views {
   GreyView reference;
   std::vector<GreyView> sources;
   bridge::Mat gt;
+  std::vector<bridge::Mat> source_gt;  // the sources' exact depth
   double depth_min = 0, depth_max = 0;
 };
 
@@ -47,6 +49,7 @@ Views MakeViews() {
       v.gt = view.depth;
     } else {
       v.sources.push_back(ToGrey(view, cameras[i]));
+      v.source_gt.push_back(view.depth);
     }
   }
   double lo = 1e9, hi = 0;
@@ -129,6 +132,48 @@ TEST(PatchMatchRefinement, TrustedPixelsStayInTheirBand) {
   }
   EXPECT_GT(static_cast<double>(right_ok) / right, 0.7);
   EXPECT_THROW(RefineDepthMap(v.reference, v.sources, start, bridge::Mat(3, 3, 1), v.depth_min, v.depth_max, options),
+               std::invalid_argument);
+}
+
+double ShareMatched(const bridge::Mat& depth) {
+  return static_cast<double>(std::count_if(depth.data.begin(), depth.data.end(), [](float d) { return d > 0; })) /
+         depth.data.size();
+}
+
+// The geometric term (source depth maps given): with the sources' exact
+// depth the refinement ends more accurate than without it (measured 88.8
+// against 78.5 % within 1 %); with depth maps 30 % off (no geometry agrees
+// with them) the round trips cost so much that few pixels stay under
+// max_cost (measured 19 against 56 % matched).
+TEST(PatchMatchRefinement, TheGeometricTermScoresAgreementWithTheSourcesDepth) {
+  const Views v = MakeViews();
+  const bridge::Mat start = Disturbed(v.gt);
+  std::vector<bridge::Mat> wrong = v.source_gt;
+  for (bridge::Mat& d : wrong) {
+    for (float& x : d.data) x *= 1.3f;
+  }
+  auto depth_views = [&](const std::vector<bridge::Mat>& maps) {
+    std::vector<fusion::DepthView> views;
+    for (size_t k = 0; k < maps.size(); ++k) views.push_back({&maps[k], v.sources[k].camera});
+    return views;
+  };
+  const RefineOptions options = Iterations(4);
+  const RefinedDepth alone = RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, options);
+  const RefinedDepth right =
+      RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, options, depth_views(v.source_gt));
+  const RefinedDepth off =
+      RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, options, depth_views(wrong));
+  EXPECT_GT(ShareWithin(right.depth, v.gt, 0.01), ShareWithin(alone.depth, v.gt, 0.01) + 0.05);
+  EXPECT_LT(ShareMatched(off.depth), 0.5 * ShareMatched(right.depth))
+      << ShareMatched(off.depth) << " vs " << ShareMatched(right.depth);
+  // No geometric weight: the photometric cost alone, whatever the maps.
+  RefineOptions unweighted = options;
+  unweighted.geometric_weight = 0;
+  EXPECT_EQ(RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, unweighted, depth_views(wrong))
+                .depth.data,
+            alone.depth.data);
+  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, options,
+                              {depth_views(wrong)[0]}),
                std::invalid_argument);
 }
 
