@@ -265,6 +265,19 @@ GreyView ReadGreyView(const DenseJob& job, bridge::image_t id, int width, int he
   return view;
 }
 
+// The refined depth where the refinement matched (depth > 0) into *depth;
+// returns how many pixels that is.
+size_t TakeMatchedPixels(const RefinedDepth& refined, bridge::Mat* depth) {
+  size_t matched = 0;
+  for (size_t k = 0; k < depth->data.size(); ++k) {
+    if (refined.depth.data[k] > 0) {
+      depth->data[k] = refined.depth.data[k];
+      ++matched;
+    }
+  }
+  return matched;
+}
+
 // WTMVS.refine_iterations > 0: the network's depth (before the confidence
 // threshold) refined against the sources (model/refine/patch_match_refinement.h);
 // pixels the refinement matches take its depth, the others keep the network's.
@@ -282,13 +295,7 @@ void RefineAgainstSources(const DenseOptions& options, const DenseJob& job, cons
   const bridge::Mat start_depth = from_network ? maps->network_depth : bridge::Mat(width, height, 1, 0.f);  // 0: random
   const RefinedDepth refined = RefineDepthMap(reference, sources, start_depth,
                                               from_network ? maps->confidence : bridge::Mat(), range.min, range.max, refine);
-  size_t matched = 0;
-  for (size_t k = 0; k < maps->depth.data.size(); ++k) {
-    if (refined.depth.data[k] > 0) {
-      maps->depth.data[k] = refined.depth.data[k];
-      ++matched;
-    }
-  }
+  const size_t matched = TakeMatchedPixels(refined, &maps->depth);
   LOG(INFO) << job.Name(problem.ref_id) << ": refinement matched " << 100.0 * matched / maps->depth.data.size()
           << " % of the pixels in "
           << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s";
@@ -519,13 +526,7 @@ bridge::Mat RefineForConsistency(const DenseOptions& options, const DenseJob& jo
   const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
   const RefinedDepth refined =
       RefineDepthMap(reference, sources, depth, confidence, range.min, range.max, refine, source_depths);
-  size_t matched = 0;
-  for (size_t k = 0; k < depth.data.size(); ++k) {
-    if (refined.depth.data[k] > 0) {
-      depth.data[k] = refined.depth.data[k];
-      ++matched;
-    }
-  }
+  const size_t matched = TakeMatchedPixels(refined, &depth);
   LOG(INFO) << job.Name(problem.ref_id) << ": geometric refinement matched " << 100.0 * matched / depth.data.size()
             << " % of the pixels in " << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
             << " s";

@@ -62,9 +62,9 @@ if [ "$MODE" = checks ] || [ "$MODE" = all ]; then
   step "$CLI" synth --workspace_path "$WORK/dense864" --Synth.num_images 10 --Synth.width 1152 --Synth.height 864 \
     --Synth.seed 5210 --Synth.arc_deg 90 || failed=1
   t0=$(date +%s%N)
-  # The network on the GPU alone: the photometric refinement (on by default) runs on the CPU.
+  # The network on the GPU alone: the photometric refinement and the geometric pass (on by default) run on the CPU.
   step "$CLI" dense --workspace_path "$WORK/dense864" --WTMVS.device cuda --WTMVS.fusion none \
-    --WTMVS.refine_iterations 0 || failed=1
+    --WTMVS.refine_iterations 0 --WTMVS.refine_geometric_iterations 0 || failed=1
   log "dense on the GPU: $(( ($(date +%s%N) - t0) / 1000000 )) ms wall for 10 views (model loading included)"
   step "$CLI" eval --workspace_path "$WORK/dense864" --input_type photometric || failed=1
 fi

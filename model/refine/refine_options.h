@@ -48,8 +48,9 @@ struct RefineOptions {
   // then being its 1 - NCC plus geometric_weight x its forward-backward
   // reprojection error through that source's photometric depth (pixels,
   // capped at geometric_max_error). 0: the photometric maps go to the
-  // geometric filter as they are.
-  int geometric_iterations = 0;
+  // geometric filter as they are. On by default since 2026-12-18
+  // (docs/model-card.md "Geometric pass").
+  int geometric_iterations = 2;
   double geometric_weight = 0.3;
   double geometric_max_error = 3.0;
   uint64_t seed = 0;

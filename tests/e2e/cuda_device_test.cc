@@ -41,6 +41,7 @@ void RunOn(const std::string& ws, const std::string& device) {
   options.device = device;
   options.num_threads = 2;
   options.refine.num_iterations = 0;  // the network's maps: the refinement runs on the CPU for both
+  options.refine.geometric_iterations = 0;
   model::RunDense(options);
 }
 

@@ -43,6 +43,7 @@ model::DenseOptions Options(const std::string& ws, const std::string& checkpoint
   options.fusion = "none";
   options.num_threads = 2;
   options.refine.num_iterations = 0;  // the weights alone; the ring test also runs the default refinement
+  options.refine.geometric_iterations = 0;
   return options;
 }
 
@@ -120,7 +121,7 @@ TEST(ShippedWeights, HoldUpOnAHeldOutRingWithHeldOutTextures) {
   EXPECT_GT(geometric.coverage, 0.65);    // 0.759 (0.758 / 0.750; 0.732, 0.698)
   EXPECT_GT(geometric.within_1, 0.9);      // 0.954 (0.950 / 0.950; 0.947, 0.932)
 
-  // dense's defaults: the network's maps refined against the sources (model/refine/).
+  // dense's defaults: the network's maps refined against the sources, then for consistency (model/refine/).
   options.refine = model::RefineOptions();
   options.overwrite = true;
   model::RunDense(options);
@@ -129,9 +130,10 @@ TEST(ShippedWeights, HoldUpOnAHeldOutRingWithHeldOutTextures) {
   std::printf("held-out ring, refined: photometric %.1f%% within 1%% of the range; geometric coverage %.1f%%, "
               "%.1f%% within 1%%\n", 100 * refined.within_1, 100 * refined_geometric.coverage,
               100 * refined_geometric.within_1);
-  // Measured with v4 and 4 sweeps: 0.910, 0.886, 0.970.
+  // Measured with v4, 4 sweeps and the geometric pass's 2: 0.910, 0.935, 0.960 (without the pass 0.910,
+  // 0.886, 0.970).
   EXPECT_GT(refined.within_1, 0.87);
-  EXPECT_GT(refined_geometric.coverage, 0.84);
+  EXPECT_GT(refined_geometric.coverage, 0.89);
   EXPECT_GT(refined_geometric.within_1, 0.93);
   EXPECT_GT(refined.within_1, photometric.within_1);
   EXPECT_GT(refined_geometric.coverage, geometric.coverage);

@@ -260,6 +260,7 @@ TEST(Dense, GeometricPassRaisesTheConsistentShare) {
   const Fixture f = Make();
   DenseOptions options = Options(f);
   options.refine.num_iterations = 3;
+  options.refine.geometric_iterations = 0;
   RunDense(options);
   const double filtered = ShareWithinOnePercent(f, f.names[2], InputType::kGeometric);
   const bridge::Workspace ws(f.ws);
@@ -320,6 +321,7 @@ TEST(Dense, RolledCamerasAreTurnedForTheNetworkAndTheirMapsBack) {
   WriteRolledWorkspace(f.ws, rolled_ws);
   DenseOptions options = Options(f);
   options.refine.num_iterations = 0;  // the network's maps (the refinement's random draws are per pixel)
+  options.refine.geometric_iterations = 0;
   RunDense(options);
   options.workspace_path = rolled_ws;
   RunDense(options);
