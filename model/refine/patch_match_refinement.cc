@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <stdexcept>
+#include <utility>
 
 #include <ATen/Parallel.h>
 
@@ -102,14 +103,17 @@ class PlaneScorer {
         layout_(options.window_radius, options.window_step),
         windows_(ComputeReferenceWindows(ref, layout_)) {
     K_inv_ = ref.camera.K.inverse();
+    // The pose of a source camera relative to the reference's: X_s = R_rel X_r + t_rel.
+    auto relative = [&](const bridge::MvsCamera& s) {
+      const Eigen::Matrix3d R = s.R * ref.camera.R.transpose();
+      return std::pair<Eigen::Matrix3d, Eigen::Vector3d>(R, s.t - R * ref.camera.t);
+    };
     for (const GreyView& s : sources) {
-      const Eigen::Matrix3d R_rel = s.camera.R * ref.camera.R.transpose();
-      const Eigen::Vector3d t_rel = s.camera.t - R_rel * ref.camera.t;
+      const auto [R_rel, t_rel] = relative(s.camera);
       projections_.push_back({s.camera.K * R_rel * K_inv_, s.camera.K * t_rel, {s.grey.data(), s.width, s.height}});
     }
     for (const fusion::DepthView& v : source_depths) {
-      const Eigen::Matrix3d R_rel = v.camera.R * ref.camera.R.transpose();
-      const Eigen::Vector3d t_rel = v.camera.t - R_rel * ref.camera.t;
+      const auto [R_rel, t_rel] = relative(v.camera);
       const Eigen::Matrix3d back = ref.camera.K * R_rel.transpose();
       depth_projections_.push_back(
           {v.camera.K * R_rel * K_inv_, back * v.camera.K.inverse(), v.camera.K * t_rel, back * t_rel, v.depth});
