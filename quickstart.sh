@@ -137,7 +137,9 @@ case "${1:-}" in
     build_default "${APT_TEST_PACKAGES[@]}"
     # Both LibTorch variants must compile; the default one runs the tests.
     if [ "$(torch_source)" = wheel ]; then
-      configure_and_build "$ROOT/build-debian" debian -DWTMVS_BUILD_TESTS=ON
+      # The libraries and the CLI only (their compatibility with LibTorch 1.13):
+      # the tests are built and run once, above, which keeps CI within its time.
+      WTMVS_BUILD_TARGET=colmap-wtmvs configure_and_build "$ROOT/build-debian" debian
     fi
     fuzz_smoke
     log "Set-up and builds took $(( $(date +%s) - start )) s; CTest ($(torch_source) LibTorch)"

@@ -37,7 +37,7 @@ wtmvs_add_library(
 
 wtmvs_add_library(
   NAME wtmvs_refine
-  SRCS refine/patch_match_refinement.cc refine/window_cost.cc
+  SRCS refine/patch_match_refinement.cc refine/window_cost.cc refine/planar_fill.cc
   PUBLIC_LINK wtmvs_colmap_bridge wtmvs_model_options wtmvs_fusion wtmvs_torch)
 
 wtmvs_add_library(

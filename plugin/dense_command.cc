@@ -95,6 +95,17 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
   manager.AddDefaultOption("WTMVS.refine_min_texture_stddev", &options.refine.min_texture_stddev,
                            "Refinement: windows with a grey standard deviation below this (images in [0, 1]) "
                            "are not matched.");
+  manager.AddDefaultOption("WTMVS.refine_bilateral_sigma_color", &options.refine.bilateral_sigma_color,
+                           "Refinement: bilateral NCC (COLMAP's), taps weighted by their grey difference to the "
+                           "window's centre with this sigma (images in [0, 1]) and by distance (sigma: the window "
+                           "radius); 0: plain NCC.");
+  manager.AddDefaultOption("WTMVS.refine_planar_fill", &options.refine.planar_fill,
+                           "Refinement: untextured segments left unmatched take the plane the matched pixels on and "
+                           "around them agree on, inside their convex hull (a planar prior).");
+  manager.AddDefaultOption("WTMVS.refine_planar_fill_max_stddev", &options.refine.planar_fill_max_stddev,
+                           "Planar fill: windows with a grey standard deviation below this are untextured.");
+  manager.AddDefaultOption("WTMVS.refine_planar_fill_tolerance", &options.refine.planar_fill_tolerance,
+                           "Planar fill: relative depth distance within which a matched pixel agrees with a plane.");
   manager.AddDefaultOption("WTMVS.overwrite", &options.overwrite, "Recompute images whose outputs exist.");
   manager.AddDefaultOption("WTMVS.image_names", &image_names, "Comma-separated subset of reference images.");
   manager.AddDefaultOption("WTMVS.shard_index", &options.shard_index, "This machine's shard (0-based).");

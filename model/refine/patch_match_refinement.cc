@@ -11,6 +11,8 @@
 
 #include "colmap_bridge/errors.h"
 #include "fusion/normals.h"
+#include "model/refine/counter_hash.h"
+#include "model/refine/planar_fill.h"
 #include "model/refine/window_cost.h"
 
 namespace wtmvs::model {
@@ -20,15 +22,7 @@ namespace {
 constexpr float kNoMatch = kNoMatchCost;
 constexpr int kMaxSources = 32;
 
-// Deterministic uniform in [0, 1) from a counter (splitmix64).
-double Uniform(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) {
-  uint64_t z = seed * 0x9E3779B97F4A7C15ull ^ (a * 0xBF58476D1CE4E5B9ull) ^ (b * 0x94D049BB133111EBull) ^
-               (c + 0x632BE59BD9B4E019ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  return static_cast<double>(z >> 11) * 0x1.0p-53;
-}
+double Uniform(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) { return CounterUniform(seed, a, b, c); }
 
 // The reference's windows: mean and standard deviation per pixel (borders clamped).
 struct ReferenceWindows {
@@ -94,6 +88,13 @@ double RoundTripError(const SourceDepthProjection& p, double c, double r, double
   return std::min(e, max_error);
 }
 
+// A reference window as WindowCost takes it: normalised taps and, with
+// bilateral weights, the weights and their sum.
+struct ReferenceWindow {
+  std::vector<float> taps, weights;
+  float total_weight = 0;
+};
+
 class PlaneScorer {
  public:
   PlaneScorer(const GreyView& ref, const std::vector<GreyView>& sources, const RefineOptions& options,
@@ -126,24 +127,53 @@ class PlaneScorer {
   bool Textured(int r, int c) const {
     return windows_.stddev[Index(r, c)] >= options_.min_texture_stddev && windows_.stddev[Index(r, c)] > 0;
   }
-  int NumPaddedTaps() const { return layout_.num_padded; }
+  int WindowReach() const { return layout_.reach; }
+  const ReferenceWindows& Windows() const { return windows_; }
+  const Eigen::Matrix3d& KInv() const { return K_inv_; }
 
   // The reference's window at a textured pixel (r, c), as WindowCost takes
-  // it (zero mean, unit variance; borders clamped) into `taps`
-  // [NumPaddedTaps()].
-  void ReferenceTaps(int r, int c, float* taps) const {
+  // it (zero mean, unit variance; borders clamped) into `window`; with
+  // bilateral weights (options.bilateral_sigma_color > 0) the taps are
+  // weighted by their grey-level difference to the centre and their
+  // distance (sigma: the window radius), as COLMAP's bilateral NCC.
+  void ReferenceTaps(int r, int c, ReferenceWindow* window) const {
     const size_t i = Index(r, c);
-    const float mean = windows_.mean[i], inv_stddev = 1.f / windows_.stddev[i];
-    for (int k = 0; k < layout_.num_padded; ++k) {
-      const int rr = std::clamp(r + static_cast<int>(layout_.dy[k]), 0, ref_.height - 1);
-      const int cc = std::clamp(c + static_cast<int>(layout_.dx[k]), 0, ref_.width - 1);
-      taps[k] = layout_.weight[k] * (ref_.grey[static_cast<size_t>(rr) * ref_.width + cc] - mean) * inv_stddev;
+    float* taps = window->taps.data();
+    if (!(options_.bilateral_sigma_color > 0)) {
+      const float mean = windows_.mean[i], inv_stddev = 1.f / windows_.stddev[i];
+      for (int k = 0; k < layout_.num_padded; ++k) taps[k] = layout_.weight[k] * (Grey(r, c, k) - mean) * inv_stddev;
+      return;
     }
+    float* w = window->weights.data();
+    const float centre = ref_.grey[i];
+    const float color = static_cast<float>(-0.5 / (options_.bilateral_sigma_color * options_.bilateral_sigma_color));
+    const float spatial = static_cast<float>(-0.5 / (options_.window_radius * options_.window_radius));
+    double sum_w = 0, sum = 0, sum2 = 0;
+    for (int k = 0; k < layout_.num_padded; ++k) {
+      const float g = Grey(r, c, k), dg = g - centre;
+      const float d2 = layout_.dx[k] * layout_.dx[k] + layout_.dy[k] * layout_.dy[k];
+      w[k] = layout_.weight[k] * std::exp(color * dg * dg + spatial * d2);
+      sum_w += w[k];
+      sum += w[k] * g;
+      sum2 += static_cast<double>(w[k]) * g * g;
+    }
+    const double mean = sum / sum_w;
+    const double stddev = std::sqrt(std::max(sum2 / sum_w - mean * mean, 1e-12));
+    for (int k = 0; k < layout_.num_padded; ++k) taps[k] = static_cast<float>(w[k] * (Grey(r, c, k) - mean) / stddev);
+    window->total_weight = static_cast<float>(sum_w);
+  }
+
+  // The per-thread buffer of ReferenceTaps.
+  ReferenceWindow NewReferenceWindow() const {
+    ReferenceWindow w;
+    w.taps.assign(layout_.num_padded, 0.f);
+    if (options_.bilateral_sigma_color > 0) w.weights.assign(layout_.num_padded, 0.f);
+    return w;
   }
 
   // The cost of the plane (depth at this pixel, normal) at pixel (r, c) whose
-  // reference window is `taps` (ReferenceTaps).
-  float Cost(const float* taps, int r, int c, double depth, const Eigen::Vector3d& normal) const {
+  // reference window is `window` (ReferenceTaps).
+  float Cost(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal) const {
     const Eigen::Vector3d ray = Ray(r, c);
     const double n_dot_x = depth * normal.dot(ray);
     if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatch;
@@ -152,7 +182,8 @@ class PlaneScorer {
     int num = 0;
     for (const SourceProjection& p : projections_) {
       const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> H = p.A + p.b * m.transpose();
-      costs[num] = WindowCost(layout_, taps, p.image, H.data(), c, r, min_var_);
+      costs[num] = WindowCost(layout_, window.taps.data(), p.image, H.data(), c, r, min_var_,
+                              window.weights.empty() ? nullptr : window.weights.data(), window.total_weight);
       if (!depth_projections_.empty()) {
         costs[num] += static_cast<float>(
             options_.geometric_weight *
@@ -168,6 +199,12 @@ class PlaneScorer {
 
  private:
   size_t Index(int r, int c) const { return static_cast<size_t>(r) * ref_.width + c; }
+  // The reference's grey level at tap k of the window at (r, c), borders clamped.
+  float Grey(int r, int c, int k) const {
+    const int rr = std::clamp(r + static_cast<int>(layout_.dy[k]), 0, ref_.height - 1);
+    const int cc = std::clamp(c + static_cast<int>(layout_.dx[k]), 0, ref_.width - 1);
+    return ref_.grey[static_cast<size_t>(rr) * ref_.width + cc];
+  }
 
   const GreyView& ref_;
   const RefineOptions& options_;
@@ -234,7 +271,7 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
   planes.upper.assign(planes.depth.size(), static_cast<float>(2.0 * depth_max));
   planes.changed_at.assign(planes.depth.size(), -1);
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
-    std::vector<float> taps(scorer.NumPaddedTaps());
+    ReferenceWindow window = scorer.NewReferenceWindow();
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = 0; c < W; ++c) {
         const size_t i = static_cast<size_t>(r) * W + c;
@@ -253,8 +290,8 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
           planes.normal[i] = FacingCamera(-ray, ray);
         }
         if (!scorer.Textured(r, c)) continue;
-        scorer.ReferenceTaps(r, c, taps.data());
-        planes.cost[i] = scorer.Cost(taps.data(), r, c, planes.depth[i], planes.normal[i]);
+        scorer.ReferenceTaps(r, c, &window);
+        planes.cost[i] = scorer.Cost(window, r, c, planes.depth[i], planes.normal[i]);
       }
     }
   });
@@ -286,11 +323,11 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
   // Neighbours (the other colour) changed before this are unchanged since the pixel's last visit.
   const int unchanged_before = half_sweep >= 2 ? half_sweep - 1 : -1;
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
-    std::vector<float> taps(scorer.NumPaddedTaps());
+    ReferenceWindow window = scorer.NewReferenceWindow();
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = (r + colour) & 1; c < W; c += 2) {
         if (!scorer.Textured(r, c)) continue;
-        scorer.ReferenceTaps(r, c, taps.data());
+        scorer.ReferenceTaps(r, c, &window);
         const size_t i = static_cast<size_t>(r) * W + c;
         const Eigen::Vector3d ray = scorer.Ray(r, c);
         double best_depth = planes->depth[i];
@@ -299,7 +336,7 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
         const double lo = planes->lower[i], hi = planes->upper[i];
         auto consider = [&](double depth, const Eigen::Vector3d& normal) {
           if (!(depth >= lo && depth <= hi)) return;
-          const float cost = scorer.Cost(taps.data(), r, c, depth, normal);
+          const float cost = scorer.Cost(window, r, c, depth, normal);
           if (cost < best_cost) {
             best_cost = cost;
             best_depth = depth;
@@ -340,6 +377,28 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
   });
 }
 
+// The planar fill (model/refine/planar_fill.h) of the segments the sweeps
+// left unmatched for want of texture.
+void FillUntextured(const GreyView& ref, const PlaneScorer& scorer, const RefineOptions& options, Planes* planes) {
+  PlanarFillInput input;
+  input.width = ref.width;
+  input.height = ref.height;
+  input.K_inv = scorer.KInv();
+  input.window_reach = scorer.WindowReach();
+  input.grey = &ref.grey;
+  input.window_mean = &scorer.Windows().mean;
+  input.window_stddev = &scorer.Windows().stddev;
+  input.lower = &planes->lower;
+  input.upper = &planes->upper;
+  PlanarFillOptions fill;
+  fill.max_stddev = options.planar_fill_max_stddev;
+  fill.tolerance = options.planar_fill_tolerance;
+  fill.matched_cost = static_cast<float>(options.max_cost);
+  fill.anchor_max_cost = static_cast<float>(0.6 * options.max_cost);
+  fill.seed = options.seed;
+  FillUntexturedByPlanes(input, fill, &planes->depth, &planes->normal, &planes->cost);
+}
+
 }  // namespace
 
 std::vector<float> GreyFromPlanarRgb(const std::vector<float>& rgb, int width, int height) {
@@ -376,6 +435,7 @@ RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyVie
       Sweep(iteration, colour, reference, scorer, depth_min, depth_max, options, &planes);
     }
   }
+  if (options.planar_fill) FillUntextured(reference, scorer, options, &planes);
   const int W = reference.width, H = reference.height;
   RefinedDepth out;
   out.depth = bridge::Mat(W, H, 1);

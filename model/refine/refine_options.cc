@@ -27,6 +27,12 @@ void RefineOptions::Check() const {
   bridge::CheckOption(geometric_weight >= 0, Str("WTMVS.refine_geometric_weight must be >= 0, got ", geometric_weight));
   bridge::CheckOption(geometric_max_error > 0,
                       Str("WTMVS.refine_geometric_max_error must be > 0, got ", geometric_max_error));
+  bridge::CheckOption(bilateral_sigma_color >= 0,
+                      Str("WTMVS.refine_bilateral_sigma_color must be >= 0, got ", bilateral_sigma_color));
+  bridge::CheckOption(planar_fill_max_stddev >= 0,
+                      Str("WTMVS.refine_planar_fill_max_stddev must be >= 0, got ", planar_fill_max_stddev));
+  bridge::CheckOption(planar_fill_tolerance > 0 && planar_fill_tolerance < 1,
+                      Str("WTMVS.refine_planar_fill_tolerance must be in (0, 1), got ", planar_fill_tolerance));
   bridge::CheckOption(min_texture_stddev >= 0, Str("WTMVS.refine_min_texture_stddev must be >= 0, got ", min_texture_stddev));
 }
 

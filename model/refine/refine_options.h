@@ -22,6 +22,10 @@ struct RefineOptions {
   // Every this many pixels of the window along each axis (1: all of it; 2:
   // a quarter of the taps over the same area, as Gipuma's sparse windows).
   int window_step = 1;
+  // Bilateral NCC (COLMAP's): taps weighted by exp(-dg^2 / (2 sigma^2)) for
+  // their grey-level difference dg to the window's centre (images in [0, 1])
+  // and alike for their distance (sigma: window_radius). 0: plain NCC.
+  double bilateral_sigma_color = 0;
   // A plane's cost: the mean of the best this many sources' 1 - NCC (the rest
   // may be occluded); clamped to the sources available.
   int num_best_sources = 2;
@@ -53,6 +57,15 @@ struct RefineOptions {
   int geometric_iterations = 2;
   double geometric_weight = 0.3;
   double geometric_max_error = 3.0;
+  // Planar fill (model/refine/planar_fill.h): segments of windows with a
+  // grey-level deviation below planar_fill_max_stddev, left unmatched by the
+  // sweeps, take the plane the matched pixels on and around them agree on
+  // (within planar_fill_tolerance of their depth), inside those pixels'
+  // convex hull. On by default since 2026-12-18 (docs/model-card.md
+  // "Planar fill").
+  bool planar_fill = true;
+  double planar_fill_max_stddev = 0.02;
+  double planar_fill_tolerance = 0.01;
   uint64_t seed = 0;
 
   bool enabled() const { return num_iterations > 0; }

@@ -34,9 +34,9 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) WindowSums SampleWi
       const int i = iv * width + iu;
       const float top = img[i] + fu * (img[i + 1] - img[i]);
       const float bottom = img[i + width] + fu * (img[i + width + 1] - img[i + width]);
-      const float s = weight[k + j] * (top + fv * (bottom - top));
-      acc_s[j] += s;
-      acc_ss[j] += s * s;
+      const float s = top + fv * (bottom - top);
+      acc_s[j] += weight[k + j] * s;
+      acc_ss[j] += weight[k + j] * s * s;
       acc_rs[j] += ref[k + j] * s;
     }
   }
@@ -68,7 +68,7 @@ WindowLayout::WindowLayout(int radius, int step) {
 }
 
 float WindowCost(const WindowLayout& layout, const float* ref, const GreyImage& source, const double h[9], double cx,
-                 double cy, float min_variance) {
+                 double cy, float min_variance, const float* weights, float total_weight) {
   const double x0 = h[0] * cx + h[1] * cy + h[2];
   const double y0 = h[3] * cx + h[4] * cy + h[5];
   const double z0 = h[6] * cx + h[7] * cy + h[8];
@@ -80,14 +80,15 @@ float WindowCost(const WindowLayout& layout, const float* ref, const GreyImage& 
   float hf[9];
   for (int k = 0; k < 9; ++k) hf[k] = static_cast<float>(h[k]);
   const WindowSums sums =
-      SampleWindow(layout.dx.data(), layout.dy.data(), layout.weight.data(), ref, layout.num_padded, source.data,
+      SampleWindow(layout.dx.data(), layout.dy.data(), weights != nullptr ? weights : layout.weight.data(), ref,
+                   layout.num_padded, source.data,
                    source.width, source.height, hf, static_cast<float>(x0), static_cast<float>(y0),
                    static_cast<float>(z0));
-  const double n = layout.num_taps;
+  const double n = weights != nullptr ? total_weight : layout.num_taps;
   const double mean = sums.s / n;
   const double variance = sums.ss / n - mean * mean;
   if (!(variance >= min_variance) || !(variance > 0)) return kNoMatchCost;
-  // The reference taps have zero mean: sum ref (s - mean) = sum ref s.
+  // The reference taps have zero (weighted) mean: sum ref (s - mean) = sum ref s.
   const double ncc = sums.rs / (n * std::sqrt(variance));
   return static_cast<float>(1.0 - std::clamp(ncc, -1.0, 1.0));
 }

@@ -36,7 +36,12 @@ struct GreyImage {
 // (row-major 3x3) of the taps (cx + dx, cy + dy, 1), clamped to the image.
 // kNoMatchCost where a tap lies behind the source camera, the centre falls
 // outside the source, or the source window's variance is below `min_variance`.
+//
+// `weights` ([layout.num_padded], summing to `total_weight`; nullptr: the
+// layout's 0/1) makes it the weighted NCC (COLMAP's bilateral NCC): `ref` is
+// then w_k (r_k - mean_w) / stddev_w with the weighted mean and deviation
+// of the reference, and the source's mean and variance are weighted alike.
 float WindowCost(const WindowLayout& layout, const float* ref, const GreyImage& source, const double h[9], double cx,
-                 double cy, float min_variance);
+                 double cy, float min_variance, const float* weights = nullptr, float total_weight = 0);
 
 }  // namespace wtmvs::model

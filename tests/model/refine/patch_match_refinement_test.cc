@@ -100,6 +100,12 @@ TEST(PatchMatchRefinement, BringsADisturbedDepthBackToTheTruth) {
   sparse.window_step = 2;
   EXPECT_GT(ShareWithin(RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, sparse).depth, v.gt, 0.01),
             0.7);
+  // Bilateral NCC (COLMAP's weights) does as well.
+  RefineOptions bilateral = Iterations(4);
+  bilateral.bilateral_sigma_color = 0.2;
+  EXPECT_GT(ShareWithin(RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, bilateral).depth,
+                        v.gt, 0.01),
+            0.7);
   // No iterations: the starting planes are only scored.
   const RefinedDepth scored = RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, Iterations(0));
   EXPECT_EQ(ShareWithin(scored.depth, v.gt, 0.01), 0.0);

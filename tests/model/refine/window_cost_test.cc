@@ -28,9 +28,10 @@ std::vector<float> TexturedImage(int width, int height, uint32_t seed) {
 }
 
 // The definition, in double: bilinear samples clamped to the image, the
-// zero-mean NCC of the raw reference window against them.
+// zero-mean NCC of the raw reference window against them (weighted by
+// `weights`, one per tap in the layout's order, where given).
 double DirectCost(const std::vector<float>& ref, int rw, int rh, const std::vector<float>& src, int sw, int sh,
-                  const double h[9], int cx, int cy, int radius, int step) {
+                  const double h[9], int cx, int cy, int radius, int step, const std::vector<float>& weights = {}) {
   auto sample = [&](double u, double v) {
     u = std::clamp(u, 0.0, sw - 1.0), v = std::clamp(v, 0.0, sh - 1.0);
     const int x0 = std::min(static_cast<int>(u), sw - 2), y0 = std::min(static_cast<int>(v), sh - 2);
@@ -49,14 +50,17 @@ double DirectCost(const std::vector<float>& ref, int rw, int rh, const std::vect
       sv.push_back(sample((h[0] * x + h[1] * y + h[2]) / z, (h[3] * x + h[4] * y + h[5]) / z));
     }
   }
-  const double n = static_cast<double>(rv.size());
+  std::vector<double> w(rv.size(), 1.0);
+  for (size_t k = 0; k < weights.size() && k < w.size(); ++k) w[k] = weights[k];
+  double n = 0;
+  for (double x : w) n += x;
   double mr = 0, ms = 0;
-  for (size_t k = 0; k < rv.size(); ++k) mr += rv[k] / n, ms += sv[k] / n;
+  for (size_t k = 0; k < rv.size(); ++k) mr += w[k] * rv[k] / n, ms += w[k] * sv[k] / n;
   double cov = 0, vr = 0, vs = 0;
   for (size_t k = 0; k < rv.size(); ++k) {
-    cov += (rv[k] - mr) * (sv[k] - ms);
-    vr += (rv[k] - mr) * (rv[k] - mr);
-    vs += (sv[k] - ms) * (sv[k] - ms);
+    cov += w[k] * (rv[k] - mr) * (sv[k] - ms);
+    vr += w[k] * (rv[k] - mr) * (rv[k] - mr);
+    vs += w[k] * (sv[k] - ms) * (sv[k] - ms);
   }
   return 1.0 - std::clamp(cov / std::sqrt(vr * vs), -1.0, 1.0);
 }
@@ -75,6 +79,25 @@ std::vector<float> NormalisedTaps(const WindowLayout& layout, const std::vector<
   for (int k = 0; k < layout.num_taps; ++k) sq += (v[k] - mean) * (v[k] - mean) / layout.num_taps;
   std::vector<float> taps(layout.num_padded, 0.f);
   for (int k = 0; k < layout.num_taps; ++k) taps[k] = static_cast<float>((v[k] - mean) / std::sqrt(sq));
+  return taps;
+}
+
+// The weighted taps WindowCost takes with `weights` ([num_padded], 0 in the padding).
+std::vector<float> WeightedTaps(const WindowLayout& layout, const std::vector<float>& weights, const std::vector<float>& ref,
+                                int rw, int rh, int cx, int cy) {
+  std::vector<double> v(layout.num_padded, 0.0);
+  double sw = 0, mean = 0, sq = 0;
+  for (int k = 0; k < layout.num_taps; ++k) {
+    const int r = std::clamp(cy + static_cast<int>(layout.dy[k]), 0, rh - 1);
+    const int c = std::clamp(cx + static_cast<int>(layout.dx[k]), 0, rw - 1);
+    v[k] = ref[static_cast<size_t>(r) * rw + c];
+    sw += weights[k];
+    mean += weights[k] * v[k];
+  }
+  mean /= sw;
+  for (int k = 0; k < layout.num_taps; ++k) sq += weights[k] * (v[k] - mean) * (v[k] - mean) / sw;
+  std::vector<float> taps(layout.num_padded, 0.f);
+  for (int k = 0; k < layout.num_taps; ++k) taps[k] = static_cast<float>(weights[k] * (v[k] - mean) / std::sqrt(sq));
   return taps;
 }
 
@@ -124,6 +147,31 @@ TEST(WindowCostTest, MatchesTheDefinitionInDouble) {
     }
   }
   EXPECT_GT(compared, 500);
+}
+
+// Per-tap weights (COLMAP's bilateral NCC): the kernel agrees with the
+// weighted definition; weights all 1 give the plain cost.
+TEST(WindowCostTest, WeightedMatchesTheWeightedDefinition) {
+  const int rw = 96, rh = 80, sw = 90, sh = 84;
+  const std::vector<float> ref = TexturedImage(rw, rh, 5), src = TexturedImage(sw, sh, 6);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> small(-0.05, 0.05), shift(-6, 6), weight(0.01, 1);
+  std::uniform_int_distribution<int> col(8, sw - 9), row(8, rh - 9);  // centres inside the source
+  const WindowLayout layout(3, 1);
+  for (int trial = 0; trial < 200; ++trial) {
+    const double h[9] = {1 + small(rng), small(rng), shift(rng), small(rng), 1 + small(rng), shift(rng), 0, 0, 1};
+    const int cx = col(rng), cy = row(rng);
+    std::vector<float> w(layout.num_padded, 0.f);
+    float total = 0;
+    for (int k = 0; k < layout.num_taps; ++k) total += w[k] = static_cast<float>(weight(rng));
+    const std::vector<float> taps = WeightedTaps(layout, w, ref, rw, rh, cx, cy);
+    const float cost = WindowCost(layout, taps.data(), {src.data(), sw, sh}, h, cx, cy, 0.f, w.data(), total);
+    ASSERT_NEAR(cost, DirectCost(ref, rw, rh, src, sw, sh, h, cx, cy, 3, 1, w), 2e-4) << "at " << cx << ", " << cy;
+    const std::vector<float> ones = layout.weight;
+    const std::vector<float> plain = NormalisedTaps(layout, ref, rw, rh, cx, cy);
+    ASSERT_NEAR(WindowCost(layout, plain.data(), {src.data(), sw, sh}, h, cx, cy, 0.f, ones.data(), layout.num_taps),
+                WindowCost(layout, plain.data(), {src.data(), sw, sh}, h, cx, cy, 0.f), 1e-6);
+  }
 }
 
 // The identity homography of the image onto itself: cost 0; onto its
