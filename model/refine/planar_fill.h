@@ -6,8 +6,9 @@
 // agree on (RANSAC over their 3D points), inside the convex hull of the
 // pixels that agree: interpolation between matched depth, never
 // extrapolation, and nothing where the matched pixels around do not lie on
-// one plane (a sky over rooftops at many depths). Not in the paper; an option
-// of the refinement (`--WTMVS.refine_planar_fill`, docs/model.md "Planar fill").
+// one plane (a sky over rooftops at many depths). Not in the paper; a step of
+// the refinement, on by default (`--WTMVS.refine_planar_fill`, docs/model.md
+// "Planar fill").
 #pragma once
 
 #include <cstdint>
