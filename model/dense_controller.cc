@@ -278,27 +278,41 @@ size_t TakeMatchedPixels(const RefinedDepth& refined, bridge::Mat* depth) {
   return matched;
 }
 
+// The refinement (model/refine/patch_match_refinement.h) of `start` (the
+// reference's size) against the grey images of `source_ids` (and their depth
+// maps, `source_depths`: one per source, or none); the pixels it matches take
+// its depth in *depth, and a log line "<image>: <what> matched ..." says how
+// many and how long it took.
+void RefineReference(const char* what, const DenseJob& job, bridge::image_t ref_id,
+                     const std::vector<bridge::image_t>& source_ids, const bridge::Mat& start,
+                     const bridge::Mat& confidence, const RefineOptions& refine,
+                     const std::vector<fusion::DepthView>& source_depths, bridge::Mat* depth) {
+  const auto begin = std::chrono::steady_clock::now();
+  const int width = depth->width, height = depth->height;
+  const GreyView reference = ReadGreyView(job, ref_id, width, height);
+  std::vector<GreyView> sources;
+  for (bridge::image_t id : source_ids) sources.push_back(ReadGreyView(job, id, width, height));
+  const bridge::DepthRange& range = job.ranges.at(ref_id);
+  const RefinedDepth refined =
+      RefineDepthMap(reference, sources, start, confidence, range.min, range.max, refine, source_depths);
+  const size_t matched = TakeMatchedPixels(refined, depth);
+  LOG(INFO) << job.Name(ref_id) << ": " << what << " matched " << 100.0 * matched / depth->data.size()
+            << " % of the pixels in " << std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count()
+            << " s";
+}
+
 // WTMVS.refine_iterations > 0: the network's depth (before the confidence
 // threshold) refined against the sources (model/refine/patch_match_refinement.h);
 // pixels the refinement matches take its depth, the others keep the network's.
 void RefineAgainstSources(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
                           PredictedMaps* maps) {
-  const auto start = std::chrono::steady_clock::now();
-  const int width = maps->depth.width, height = maps->depth.height;
-  const GreyView reference = ReadGreyView(job, problem.ref_id, width, height);
-  std::vector<GreyView> sources;
-  for (bridge::image_t id : problem.src_ids) sources.push_back(ReadGreyView(job, id, width, height));
-  const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
   RefineOptions refine = options.refine;
   refine.seed = options.refine.seed + problem.ref_id;
   const bool from_network = refine.init == "network";
-  const bridge::Mat start_depth = from_network ? maps->network_depth : bridge::Mat(width, height, 1, 0.f);  // 0: random
-  const RefinedDepth refined = RefineDepthMap(reference, sources, start_depth,
-                                              from_network ? maps->confidence : bridge::Mat(), range.min, range.max, refine);
-  const size_t matched = TakeMatchedPixels(refined, &maps->depth);
-  LOG(INFO) << job.Name(problem.ref_id) << ": refinement matched " << 100.0 * matched / maps->depth.data.size()
-          << " % of the pixels in "
-          << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s";
+  const int width = maps->depth.width, height = maps->depth.height;
+  const bridge::Mat start = from_network ? maps->network_depth : bridge::Mat(width, height, 1, 0.f);  // 0: random
+  RefineReference("refinement", job, problem.ref_id, problem.src_ids, start,
+                  from_network ? maps->confidence : bridge::Mat(), refine, {}, &maps->depth);
 }
 
 // One reference: network, confidence threshold, refinement, maps (and preview) written.
@@ -503,19 +517,16 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
 // refinement matches take its depth, the others keep the photometric one.
 bridge::Mat RefineForConsistency(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
                                  const DepthLoader& load) {
-  const auto start = std::chrono::steady_clock::now();
   bridge::Mat depth = *load(problem.ref_id);
-  const int width = depth.width, height = depth.height;
-  const GreyView reference = ReadGreyView(job, problem.ref_id, width, height);
-  std::vector<GreyView> sources;
+  std::vector<bridge::image_t> source_ids;
   std::vector<fusion::DepthView> source_depths;
   for (bridge::image_t id : problem.src_ids) {
     const bridge::Mat* d = load(id);
     if (d == nullptr) continue;
-    sources.push_back(ReadGreyView(job, id, width, height));
+    source_ids.push_back(id);
     source_depths.push_back({d, job.cameras.at(id).Rescaled(d->width, d->height)});
   }
-  if (sources.empty()) return depth;
+  if (source_ids.empty()) return depth;
   const std::string confidence_path = job.ws.ConfidenceMapPath(job.Name(problem.ref_id));
   bridge::Mat confidence;
   if (bridge::FileExists(confidence_path)) confidence = bridge::ReadMat(confidence_path, bridge::MapKind::kConfidence);
@@ -523,13 +534,9 @@ bridge::Mat RefineForConsistency(const DenseOptions& options, const DenseJob& jo
   RefineOptions refine = options.refine;
   refine.num_iterations = options.refine.geometric_iterations;
   refine.seed = options.refine.seed + problem.ref_id + (uint64_t{1} << 32);
-  const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
-  const RefinedDepth refined =
-      RefineDepthMap(reference, sources, depth, confidence, range.min, range.max, refine, source_depths);
-  const size_t matched = TakeMatchedPixels(refined, &depth);
-  LOG(INFO) << job.Name(problem.ref_id) << ": geometric refinement matched " << 100.0 * matched / depth.data.size()
-            << " % of the pixels in " << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
-            << " s";
+  const bridge::Mat start = depth;
+  RefineReference("geometric refinement", job, problem.ref_id, source_ids, start, confidence, refine, source_depths,
+                  &depth);
   return depth;
 }
 
