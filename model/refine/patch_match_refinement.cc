@@ -19,7 +19,6 @@ namespace wtmvs::model {
 
 namespace {
 
-constexpr float kNoMatch = kNoMatchCost;
 constexpr int kMaxSources = 32;
 
 double Uniform(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) { return CounterUniform(seed, a, b, c); }
@@ -176,7 +175,7 @@ class PlaneScorer {
   float Cost(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal) const {
     const Eigen::Vector3d ray = Ray(r, c);
     const double n_dot_x = depth * normal.dot(ray);
-    if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatch;
+    if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatchCost;
     const Eigen::Vector3d m = K_inv_.transpose() * normal / n_dot_x;
     std::array<float, kMaxSources> costs;
     int num = 0;
@@ -266,7 +265,7 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
   Planes planes;
   planes.depth.resize(static_cast<size_t>(W) * H);
   planes.normal.resize(planes.depth.size());
-  planes.cost.assign(planes.depth.size(), kNoMatch);
+  planes.cost.assign(planes.depth.size(), kNoMatchCost);
   planes.lower.assign(planes.depth.size(), static_cast<float>(0.5 * depth_min));
   planes.upper.assign(planes.depth.size(), static_cast<float>(2.0 * depth_max));
   planes.changed_at.assign(planes.depth.size(), -1);
@@ -347,7 +346,7 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
           const int rr = r + o[0], cc = c + o[1];
           if (rr < 0 || rr >= H || cc < 0 || cc >= W) continue;
           const size_t j = static_cast<size_t>(rr) * W + cc;
-          if (planes->cost[j] >= kNoMatch || planes->changed_at[j] < unchanged_before) continue;
+          if (planes->cost[j] >= kNoMatchCost || planes->changed_at[j] < unchanged_before) continue;
           // The neighbour's plane, at this pixel's ray.
           const Eigen::Vector3d& n = planes->normal[j];
           const double n_dot_ray = n.dot(ray);
@@ -440,7 +439,7 @@ RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyVie
   RefinedDepth out;
   out.depth = bridge::Mat(W, H, 1);
   out.normals = bridge::Mat(W, H, 3);
-  out.cost = bridge::Mat(W, H, 1, kNoMatch);
+  out.cost = bridge::Mat(W, H, 1, kNoMatchCost);
   for (int r = 0; r < H; ++r) {
     for (int c = 0; c < W; ++c) {
       const size_t i = static_cast<size_t>(r) * W + c;
