@@ -208,7 +208,10 @@ TEST(DenseCli, PipelineFromImagesWithColmapSfm) {
             0)
       << out;
   const double precision = std::stod(out.substr(out.find("precision ") + 10));
-  EXPECT_GT(precision, 95.0) << out;  // 99.8 % measured
+  // 98.1-98.2 % in five runs here (2026-12-18); COLMAP's SfM is not
+  // deterministic (not even on one thread), and one CI run under load got a
+  // different model and 94.9 %: the floor leaves room for that.
+  EXPECT_GT(precision, 93.0) << out;
   // A rerun skips every step.
   ASSERT_EQ(testing::RunCommand(run, &out), 0) << out;
   EXPECT_NE(out.find("Sparse model exists"), std::string::npos) << out;
