@@ -534,8 +534,8 @@ bridge::Mat RefineForConsistency(const DenseOptions& options, const DenseJob& jo
   RefineOptions refine = options.refine;
   refine.num_iterations = options.refine.geometric_iterations;
   refine.seed = options.refine.seed + problem.ref_id + (uint64_t{1} << 32);
-  const bridge::Mat start = depth;
-  RefineReference("geometric refinement", job, problem.ref_id, source_ids, start, confidence, refine, source_depths,
+  // The start and the output are the same map: the refinement reads it whole before the matched pixels are written.
+  RefineReference("geometric refinement", job, problem.ref_id, source_ids, depth, confidence, refine, source_depths,
                   &depth);
   return depth;
 }

@@ -21,8 +21,6 @@ namespace {
 
 constexpr int kMaxSources = 32;
 
-double Uniform(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) { return CounterUniform(seed, a, b, c); }
-
 // The reference's windows: mean and standard deviation per pixel (borders clamped).
 struct ReferenceWindows {
   std::vector<float> mean, stddev;
@@ -149,7 +147,7 @@ class PlaneScorer {
     const float spatial = static_cast<float>(-0.5 / (options_.window_radius * options_.window_radius));
     double sum_w = 0, sum = 0, sum2 = 0;
     for (int k = 0; k < layout_.num_padded; ++k) {
-      const float g = Grey(r, c, k), dg = g - centre;
+      const float g = taps[k] = Grey(r, c, k), dg = g - centre;  // the raw grey level until normalised below
       const float d2 = layout_.dx[k] * layout_.dx[k] + layout_.dy[k] * layout_.dy[k];
       w[k] = layout_.weight[k] * std::exp(color * dg * dg + spatial * d2);
       sum_w += w[k];
@@ -158,7 +156,7 @@ class PlaneScorer {
     }
     const double mean = sum / sum_w;
     const double stddev = std::sqrt(std::max(sum2 / sum_w - mean * mean, 1e-12));
-    for (int k = 0; k < layout_.num_padded; ++k) taps[k] = static_cast<float>(w[k] * (Grey(r, c, k) - mean) / stddev);
+    for (int k = 0; k < layout_.num_padded; ++k) taps[k] = static_cast<float>(w[k] * (taps[k] - mean) / stddev);
     window->total_weight = static_cast<float>(sum_w);
   }
 
@@ -285,7 +283,7 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
             planes.upper[i] = static_cast<float>(d * (1 + options.trust_band));
           }
         } else {
-          planes.depth[i] = depth_min + (depth_max - depth_min) * Uniform(options.seed, i, 0, 0);
+          planes.depth[i] = depth_min + (depth_max - depth_min) * CounterUniform(options.seed, i, 0, 0);
           planes.normal[i] = FacingCamera(-ray, ray);
         }
         if (!scorer.Textured(r, c)) continue;
@@ -300,8 +298,8 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
 // A random perturbation of `n` by up to `max_deg` degrees, facing the camera.
 Eigen::Vector3d PerturbNormal(const Eigen::Vector3d& n, const Eigen::Vector3d& ray, double max_deg, uint64_t seed,
                               uint64_t i, uint64_t salt) {
-  const Eigen::Vector3d w(2 * Uniform(seed, i, salt, 1) - 1, 2 * Uniform(seed, i, salt, 2) - 1,
-                          2 * Uniform(seed, i, salt, 3) - 1);
+  const Eigen::Vector3d w(2 * CounterUniform(seed, i, salt, 1) - 1, 2 * CounterUniform(seed, i, salt, 2) - 1,
+                          2 * CounterUniform(seed, i, salt, 3) - 1);
   const Eigen::Vector3d perturbed = (n + std::tan(max_deg * M_PI / 180.0) * w).normalized();
   return perturbed.dot(ray) < 0 ? perturbed : n;
 }
@@ -356,16 +354,16 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
         const uint64_t salt = static_cast<uint64_t>(iteration) * 2 + colour + 1;
         const double depth = best_depth;
         const Eigen::Vector3d normal = best_normal;
-        const double shifted = depth * (1 + depth_scale * (2 * Uniform(options.seed, i, salt, 4) - 1));
+        const double shifted = depth * (1 + depth_scale * (2 * CounterUniform(options.seed, i, salt, 4) - 1));
         consider(shifted, normal);
         consider(depth, PerturbNormal(normal, ray, normal_scale, options.seed, i, salt * 8));
         consider(shifted, PerturbNormal(normal, ray, normal_scale, options.seed, i, salt * 8 + 1));
         // A random restart, for pixels no neighbour has a good plane for.
         const Eigen::Vector3d random_normal = FacingCamera(
-            Eigen::Vector3d(2 * Uniform(options.seed, i, salt, 5) - 1, 2 * Uniform(options.seed, i, salt, 6) - 1,
-                            -Uniform(options.seed, i, salt, 7) - 0.2),
+            Eigen::Vector3d(2 * CounterUniform(options.seed, i, salt, 5) - 1, 2 * CounterUniform(options.seed, i, salt, 6) - 1,
+                            -CounterUniform(options.seed, i, salt, 7) - 0.2),
             ray);
-        consider(depth_min + (depth_max - depth_min) * Uniform(options.seed, i, salt, 8), random_normal);
+        consider(depth_min + (depth_max - depth_min) * CounterUniform(options.seed, i, salt, 8), random_normal);
         if (!(best_cost < planes->cost[i])) continue;
         planes->depth[i] = best_depth;
         planes->normal[i] = best_normal;
