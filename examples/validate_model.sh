@@ -29,7 +29,8 @@
 #             held-out textures
 # Real images:
 #   Middlebury 2014 Motorcycle and 2006 Aloe (examples/middlebury): bad-1,
-#   bad-2 (missing pixels count as bad), abs-rel, within 1 % of the depth;
+#   bad-2 (missing pixels count as bad), abs-rel, within 1 % of the depth,
+#   of the photometric map and of the geometric (filtered) map;
 #   the temple ring (examples/temple): object coverage, in-box share and
 #   fused points, from GT cameras and through `pipeline`.
 set -euo pipefail
@@ -95,13 +96,18 @@ done
 [ ${#montage[@]} -eq 0 ] || /usr/bin/python3 "$HERE/ood/montage.py" "$WORK/montage.png" "${montage[@]}" > /dev/null
 
 echo >> "$TABLE"
-echo "| real pair | bad-1 px | bad-2 px | abs-rel | within 1 % of depth |" >> "$TABLE"
-echo "|---|---|---|---|---|" >> "$TABLE"
+echo "| real pair | map | bad-1 px | bad-2 px | abs-rel | within 1 % of depth |" >> "$TABLE"
+echo "|---|---|---|---|---|---|" >> "$TABLE"
+score_row() {  # pair map "abs_rel=.. bad1=.. bad2=.. within1=.."
+  echo "$3" | tr ' ' '\n' | awk -F= -v pair="$1" -v map="$2" '{ v[$1] = $2 }
+    END { printf "| %s | %s | %.1f %% | %.1f %% | %.3f | %.1f %% |\n", pair, map, 100 * v["bad1"], 100 * v["bad2"],
+          v["abs_rel"], 100 * v["within1"] }' >> "$TABLE"
+}
 for pair in ${WTMVS_VALIDATE_PAIRS-motorcycle aloe}; do
   out="$(WTMVS_PAIR=$pair "$HERE/middlebury/run.sh" "$CLI" "$WORK/$pair" "${DENSE[@]}" 2>/dev/null | tail -1)"
-  echo "$out" | tr ' ' '\n' | awk -F= -v pair="$pair" '{ v[$1] = $2 }
-    END { printf "| %s | %.1f %% | %.1f %% | %.3f | %.1f %% |\n", pair, 100 * v["bad1"], 100 * v["bad2"],
-          v["abs_rel"], 100 * v["within1"] }' >> "$TABLE"
+  score_row "$pair" photometric "$out"
+  score_row "$pair" geometric \
+    "$(/usr/bin/python3 "$HERE/middlebury/stereo_pair.py" score "$WORK/$pair" geometric "$pair" | tail -1)"
 done
 
 if [ "${WTMVS_VALIDATE_REAL:-1}" != 0 ]; then

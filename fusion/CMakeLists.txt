@@ -11,5 +11,5 @@ endif()
 wtmvs_add_library(
   NAME wtmvs_fusion
   SRCS normals.cc consistency_filter.cc stereo_fusion_runner.cc depth_evaluation.cc nearest_neighbors.cc
-       point_cloud_evaluation.cc alignment.cc builtin_fusion.cc
+       point_cloud_evaluation.cc alignment.cc builtin_fusion.cc occlusion_fill.cc
   PUBLIC_LINK wtmvs_colmap_bridge wtmvs_bounding_box Threads::Threads nanoflann::nanoflann)

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "colmap_bridge/errors.h"
+#include "fusion/view_transform.h"
 
 namespace wtmvs::fusion {
 
@@ -12,21 +13,6 @@ void ConsistencyFilterOptions::Check() const {
   bridge::CheckOption(min_num_consistent >= 1, "min_num_consistent must be >= 1");
 }
 
-namespace {
-
-// Pre-multiplied transforms between two views.
-struct Relative {
-  Eigen::Matrix3d KRKinv;  // K_s R_s R_r^T K_r^-1
-  Eigen::Vector3d Kt;      // K_s (t_s - R_s R_r^T t_r)
-};
-
-Relative MakeRelative(const bridge::MvsCamera& from, const bridge::MvsCamera& to) {
-  const Eigen::Matrix3d R = to.R * from.R.transpose();
-  return {to.K * R * from.K.inverse(), to.K * (to.t - R * from.t)};
-}
-
-}  // namespace
-
 bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, const std::vector<size_t>& neighbours,
                            const ConsistencyFilterOptions& options, bridge::Mat* num_consistent) {
   options.Check();
@@ -35,10 +21,10 @@ bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, cons
   if (depth.width != camera.width || depth.height != camera.height) {
     throw std::invalid_argument("FilterDepthMap: camera size does not match the depth map");
   }
-  std::vector<Relative> to_src, to_ref;
+  std::vector<ViewTransform> to_src, to_ref;
   for (size_t n : neighbours) {
-    to_src.push_back(MakeRelative(camera, views.at(n).camera));
-    to_ref.push_back(MakeRelative(views[n].camera, camera));
+    to_src.push_back(MakeViewTransform(camera, views.at(n).camera));
+    to_ref.push_back(MakeViewTransform(views[n].camera, camera));
   }
   bridge::Mat out(depth.width, depth.height, 1, 0.f);
   if (num_consistent) *num_consistent = bridge::Mat(depth.width, depth.height, 1, 0.f);
@@ -50,14 +36,14 @@ bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, cons
       int agree = 0;
       for (size_t k = 0; k < neighbours.size(); ++k) {
         const bridge::Mat& src_depth = *views[neighbours[k]].depth;
-        const Eigen::Vector3d x = to_src[k].KRKinv * Eigen::Vector3d(c * d, r * d, d) + to_src[k].Kt;
+        const Eigen::Vector3d x = to_src[k].Apply(c, r, d);
         if (!(x.z() > 0)) continue;
         const int sc = static_cast<int>(std::lround(x.x() / x.z()));
         const int sr = static_cast<int>(std::lround(x.y() / x.z()));
         if (sc < 0 || sr < 0 || sc >= src_depth.width || sr >= src_depth.height) continue;
         const double ds = src_depth.At(sr, sc);
         if (!(ds > 0)) continue;
-        const Eigen::Vector3d back = to_ref[k].KRKinv * Eigen::Vector3d(sc * ds, sr * ds, ds) + to_ref[k].Kt;
+        const Eigen::Vector3d back = to_ref[k].Apply(sc, sr, ds);
         if (!(back.z() > 0)) continue;
         const double du = back.x() / back.z() - c, dv = back.y() / back.z() - r;
         if (du * du + dv * dv <= max_err2 && std::abs(back.z() - d) <= options.max_relative_depth_error * d) ++agree;

@@ -55,8 +55,15 @@ void DenseOptions::Check() const {
   views.Check();
   depth_range.Check();
   geometric.Check();
+  bridge::CheckOption(occlusion_fill == "auto" || occlusion_fill == "1" || occlusion_fill == "0",
+                      "WTMVS.occlusion_fill must be auto, 1 or 0, got '" + occlusion_fill + "'");
+  occlusion_fill_options.Check();
   adapt.Check();
   refine.Check();
+}
+
+bool DenseOptions::FillsOcclusions(size_t num_sources) const {
+  return num_sources > 0 && (occlusion_fill == "1" || (occlusion_fill == "auto" && num_sources == 1));
 }
 
 namespace {
@@ -335,25 +342,42 @@ NetworkSize ComputePhotometricMaps(const DenseOptions& options, const DenseJob& 
   return {in.width, in.height, in.turned};
 }
 
-// The reference's depth (from `load`) filtered for agreement with its
-// sources' (those `load` finds); an empty Mat when the reference has none.
+// The reference's depth (from `load`) as views[0] and its sources' (those
+// `load` finds) as views[neighbours[k]], with their cameras at the maps'
+// sizes; no views when the reference has no depth.
 using DepthLoader = std::function<const bridge::Mat*(bridge::image_t)>;
-bridge::Mat FilterAgainstSources(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
-                                 const DepthLoader& load) {
-  const bridge::Mat* ref_depth = load(problem.ref_id);
-  if (ref_depth == nullptr) return bridge::Mat();
-  std::vector<fusion::DepthView> views = {
-      {ref_depth, job.cameras.at(problem.ref_id).Rescaled(ref_depth->width, ref_depth->height)}};
+struct ReferenceDepthViews {
+  std::vector<fusion::DepthView> views;
   std::vector<size_t> neighbours;
+};
+ReferenceDepthViews LoadReferenceDepthViews(const DenseJob& job, const bridge::SourceViews& problem,
+                                            const DepthLoader& load) {
+  ReferenceDepthViews out;
+  const bridge::Mat* ref_depth = load(problem.ref_id);
+  if (ref_depth == nullptr) return out;
+  out.views.push_back({ref_depth, job.cameras.at(problem.ref_id).Rescaled(ref_depth->width, ref_depth->height)});
   for (bridge::image_t id : problem.src_ids) {
     if (const bridge::Mat* d = load(id)) {
-      views.push_back({d, job.cameras.at(id).Rescaled(d->width, d->height)});
-      neighbours.push_back(views.size() - 1);
+      out.views.push_back({d, job.cameras.at(id).Rescaled(d->width, d->height)});
+      out.neighbours.push_back(out.views.size() - 1);
     }
   }
+  return out;
+}
+
+// The reference's depth filtered for agreement with its sources'; an empty
+// Mat when the reference has none.
+bridge::Mat FilterAgainstSources(const DenseOptions& options, const ReferenceDepthViews& depths) {
+  if (depths.views.empty()) return bridge::Mat();
   fusion::ConsistencyFilterOptions geometric = options.geometric;
-  geometric.min_num_consistent = std::min<int>(geometric.min_num_consistent, std::max<size_t>(1, neighbours.size()));
-  return fusion::FilterDepthMap(0, views, neighbours, geometric);
+  geometric.min_num_consistent =
+      std::min<int>(geometric.min_num_consistent, std::max<size_t>(1, depths.neighbours.size()));
+  return fusion::FilterDepthMap(0, depths.views, depths.neighbours, geometric);
+}
+
+bridge::Mat FilterAgainstSources(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
+                                 const DepthLoader& load) {
+  return FilterAgainstSources(options, LoadReferenceDepthViews(job, problem, load));
 }
 
 // Self-training labels (WTMVS.adapt_pseudo_label_rounds): every reference's
@@ -561,8 +585,15 @@ void RunGeometricPass(const DenseOptions& options, const DenseJob& job, DenseSum
     };
     const bool refine = options.refine.geometric_iterations > 0 && load(problem.ref_id) != nullptr;
     if (refine) consistent = RefineForConsistency(options, job, problem, load);
-    const bridge::Mat filtered = FilterAgainstSources(options, job, problem, refine ? load_refined : load);
+    const ReferenceDepthViews depths = LoadReferenceDepthViews(job, problem, refine ? load_refined : load);
+    bridge::Mat filtered = FilterAgainstSources(options, depths);
     if (filtered.data.empty()) continue;
+    if (options.FillsOcclusions(depths.neighbours.size())) {
+      size_t filled = 0;
+      filtered = fusion::FillOccludedPixels(filtered, 0, depths.views, depths.neighbours, options.occlusion_fill_options,
+                                            &filled);
+      LOG(INFO) << name << ": occlusion fill filled " << 100.0 * filled / filtered.data.size() << " % of the pixels";
+    }
     WriteDepthAndNormals(job.ws, name, InputType::kGeometric, filtered,
                          job.cameras.at(problem.ref_id).Rescaled(filtered.width, filtered.height));
     summary->filtered.push_back(name);

@@ -10,6 +10,7 @@
 #include "model/refine/refine_options.h"
 #include "fusion/builtin_fusion.h"
 #include "fusion/consistency_filter.h"
+#include "fusion/occlusion_fill.h"
 #include "fusion/stereo_fusion_runner.h"
 
 namespace wtmvs::model {
@@ -41,6 +42,16 @@ struct DenseOptions {
   // winner-take-all).
   std::string depth_readout = "local";
   fusion::ConsistencyFilterOptions geometric;
+  // After the geometric filter, the pixels it leaves without depth that no
+  // source can see take their epipolar lines' background depth
+  // (fusion/occlusion_fill.h): "auto" for references with a single source
+  // (a stereo pair: the filter is then a left-right check, whose holes
+  // stereo matchers fill), "1" for all, "0" for none. Chosen by measurement
+  // (docs/model-card.md "Occlusion fill").
+  std::string occlusion_fill = "auto";
+  fusion::OcclusionFillOptions occlusion_fill_options;
+  // Whether a reference with this many sources gets the occlusion fill.
+  bool FillsOcclusions(size_t num_sources) const;
   // Per-scene self-supervised adaptation before the photometric pass (off by
   // default); the adapted weights are kept in stereo/wtmvs_adapted.ckpt and
   // reused by later runs (shards, resume) unless `overwrite` or they were

@@ -41,6 +41,20 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Geometric filter: relative depth error.");
   manager.AddDefaultOption("WTMVS.filter_min_num_consistent", &options.geometric.min_num_consistent,
                            "Geometric filter: agreeing views (clamped to the sources available).");
+  manager.AddDefaultOption("WTMVS.occlusion_fill", &options.occlusion_fill,
+                           "After the geometric filter, pixels it left without depth that no source can see "
+                           "(occluded or outside their images) take the background depth of their epipolar line "
+                           "(fusion/occlusion_fill.h): auto (references with one source: stereo pairs), 1 (all) or 0.");
+  manager.AddDefaultOption("WTMVS.occlusion_fill_max_gap", &options.occlusion_fill_options.max_gap,
+                           "Occlusion fill: how far along the epipolar line to look for kept pixels (share of the "
+                           "map's larger side).");
+  manager.AddDefaultOption("WTMVS.occlusion_fill_min_run", &options.occlusion_fill_options.min_run,
+                           "Occlusion fill: a kept pixel anchors the fill only where it begins a run of this many kept "
+                           "pixels along the line.");
+  manager.AddDefaultOption("WTMVS.occlusion_fill_max_relative_depth_error",
+                           &options.occlusion_fill_options.max_relative_depth_error,
+                           "Occlusion fill: a source whose depth lies more than this share beyond the filled point "
+                           "rules it out.");
   manager.AddDefaultOption("WTMVS.adapt_steps", &options.adapt.num_steps,
                            "Per-scene self-supervised adaptation: Adam steps on the workspace's own images "
                            "(photometric loss, docs/model.md) before the maps; 0: off.");

@@ -35,7 +35,7 @@ foreach(name warping warped_correlation matmul_precision flop_counter memory_tra
 endforeach()
 
 foreach(name normals consistency_filter stereo_fusion_runner depth_evaluation nearest_neighbors
-             point_cloud_evaluation alignment builtin_fusion)
+             point_cloud_evaluation alignment builtin_fusion occlusion_fill)
   wtmvs_add_test(FOLDER fusion NAME ${name} SRCS fusion/${name}_test.cc LINK wtmvs_fusion wtmvs_synth)
 endforeach()
 

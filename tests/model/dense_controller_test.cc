@@ -277,6 +277,46 @@ TEST(Dense, GeometricPassRaisesTheConsistentShare) {
             photometric);
 }
 
+// The occlusion fill (WTMVS.occlusion_fill) only adds depth to the
+// geometric maps: every pixel the filter kept keeps its depth, some it
+// left empty get one. "auto" leaves references with two sources alone.
+TEST(Dense, OcclusionFillOnlyAddsDepthToTheGeometricMaps) {
+  const Fixture f = Make();
+  DenseOptions options = Options(f);  // 2 sources per reference
+  options.refine.num_iterations = 1;
+  options.refine.geometric_iterations = 0;
+  options.occlusion_fill = "0";
+  RunDense(options);
+  const bridge::Workspace ws(f.ws);
+  const auto geometric = [&](const std::string& name) {
+    return bridge::ReadMat(ws.DepthMapPath(name, InputType::kGeometric), bridge::MapKind::kDepth);
+  };
+  std::vector<bridge::Mat> filtered;
+  for (const std::string& name : f.names) filtered.push_back(geometric(name));
+  options.overwrite = true;
+  options.occlusion_fill = "auto";
+  RunDense(options);
+  for (size_t i = 0; i < f.names.size(); ++i) EXPECT_EQ(geometric(f.names[i]).data, filtered[i].data) << f.names[i];
+  options.occlusion_fill = "1";
+  options.occlusion_fill_options.min_run = 1;  // the untrained test network's maps are sparse
+  RunDense(options);
+  size_t added = 0;
+  for (size_t i = 0; i < f.names.size(); ++i) {
+    const bridge::Mat filled = geometric(f.names[i]);
+    ASSERT_TRUE(filled.SameSize(filtered[i]));
+    for (size_t k = 0; k < filled.data.size(); ++k) {
+      if (filtered[i].data[k] > 0) {
+        ASSERT_EQ(filled.data[k], filtered[i].data[k]) << f.names[i] << " pixel " << k;
+      } else {
+        added += filled.data[k] > 0;
+      }
+    }
+  }
+  EXPECT_GT(added, 0u);
+  options.occlusion_fill = "yes";
+  EXPECT_THROW(RunDense(options), std::invalid_argument);
+}
+
 // The workspace with every image and camera turned a quarter clockwise
 // (a camera rolled 90 deg): RgbImage planes and the sparse model rewritten.
 void WriteRolledWorkspace(const std::string& from, const std::string& to) {

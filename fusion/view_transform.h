@@ -1,0 +1,25 @@
+// Pixel-to-pixel transforms between two MVS views (colmap_bridge/mvs_camera.h
+// convention): reference pixel (c, r) at depth d goes to
+// KRKinv (c d, r d, d) + Kt in the other view's homogeneous pixels.
+#pragma once
+
+#include <Eigen/Dense>
+
+#include "colmap_bridge/mvs_camera.h"
+
+namespace wtmvs::fusion {
+
+struct ViewTransform {
+  Eigen::Matrix3d KRKinv;  // K_to R_to R_from^T K_from^-1
+  Eigen::Vector3d Kt;      // K_to (t_to - R_to R_from^T t_from)
+
+  // (col, row, depth) in `to` of pixel (c, r) at depth d of `from`.
+  Eigen::Vector3d Apply(double c, double r, double d) const { return KRKinv * Eigen::Vector3d(c * d, r * d, d) + Kt; }
+};
+
+inline ViewTransform MakeViewTransform(const bridge::MvsCamera& from, const bridge::MvsCamera& to) {
+  const Eigen::Matrix3d R = to.R * from.R.transpose();
+  return {to.K * R * from.K.inverse(), to.K * (to.t - R * from.t)};
+}
+
+}  // namespace wtmvs::fusion
