@@ -589,10 +589,12 @@ void RunGeometricPass(const DenseOptions& options, const DenseJob& job, DenseSum
     bridge::Mat filtered = FilterAgainstSources(options, depths);
     if (filtered.data.empty()) continue;
     if (options.FillsOcclusions(depths.neighbours.size())) {
+      const auto begin = std::chrono::steady_clock::now();
       size_t filled = 0;
       filtered = fusion::FillOccludedPixels(filtered, 0, depths.views, depths.neighbours, options.occlusion_fill_options,
                                             &filled);
-      LOG(INFO) << name << ": occlusion fill filled " << 100.0 * filled / filtered.data.size() << " % of the pixels";
+      LOG(INFO) << name << ": occlusion fill filled " << 100.0 * filled / filtered.data.size() << " % of the pixels in "
+                << std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count() << " s";
     }
     WriteDepthAndNormals(job.ws, name, InputType::kGeometric, filtered,
                          job.cameras.at(problem.ref_id).Rescaled(filtered.width, filtered.height));
