@@ -167,9 +167,21 @@ TEST(DenseCli, MiddleburyMotorcycleWithTwoViews) {
   ASSERT_NE(at, std::string::npos) << out;
   const double abs_rel = std::stod(out.substr(at + 8));
   const double bad2 = std::stod(out.substr(out.find("bad2=") + 5));
-  std::printf("Motorcycle: abs-rel %.4f, bad-2px %.1f%%\n", abs_rel, 100 * bad2);
-  EXPECT_LT(abs_rel, 0.045);  // model card: 0.030 for the shipped weights (v2; v1 0.031, v0 0.080)
-  EXPECT_LT(bad2, 0.18);  // 0.138 (v1 0.139, v0 0.290)
+  std::printf("Motorcycle photometric: abs-rel %.4f, bad-2px %.1f%%\n", abs_rel, 100 * bad2);
+  EXPECT_LT(abs_rel, 0.045);  // model card: 0.043 (v4 + refinement; v0 0.080)
+  EXPECT_LT(bad2, 0.18);  // 0.133 (v0 0.290)
+  // The geometric map: the left-right check's holes filled with the background's depth (occlusion fill, auto).
+  ASSERT_EQ(testing::RunCommand("/usr/bin/python3 " + kSource + "/examples/middlebury/stereo_pair.py score " + dir +
+                                    "/mb geometric",
+                                &out),
+            0)
+      << out;
+  const double geometric_bad2 = std::stod(out.substr(out.find("bad2=") + 5));
+  const double geometric_within1 = std::stod(out.substr(out.find("within1=") + 8));
+  std::printf("Motorcycle geometric: bad-2px %.1f%%, within 1 %% %.1f%%\n", 100 * geometric_bad2,
+              100 * geometric_within1);
+  EXPECT_LT(geometric_bad2, 0.115);    // model card "Occlusion fill": 0.095 (0.163 without the fill)
+  EXPECT_GT(geometric_within1, 0.80);  // 0.823 (0.775 without)
 }
 
 TEST(DenseCli, ColmapsOwnGeometricScriptWithTheOneLineSwapped) {
