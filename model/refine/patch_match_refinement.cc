@@ -81,7 +81,8 @@ double RoundTripError(const SourceDepthProjection& p, double c, double r, double
   if (!(d_s > 0)) return max_error;
   const Eigen::Vector3d back = d_s * (p.B * Eigen::Vector3d(u, v, 1.0)) - p.g;
   if (!(back.z() > 0)) return max_error;
-  const double e = std::hypot(back.x() / back.z() - c, back.y() / back.z() - r);
+  const double du = back.x() / back.z() - c, dv = back.y() / back.z() - r;
+  const double e = std::sqrt(du * du + dv * dv);  // std::hypot is 5 % of the geometric pass
   return std::min(e, max_error);
 }
 
