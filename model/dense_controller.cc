@@ -588,7 +588,7 @@ void RunGeometricPass(const DenseOptions& options, const DenseJob& job, DenseSum
     const ReferenceDepthViews depths = LoadReferenceDepthViews(job, problem, refine ? load_refined : load);
     bridge::Mat filtered = FilterAgainstSources(options, depths);
     if (filtered.data.empty()) continue;
-    if (options.FillsOcclusions(depths.neighbours.size())) {
+    if (options.FillsOcclusions(problem.src_ids.size()) && !depths.neighbours.empty()) {
       const auto begin = std::chrono::steady_clock::now();
       size_t filled = 0;
       filtered = fusion::FillOccludedPixels(filtered, 0, depths.views, depths.neighbours, options.occlusion_fill_options,

@@ -50,7 +50,8 @@ struct DenseOptions {
   // (docs/model-card.md "Occlusion fill").
   std::string occlusion_fill = "auto";
   fusion::OcclusionFillOptions occlusion_fill_options;
-  // Whether a reference with this many sources gets the occlusion fill.
+  // Whether a reference with this many sources (its problem's, whether or
+  // not their maps exist yet) gets the occlusion fill.
   bool FillsOcclusions(size_t num_sources) const;
   // Per-scene self-supervised adaptation before the photometric pass (off by
   // default); the adapted weights are kept in stereo/wtmvs_adapted.ckpt and
