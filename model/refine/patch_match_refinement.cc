@@ -57,7 +57,8 @@ ReferenceWindows ComputeReferenceWindows(const GreyView& ref, const WindowLayout
 struct SourceProjection {
   Eigen::Matrix3d A;
   Eigen::Vector3d b;
-  GreyImage image;
+  GreyImage image;            // its quads point into `quads`
+  std::vector<float> quads;   // BilinearQuads of the image
 };
 
 // The round trip of a reference pixel through one source's depth map: to
@@ -109,8 +110,10 @@ class PlaneScorer {
     };
     for (const GreyView& s : sources) {
       const auto [R_rel, t_rel] = relative(s.camera);
-      projections_.push_back({s.camera.K * R_rel * K_inv_, s.camera.K * t_rel, {s.grey.data(), s.width, s.height}});
+      projections_.push_back({s.camera.K * R_rel * K_inv_, s.camera.K * t_rel, {s.grey.data(), s.width, s.height},
+                              BilinearQuads(s.grey.data(), s.width, s.height)});
     }
+    for (SourceProjection& p : projections_) p.image.quads = p.quads.data();
     for (const fusion::DepthView& v : source_depths) {
       const auto [R_rel, t_rel] = relative(v.camera);
       const Eigen::Matrix3d back = ref.camera.K * R_rel.transpose();
@@ -214,6 +217,11 @@ class PlaneScorer {
   int num_best_ = 1;
   float min_var_ = 0;
 };
+
+// Two depths of one normal's plane at a pixel closer than this share of the
+// depth are the same plane (a plane handed to a neighbour and back comes
+// back within a few ulps).
+constexpr double kSamePlaneDepth = 1e-12;
 
 // A unit vector facing the camera along `ray` (n . ray < 0).
 Eigen::Vector3d FacingCamera(Eigen::Vector3d n, const Eigen::Vector3d& ray) {
@@ -332,6 +340,18 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
         Eigen::Vector3d best_normal = planes->normal[i];
         float best_cost = planes->cost[i];
         const double lo = planes->lower[i], hi = planes->upper[i];
+        // The planes tried at this visit (the pixel's own first): a
+        // neighbour's plane that is one of them (the same normal, the same
+        // depth at this pixel to rounding) cannot cost less, and is skipped.
+        std::array<std::pair<double, const Eigen::Vector3d*>, 9> tried;
+        int num_tried = 0;
+        tried[num_tried++] = {best_depth, &planes->normal[i]};
+        auto tried_before = [&](double depth, const Eigen::Vector3d& normal) {
+          for (int k = 0; k < num_tried; ++k) {
+            if (*tried[k].second == normal && std::abs(depth - tried[k].first) <= kSamePlaneDepth * depth) return true;
+          }
+          return false;
+        };
         auto consider = [&](double depth, const Eigen::Vector3d& normal) {
           if (!(depth >= lo && depth <= hi)) return;
           const float cost = scorer.Cost(window, r, c, depth, normal);
@@ -350,7 +370,10 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
           const Eigen::Vector3d& n = planes->normal[j];
           const double n_dot_ray = n.dot(ray);
           if (!(n_dot_ray < -1e-9)) continue;
-          consider(planes->depth[j] * n.dot(scorer.Ray(rr, cc)) / n_dot_ray, n);
+          const double depth = planes->depth[j] * n.dot(scorer.Ray(rr, cc)) / n_dot_ray;
+          if (tried_before(depth, n)) continue;
+          tried[num_tried++] = {depth, &n};
+          consider(depth, n);
         }
         const uint64_t salt = static_cast<uint64_t>(iteration) * 2 + colour + 1;
         const double depth = best_depth;

@@ -23,12 +23,19 @@ struct WindowLayout {
   std::vector<float> dx, dy, weight;  // [num_padded]: offsets and 1 (a tap) or 0 (padding)
 };
 
-// A row-major grey image; width and height >= 2.
+// A row-major grey image; width and height >= 2. `quads` (optional,
+// BilinearQuads of the same image) lets WindowCost load each sample's 2x2
+// pixels at once on CPUs with AVX2 (bitwise the same costs, fewer loads).
 struct GreyImage {
   const float* data = nullptr;
   int width = 0;
   int height = 0;
+  const float* quads = nullptr;
 };
+
+// [height * width * 4]: per pixel (r, c) with r < height - 1 and c < width - 1
+// its 2x2 block (r, c), (r, c + 1), (r + 1, c), (r + 1, c + 1); 0 elsewhere.
+std::vector<float> BilinearQuads(const float* data, int width, int height);
 
 // 1 - NCC of the reference window `ref` ([layout.num_padded]: the
 // reference's grey values at the taps minus their mean, over their standard

@@ -174,6 +174,41 @@ TEST(WindowCostTest, WeightedMatchesTheWeightedDefinition) {
   }
 }
 
+// The image's 2x2 blocks (the AVX2 path where the CPU has it) give bitwise
+// the portable loop's costs, plain and weighted, windows over the borders
+// and samples clamped to them included.
+TEST(WindowCostTest, QuadsGiveBitwiseTheSameCost) {
+  const int rw = 96, rh = 80, sw = 90, sh = 84;
+  const std::vector<float> ref = TexturedImage(rw, rh, 9), src = TexturedImage(sw, sh, 10);
+  const std::vector<float> quads = BilinearQuads(src.data(), sw, sh);
+  ASSERT_EQ(quads.size(), 4u * sw * sh);
+  EXPECT_EQ(quads[4 * (2 * sw + 3) + 3], src[3 * sw + 4]);  // (2, 3)'s block ends at (3, 4)
+  const GreyImage plain_source{src.data(), sw, sh}, quad_source{src.data(), sw, sh, quads.data()};
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> small(-0.08, 0.08), shift(-12, 12), persp(-6e-4, 6e-4), weight(0.01, 1);
+  std::uniform_int_distribution<int> col(0, rw - 1), row(0, rh - 1);
+  int matched = 0;
+  for (const auto& [radius, step] : {std::pair{3, 1}, std::pair{4, 2}, std::pair{5, 1}}) {
+    const WindowLayout layout(radius, step);
+    std::vector<float> w(layout.num_padded, 0.f);
+    float total = 0;
+    for (int k = 0; k < layout.num_taps; ++k) total += w[k] = static_cast<float>(weight(rng));
+    for (int trial = 0; trial < 400; ++trial) {
+      const double h[9] = {1 + small(rng), small(rng), shift(rng), small(rng), 1 + small(rng), shift(rng),
+                           persp(rng), persp(rng), 1 + small(rng)};
+      const int cx = col(rng), cy = row(rng);
+      const std::vector<float> taps = NormalisedTaps(layout, ref, rw, rh, cx, cy);
+      const float plain = WindowCost(layout, taps.data(), plain_source, h, cx, cy, 0.f);
+      ASSERT_EQ(WindowCost(layout, taps.data(), quad_source, h, cx, cy, 0.f), plain) << "at " << cx << ", " << cy;
+      const std::vector<float> weighted = WeightedTaps(layout, w, ref, rw, rh, cx, cy);
+      ASSERT_EQ(WindowCost(layout, weighted.data(), quad_source, h, cx, cy, 0.f, w.data(), total),
+                WindowCost(layout, weighted.data(), plain_source, h, cx, cy, 0.f, w.data(), total));
+      matched += plain < kNoMatchCost;
+    }
+  }
+  EXPECT_GT(matched, 800);  // most windows are compared through the sampling, not the early exits
+}
+
 // The identity homography of the image onto itself: cost 0; onto its
 // negative: 2 - and the same at any affine change of brightness.
 TEST(WindowCostTest, IsZeroOnItselfAndInvariantToGainAndOffset) {
