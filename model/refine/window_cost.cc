@@ -77,41 +77,53 @@ __attribute__((target("avx2"))) WindowSums SampleWindowQuadsAvx2(const float* dx
   const __m256 h4 = _mm256_set1_ps(h[4]), h6 = _mm256_set1_ps(h[6]), h7 = _mm256_set1_ps(h[7]);
   const __m256 vx0 = _mm256_set1_ps(x0), vy0 = _mm256_set1_ps(y0), vz0 = _mm256_set1_ps(z0);
   __m256 acc_s = zero, acc_ss = zero, acc_rs = zero;
-  alignas(32) int index[kLanes];
-  for (int k = 0; k < num_padded; k += kLanes) {
-    const __m256 ox = _mm256_loadu_ps(dx + k), oy = _mm256_loadu_ps(dy + k);
-    const __m256 inv =
-        _mm256_div_ps(one, _mm256_add_ps(_mm256_add_ps(vz0, _mm256_mul_ps(h6, ox)), _mm256_mul_ps(h7, oy)));
-    // max_ps(NaN, 0) is 0, as the portable loop's std::max(0, NaN).
-    const __m256 u = _mm256_min_ps(
-        _mm256_max_ps(_mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(vx0, _mm256_mul_ps(h0, ox)), _mm256_mul_ps(h1, oy)), inv),
-                      zero),
-        max_u);
-    const __m256 v = _mm256_min_ps(
-        _mm256_max_ps(_mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(vy0, _mm256_mul_ps(h3, ox)), _mm256_mul_ps(h4, oy)), inv),
-                      zero),
-        max_v);
-    const __m256i iu = _mm256_min_epi32(_mm256_cvttps_epi32(u), max_iu);
-    const __m256i iv = _mm256_min_epi32(_mm256_cvttps_epi32(v), max_iv);
-    const __m256 fu = _mm256_sub_ps(u, _mm256_cvtepi32_ps(iu)), fv = _mm256_sub_ps(v, _mm256_cvtepi32_ps(iv));
-    _mm256_store_si256(reinterpret_cast<__m256i*>(index), _mm256_add_epi32(_mm256_mullo_epi32(iv, row), iu));
-    auto quad = [&](int j) { return _mm_loadu_ps(quads + 4 * static_cast<size_t>(index[j])); };
-    // Taps 0-3 in the low half, 4-7 in the high one; then a 4x4 transpose per half.
-    const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(quad(0)), quad(4), 1);
-    const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(quad(1)), quad(5), 1);
-    const __m256 c = _mm256_insertf128_ps(_mm256_castps128_ps256(quad(2)), quad(6), 1);
-    const __m256 d = _mm256_insertf128_ps(_mm256_castps128_ps256(quad(3)), quad(7), 1);
-    const __m256 ab_lo = _mm256_unpacklo_ps(a, b), ab_hi = _mm256_unpackhi_ps(a, b);
-    const __m256 cd_lo = _mm256_unpacklo_ps(c, d), cd_hi = _mm256_unpackhi_ps(c, d);
-    const __m256 p00 = _mm256_shuffle_ps(ab_lo, cd_lo, 0x44), p01 = _mm256_shuffle_ps(ab_lo, cd_lo, 0xEE);
-    const __m256 p10 = _mm256_shuffle_ps(ab_hi, cd_hi, 0x44), p11 = _mm256_shuffle_ps(ab_hi, cd_hi, 0xEE);
-    const __m256 top = _mm256_add_ps(p00, _mm256_mul_ps(fu, _mm256_sub_ps(p01, p00)));
-    const __m256 bottom = _mm256_add_ps(p10, _mm256_mul_ps(fu, _mm256_sub_ps(p11, p10)));
-    const __m256 s = _mm256_add_ps(top, _mm256_mul_ps(fv, _mm256_sub_ps(bottom, top)));
-    const __m256 ws = _mm256_mul_ps(_mm256_loadu_ps(weight + k), s);
-    acc_s = _mm256_add_ps(acc_s, ws);
-    acc_ss = _mm256_add_ps(acc_ss, _mm256_mul_ps(ws, s));
-    acc_rs = _mm256_add_ps(acc_rs, _mm256_mul_ps(_mm256_loadu_ps(ref + k), s));
+  // Per chunk of taps, first every tap's sample position, then the loads and
+  // sums: the loads of one group of 8 do not wait on the division and
+  // conversions of the same group (the chain that bounds a one-pass loop).
+  constexpr int kChunk = 64;
+  alignas(32) int index[kChunk];
+  alignas(32) float frac_u[kChunk], frac_v[kChunk];
+  for (int k0 = 0; k0 < num_padded; k0 += kChunk) {
+    const int chunk = std::min(kChunk, num_padded - k0);
+    for (int k = 0; k < chunk; k += kLanes) {
+      const __m256 ox = _mm256_loadu_ps(dx + k0 + k), oy = _mm256_loadu_ps(dy + k0 + k);
+      const __m256 inv =
+          _mm256_div_ps(one, _mm256_add_ps(_mm256_add_ps(vz0, _mm256_mul_ps(h6, ox)), _mm256_mul_ps(h7, oy)));
+      // max_ps(NaN, 0) is 0, as the portable loop's std::max(0, NaN).
+      const __m256 u = _mm256_min_ps(
+          _mm256_max_ps(
+              _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(vx0, _mm256_mul_ps(h0, ox)), _mm256_mul_ps(h1, oy)), inv), zero),
+          max_u);
+      const __m256 v = _mm256_min_ps(
+          _mm256_max_ps(
+              _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(vy0, _mm256_mul_ps(h3, ox)), _mm256_mul_ps(h4, oy)), inv), zero),
+          max_v);
+      const __m256i iu = _mm256_min_epi32(_mm256_cvttps_epi32(u), max_iu);
+      const __m256i iv = _mm256_min_epi32(_mm256_cvttps_epi32(v), max_iv);
+      _mm256_store_ps(frac_u + k, _mm256_sub_ps(u, _mm256_cvtepi32_ps(iu)));
+      _mm256_store_ps(frac_v + k, _mm256_sub_ps(v, _mm256_cvtepi32_ps(iv)));
+      _mm256_store_si256(reinterpret_cast<__m256i*>(index + k), _mm256_add_epi32(_mm256_mullo_epi32(iv, row), iu));
+    }
+    for (int k = 0; k < chunk; k += kLanes) {
+      auto quad = [&](int j) { return _mm_loadu_ps(quads + 4 * static_cast<size_t>(index[k + j])); };
+      // Taps 0-3 in the low half, 4-7 in the high one; then a 4x4 transpose per half.
+      const __m256 a = _mm256_insertf128_ps(_mm256_castps128_ps256(quad(0)), quad(4), 1);
+      const __m256 b = _mm256_insertf128_ps(_mm256_castps128_ps256(quad(1)), quad(5), 1);
+      const __m256 c = _mm256_insertf128_ps(_mm256_castps128_ps256(quad(2)), quad(6), 1);
+      const __m256 d = _mm256_insertf128_ps(_mm256_castps128_ps256(quad(3)), quad(7), 1);
+      const __m256 ab_lo = _mm256_unpacklo_ps(a, b), ab_hi = _mm256_unpackhi_ps(a, b);
+      const __m256 cd_lo = _mm256_unpacklo_ps(c, d), cd_hi = _mm256_unpackhi_ps(c, d);
+      const __m256 p00 = _mm256_shuffle_ps(ab_lo, cd_lo, 0x44), p01 = _mm256_shuffle_ps(ab_lo, cd_lo, 0xEE);
+      const __m256 p10 = _mm256_shuffle_ps(ab_hi, cd_hi, 0x44), p11 = _mm256_shuffle_ps(ab_hi, cd_hi, 0xEE);
+      const __m256 fu = _mm256_load_ps(frac_u + k), fv = _mm256_load_ps(frac_v + k);
+      const __m256 top = _mm256_add_ps(p00, _mm256_mul_ps(fu, _mm256_sub_ps(p01, p00)));
+      const __m256 bottom = _mm256_add_ps(p10, _mm256_mul_ps(fu, _mm256_sub_ps(p11, p10)));
+      const __m256 s = _mm256_add_ps(top, _mm256_mul_ps(fv, _mm256_sub_ps(bottom, top)));
+      const __m256 ws = _mm256_mul_ps(_mm256_loadu_ps(weight + k0 + k), s);
+      acc_s = _mm256_add_ps(acc_s, ws);
+      acc_ss = _mm256_add_ps(acc_ss, _mm256_mul_ps(ws, s));
+      acc_rs = _mm256_add_ps(acc_rs, _mm256_mul_ps(_mm256_loadu_ps(ref + k0 + k), s));
+    }
   }
   alignas(32) float lanes_s[kLanes], lanes_ss[kLanes], lanes_rs[kLanes];
   _mm256_store_ps(lanes_s, acc_s);
