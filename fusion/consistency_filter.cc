@@ -36,14 +36,11 @@ bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, cons
       int agree = 0;
       for (size_t k = 0; k < neighbours.size(); ++k) {
         const bridge::Mat& src_depth = *views[neighbours[k]].depth;
-        const Eigen::Vector3d x = to_src[k].Apply(c, r, d);
-        if (!(x.z() > 0)) continue;
-        const int sc = static_cast<int>(std::lround(x.x() / x.z()));
-        const int sr = static_cast<int>(std::lround(x.y() / x.z()));
-        if (sc < 0 || sr < 0 || sc >= src_depth.width || sr >= src_depth.height) continue;
-        const double ds = src_depth.At(sr, sc);
+        ViewTransform::Hit hit;
+        if (!to_src[k].NearestPixel(c, r, d, src_depth.width, src_depth.height, &hit)) continue;
+        const double ds = src_depth.At(hit.row, hit.col);
         if (!(ds > 0)) continue;
-        const Eigen::Vector3d back = to_ref[k].Apply(sc, sr, ds);
+        const Eigen::Vector3d back = to_ref[k].Apply(hit.col, hit.row, ds);
         if (!(back.z() > 0)) continue;
         const double du = back.x() / back.z() - c, dv = back.y() / back.z() - r;
         if (du * du + dv * dv <= max_err2 && std::abs(back.z() - d) <= options.max_relative_depth_error * d) ++agree;

@@ -66,14 +66,11 @@ enum class Seen { kOutside, kAllowed, kRuledOut };
 
 Seen CheckInSource(const ViewTransform& to_source, const bridge::Mat& source_depth, int c, int r, double d,
                    double max_relative_depth_error) {
-  const Eigen::Vector3d x = to_source.Apply(c, r, d);
-  if (!(x.z() > 0)) return Seen::kOutside;  // behind the source camera
-  const int sc = static_cast<int>(std::lround(x.x() / x.z()));
-  const int sr = static_cast<int>(std::lround(x.y() / x.z()));
-  if (sc < 0 || sr < 0 || sc >= source_depth.width || sr >= source_depth.height) return Seen::kOutside;
-  const double ds = source_depth.At(sr, sc);
+  ViewTransform::Hit hit;  // behind the source camera or outside its image: outside
+  if (!to_source.NearestPixel(c, r, d, source_depth.width, source_depth.height, &hit)) return Seen::kOutside;
+  const double ds = source_depth.At(hit.row, hit.col);
   // No depth there: nothing says the point is hidden; beyond it: the source sees through it.
-  if (!(ds > 0) || ds > x.z() * (1 + max_relative_depth_error)) return Seen::kRuledOut;
+  if (!(ds > 0) || ds > hit.depth * (1 + max_relative_depth_error)) return Seen::kRuledOut;
   return Seen::kAllowed;
 }
 

@@ -70,33 +70,17 @@ struct SourceDepthProjection {
   const bridge::Mat* depth = nullptr;
 };
 
-// A reference pixel at a plane's depth, projected into one source's depth
-// map: the pixel (u, v), and the map's element at its nearest pixel
-// (nullptr where it falls behind the camera or outside the map).
-struct MapProjection {
-  double u = 0, v = 0;
-  const float* depth = nullptr;
-};
-
-MapProjection ProjectToMap(const SourceDepthProjection& p, double c, double r, double d) {
-  MapProjection m;
+// Reference pixels from (c, r) to its round trip through the source's depth
+// at the plane's depth d; `max_error` where the map has no depth there.
+double RoundTripError(const SourceDepthProjection& p, double c, double r, double d, double max_error) {
   const Eigen::Vector3d x = d * (p.F * Eigen::Vector3d(c, r, 1.0)) + p.f;
-  if (!(x.z() > 0)) return m;
-  m.u = x.x() / x.z(), m.v = x.y() / x.z();
-  const int iu = static_cast<int>(std::lround(m.u)), iv = static_cast<int>(std::lround(m.v));
-  if (!(m.u > -0.5 && m.v > -0.5) || iu >= p.depth->width || iv >= p.depth->height) return m;
-  m.depth = p.depth->data.data() + static_cast<size_t>(iv) * p.depth->width + iu;  // one channel
-  return m;
-}
-
-// The distance in reference pixels from (c, r) to its round trip through
-// the source's depth at `m` (ProjectToMap); `max_error` where the map has
-// no depth there.
-double RoundTripError(const SourceDepthProjection& p, const MapProjection& m, double c, double r, double max_error) {
-  if (m.depth == nullptr) return max_error;
-  const double d_s = *m.depth;
+  if (!(x.z() > 0)) return max_error;
+  const double u = x.x() / x.z(), v = x.y() / x.z();
+  const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
+  if (!(u > -0.5 && v > -0.5) || iu >= p.depth->width || iv >= p.depth->height) return max_error;
+  const double d_s = p.depth->At(iv, iu);
   if (!(d_s > 0)) return max_error;
-  const Eigen::Vector3d back = d_s * (p.B * Eigen::Vector3d(m.u, m.v, 1.0)) - p.g;
+  const Eigen::Vector3d back = d_s * (p.B * Eigen::Vector3d(u, v, 1.0)) - p.g;
   if (!(back.z() > 0)) return max_error;
   const double du = back.x() / back.z() - c, dv = back.y() / back.z() - r;
   const double e = std::sqrt(du * du + dv * dv);  // std::hypot is 5 % of the geometric pass
@@ -195,13 +179,6 @@ class PlaneScorer {
     const double n_dot_x = depth * normal.dot(ray);
     if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatchCost;
     const Eigen::Vector3d m = K_inv_.transpose() * normal / n_dot_x;
-    // The geometric term's depth-map reads first, prefetched: they miss the
-    // cache, and the windows' work hides the wait.
-    std::array<MapProjection, kMaxSources> in_maps;
-    for (size_t k = 0; k < depth_projections_.size(); ++k) {
-      in_maps[k] = ProjectToMap(depth_projections_[k], c, r, depth);
-      if (in_maps[k].depth != nullptr) __builtin_prefetch(in_maps[k].depth);
-    }
     std::array<float, kMaxSources> costs;
     int num = 0;
     for (const SourceProjection& p : projections_) {
@@ -211,7 +188,7 @@ class PlaneScorer {
       if (!depth_projections_.empty()) {
         costs[num] += static_cast<float>(
             options_.geometric_weight *
-            RoundTripError(depth_projections_[num], in_maps[num], c, r, options_.geometric_max_error));
+            RoundTripError(depth_projections_[num], c, r, depth, options_.geometric_max_error));
       }
       ++num;
     }
