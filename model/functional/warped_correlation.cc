@@ -7,7 +7,12 @@
 #include <ATen/Parallel.h>
 #include <ATen/record_function.h>
 
+#include "model/functional/cpu_features.h"
 #include "model/functional/warping.h"
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
 
 namespace wtmvs::model {
 
@@ -15,6 +20,7 @@ namespace {
 
 std::atomic<bool> g_fused{true};
 std::atomic<bool> g_fused_aggregation{true};
+std::atomic<bool> g_simd{true};
 
 // The projection of ProjectPixels for one batch item: reference pixel
 // (x, y) at depth z -> source (X, Y, Z) = (rot * (x, y, 1)) * z + trans.
@@ -86,15 +92,21 @@ struct Sink {
   float* denominator = nullptr;
 };
 
-// Pixels x in [0, W) of one row; `o` offsets the row's first value in the
-// [B, G, D, H, W] outputs, `m` in the [B, D, H, W] ones, `vw` in the weights.
+// Where one row's values start: `o` in the [B, G, D, H, W] outputs, `m` in
+// the [B, D, H, W] ones, `vw` in the view weights [B, H, W].
+struct RowOffsets {
+  int64_t o = 0, m = 0, vw = 0;
+};
+
+// Pixels x in [x_begin, x_end) of one row.
 template <int Kc>
 inline __attribute__((always_inline)) void Row(const Projection& P, float fy, const float* z, const float* s,
                                                int64_t Hs, int64_t Ws, int64_t C, const float* r, int64_t groups,
-                                               float inv, int64_t W, int64_t plane, const Sink& sink, int64_t o,
-                                               int64_t m, int64_t vw) {
+                                               float inv, int64_t plane, const Sink& sink, const RowOffsets& at,
+                                               int64_t x_begin, int64_t x_end) {
+  const int64_t o = at.o, m = at.m, vw = at.vw;
   float corr[64];  // groups <= C <= 64
-  for (int64_t x = 0; x < W; ++x) {
+  for (int64_t x = x_begin; x < x_end; ++x) {
     const float valid = Pixel<Kc>(P, static_cast<float>(x), fy, z[x], s, Hs, Ws, C, r + x * C, groups, inv, corr);
     if (sink.numerator == nullptr) {
       for (int64_t g = 0; g < groups; ++g) sink.out[o + x + g * plane] = corr[g];
@@ -120,17 +132,217 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void KernelRows(
     const float* z = depth + row * W;
     const float* s = src + b * Hs * Ws * C;
     const float* r = ref + (b * H + y) * W * C;
-    const int64_t o = (b * groups * D + d) * H * W + y * W, m = row * W, vw = (b * H + y) * W;
+    const RowOffsets at{(b * groups * D + d) * H * W + y * W, row * W, (b * H + y) * W};
     const Projection& P = proj[b];
     const float fy = static_cast<float>(y);
     switch (C) {  // the FPN's widths at compile time
-      case 8: Row<8>(P, fy, z, s, Hs, Ws, C, r, groups, inv, W, plane, sink, o, m, vw); break;
-      case 16: Row<16>(P, fy, z, s, Hs, Ws, C, r, groups, inv, W, plane, sink, o, m, vw); break;
-      case 32: Row<32>(P, fy, z, s, Hs, Ws, C, r, groups, inv, W, plane, sink, o, m, vw); break;
-      default: Row<0>(P, fy, z, s, Hs, Ws, C, r, groups, inv, W, plane, sink, o, m, vw);
+      case 8: Row<8>(P, fy, z, s, Hs, Ws, C, r, groups, inv, plane, sink, at, 0, W); break;
+      case 16: Row<16>(P, fy, z, s, Hs, Ws, C, r, groups, inv, plane, sink, at, 0, W); break;
+      case 32: Row<32>(P, fy, z, s, Hs, Ws, C, r, groups, inv, plane, sink, at, 0, W); break;
+      default: Row<0>(P, fy, z, s, Hs, Ws, C, r, groups, inv, plane, sink, at, 0, W);
     }
   }
 }
+
+#if defined(__x86_64__) || defined(__i386__)
+// The AVX2 rows: the same operations in the same order as Pixel and Row (no
+// FMA contraction, as in the clones above), so bitwise the same results, with
+// eight pixels at a time: their projections as vectors, each pixel's channels
+// as vectors, and the eight pixels' group values transposed into the eight
+// [.., D, H, W] planes at once. For groups == 8 and C = 8, 16 or 32 (the
+// paper preset's stages); Pixel serves the border taps and the row's tail.
+constexpr int64_t kSimdGroups = 8;
+
+// A pixel's 8 group values from the products ref * sample of its Kc
+// channels (p[Kc / 8]): acc_g = ((0 + p_{g Cg}) + p_{g Cg + 1}) + ..., times inv.
+template <int Kc>
+__attribute__((target("avx2"), always_inline)) inline __m256 GroupValues(const __m256* p, __m256 inv) {
+  const __m256 zero = _mm256_setzero_ps();
+  if constexpr (Kc == 8) {
+    return _mm256_mul_ps(_mm256_add_ps(zero, p[0]), inv);
+  } else if constexpr (Kc == 16) {  // groups [0, 1, 4, 5 | 2, 3, 6, 7] after the shuffles
+    const __m256 even = _mm256_shuffle_ps(p[0], p[1], _MM_SHUFFLE(2, 0, 2, 0));
+    const __m256 odd = _mm256_shuffle_ps(p[0], p[1], _MM_SHUFFLE(3, 1, 3, 1));
+    const __m256 acc = _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(zero, even), odd), inv);
+    return _mm256_permutevar8x32_ps(acc, _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7));
+  } else {  // Kc == 32: a 4x4 transpose in each half, groups [0, 2, 4, 6 | 1, 3, 5, 7]
+    const __m256 t0 = _mm256_unpacklo_ps(p[0], p[1]), t1 = _mm256_unpackhi_ps(p[0], p[1]);
+    const __m256 t2 = _mm256_unpacklo_ps(p[2], p[3]), t3 = _mm256_unpackhi_ps(p[2], p[3]);
+    const __m256 q0 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 q1 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 q2 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+    const __m256 q3 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+    const __m256 acc =
+        _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_add_ps(zero, q0), q1), q2), q3), inv);
+    return _mm256_permutevar8x32_ps(acc, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
+  }
+}
+
+// rows[i] (pixel i's 8 group values) -> rows[g] (group g's 8 pixels).
+__attribute__((target("avx2"), always_inline)) inline void Transpose8x8(__m256 rows[8]) {
+  const __m256 a0 = _mm256_unpacklo_ps(rows[0], rows[1]), a1 = _mm256_unpackhi_ps(rows[0], rows[1]);
+  const __m256 a2 = _mm256_unpacklo_ps(rows[2], rows[3]), a3 = _mm256_unpackhi_ps(rows[2], rows[3]);
+  const __m256 a4 = _mm256_unpacklo_ps(rows[4], rows[5]), a5 = _mm256_unpackhi_ps(rows[4], rows[5]);
+  const __m256 a6 = _mm256_unpacklo_ps(rows[6], rows[7]), a7 = _mm256_unpackhi_ps(rows[6], rows[7]);
+  const __m256 b0 = _mm256_shuffle_ps(a0, a2, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 b1 = _mm256_shuffle_ps(a0, a2, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 b2 = _mm256_shuffle_ps(a1, a3, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 b3 = _mm256_shuffle_ps(a1, a3, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 b4 = _mm256_shuffle_ps(a4, a6, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 b5 = _mm256_shuffle_ps(a4, a6, _MM_SHUFFLE(3, 2, 3, 2));
+  const __m256 b6 = _mm256_shuffle_ps(a5, a7, _MM_SHUFFLE(1, 0, 1, 0));
+  const __m256 b7 = _mm256_shuffle_ps(a5, a7, _MM_SHUFFLE(3, 2, 3, 2));
+  rows[0] = _mm256_permute2f128_ps(b0, b4, 0x20);
+  rows[1] = _mm256_permute2f128_ps(b1, b5, 0x20);
+  rows[2] = _mm256_permute2f128_ps(b2, b6, 0x20);
+  rows[3] = _mm256_permute2f128_ps(b3, b7, 0x20);
+  rows[4] = _mm256_permute2f128_ps(b0, b4, 0x31);
+  rows[5] = _mm256_permute2f128_ps(b1, b5, 0x31);
+  rows[6] = _mm256_permute2f128_ps(b2, b6, 0x31);
+  rows[7] = _mm256_permute2f128_ps(b3, b7, 0x31);
+}
+
+// Coordinate i of the source point: ((r_i0 x + r_i1 y) + r_i2) z + t_i.
+__attribute__((target("avx2"), always_inline)) inline __m256 ProjectedCoordinate(const Projection& P, int i,
+                                                                                 __m256 xs, __m256 y, __m256 zs) {
+  const __m256 a = _mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(P.r[3 * i]), xs),
+                                 _mm256_mul_ps(_mm256_set1_ps(P.r[3 * i + 1]), y));
+  return _mm256_add_ps(_mm256_mul_ps(_mm256_add_ps(a, _mm256_set1_ps(P.r[3 * i + 2])), zs), _mm256_set1_ps(P.t[i]));
+}
+
+// Pixels [x, x + 8) of one row.
+template <int Kc>
+__attribute__((target("avx2"), always_inline)) inline void EightPixelsAvx2(
+    const Projection& P, float fy, const float* z, const float* s, int64_t Hs, int64_t Ws, const float* r,
+    float inv, int64_t plane, const Sink& sink, const RowOffsets& at, int64_t x) {
+  constexpr int kVectors = Kc / 8;
+  const __m256 xs = _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(x)),
+                                                        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)));
+  const __m256 zs = _mm256_loadu_ps(z + x);
+  const __m256 vy = _mm256_set1_ps(fy);
+  const __m256 X = ProjectedCoordinate(P, 0, xs, vy, zs), Y = ProjectedCoordinate(P, 1, xs, vy, zs);
+  const __m256 Z = ProjectedCoordinate(P, 2, xs, vy, zs);
+  const __m256 eps = _mm256_set1_ps(1e-6f);
+  const __m256 abs_z = _mm256_andnot_ps(_mm256_set1_ps(-0.f), Z);
+  const __m256 safe_z = _mm256_blendv_ps(Z, eps, _mm256_cmp_ps(abs_z, eps, _CMP_LT_OQ));
+  const __m256 u = _mm256_div_ps(X, safe_z), v = _mm256_div_ps(Y, safe_z);
+  const float ws = static_cast<float>(Ws), hs = static_cast<float>(Hs);
+  const __m256 half = _mm256_set1_ps(-0.5f);
+  __m256 valid_mask = _mm256_and_ps(_mm256_cmp_ps(Z, eps, _CMP_GT_OQ), _mm256_cmp_ps(u, half, _CMP_GE_OQ));
+  valid_mask = _mm256_and_ps(valid_mask, _mm256_cmp_ps(u, _mm256_set1_ps(ws - 0.5f), _CMP_LE_OQ));
+  valid_mask = _mm256_and_ps(valid_mask, _mm256_cmp_ps(v, half, _CMP_GE_OQ));
+  valid_mask = _mm256_and_ps(valid_mask, _mm256_cmp_ps(v, _mm256_set1_ps(hs - 0.5f), _CMP_LE_OQ));
+  const __m256 valid = _mm256_and_ps(valid_mask, _mm256_set1_ps(1.f));
+  const __m256 minus_one = _mm256_set1_ps(-1.f);
+  const __m256 inside = _mm256_and_ps(
+      _mm256_and_ps(_mm256_cmp_ps(u, minus_one, _CMP_GT_OQ), _mm256_cmp_ps(u, _mm256_set1_ps(ws), _CMP_LT_OQ)),
+      _mm256_and_ps(_mm256_cmp_ps(v, minus_one, _CMP_GT_OQ), _mm256_cmp_ps(v, _mm256_set1_ps(hs), _CMP_LT_OQ)));
+  const __m256 x0f = _mm256_floor_ps(u), y0f = _mm256_floor_ps(v);
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.f);
+  // All four taps in the source (Pixel's interior case); only for `inside` lanes.
+  const __m256 interior = _mm256_and_ps(
+      inside, _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(x0f, zero, _CMP_GE_OQ),
+                                          _mm256_cmp_ps(x0f, _mm256_set1_ps(ws - 2.f), _CMP_LE_OQ)),
+                            _mm256_and_ps(_mm256_cmp_ps(y0f, zero, _CMP_GE_OQ),
+                                          _mm256_cmp_ps(y0f, _mm256_set1_ps(hs - 2.f), _CMP_LE_OQ))));
+  const __m256 ax = _mm256_sub_ps(u, x0f), ay = _mm256_sub_ps(v, y0f);
+  const __m256 bx = _mm256_sub_ps(one, ax), by = _mm256_sub_ps(one, ay);
+  alignas(32) float w00[8], w01[8], w10[8], w11[8];
+  alignas(32) int32_t x0[8], y0[8];
+  _mm256_store_ps(w00, _mm256_mul_ps(bx, by));
+  _mm256_store_ps(w01, _mm256_mul_ps(ax, by));
+  _mm256_store_ps(w10, _mm256_mul_ps(bx, ay));
+  _mm256_store_ps(w11, _mm256_mul_ps(ax, ay));
+  const __m256 safe_x0 = _mm256_and_ps(interior, x0f), safe_y0 = _mm256_and_ps(interior, y0f);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(x0), _mm256_cvttps_epi32(safe_x0));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(y0), _mm256_cvttps_epi32(safe_y0));
+  const int inside_bits = _mm256_movemask_ps(inside), interior_bits = _mm256_movemask_ps(interior);
+  const __m256 vinv = _mm256_set1_ps(inv);
+  __m256 rows[8];
+  for (int i = 0; i < 8; ++i) {
+    const float* ref = r + (x + i) * Kc;
+    if ((inside_bits >> i & 1) && !(interior_bits >> i & 1)) {  // a border tap: Pixel's own case
+      alignas(32) float corr[kSimdGroups];
+      Pixel<Kc>(P, static_cast<float>(x + i), fy, z[x + i], s, Hs, Ws, Kc, ref, kSimdGroups, inv, corr);
+      rows[i] = _mm256_load_ps(corr);
+      continue;
+    }
+    __m256 p[kVectors];
+    if (interior_bits >> i & 1) {
+      const float* a = s + (static_cast<int64_t>(y0[i]) * Ws + x0[i]) * Kc;
+      const float* b = a + Kc;
+      const float* c = a + Ws * Kc;
+      const float* d = c + Kc;
+      const __m256 v00 = _mm256_set1_ps(w00[i]), v01 = _mm256_set1_ps(w01[i]);
+      const __m256 v10 = _mm256_set1_ps(w10[i]), v11 = _mm256_set1_ps(w11[i]);
+      for (int k = 0; k < kVectors; ++k) {
+        __m256 t = _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(a + 8 * k)),
+                                 _mm256_mul_ps(v01, _mm256_loadu_ps(b + 8 * k)));
+        t = _mm256_add_ps(t, _mm256_mul_ps(v10, _mm256_loadu_ps(c + 8 * k)));
+        t = _mm256_add_ps(t, _mm256_mul_ps(v11, _mm256_loadu_ps(d + 8 * k)));
+        p[k] = _mm256_mul_ps(_mm256_loadu_ps(ref + 8 * k), t);
+      }
+    } else {  // outside the source: the sample is 0
+      for (int k = 0; k < kVectors; ++k) p[k] = _mm256_mul_ps(_mm256_loadu_ps(ref + 8 * k), zero);
+    }
+    rows[i] = GroupValues<Kc>(p, vinv);
+  }
+  Transpose8x8(rows);  // rows[g]: group g of the 8 pixels
+  if (sink.numerator == nullptr) {
+    for (int g = 0; g < 8; ++g) _mm256_storeu_ps(sink.out + at.o + x + g * plane, rows[g]);
+    _mm256_storeu_ps(sink.valid + at.m + x, valid);
+    return;
+  }
+  const __m256 w = _mm256_mul_ps(valid, sink.view_weight ? _mm256_loadu_ps(sink.view_weight + at.vw + x) : one);
+  const __m256 add = _mm256_cmp_ps(w, zero, _CMP_NEQ_UQ);  // Row skips w == 0
+  if (_mm256_movemask_ps(add) == 0) return;
+  for (int g = 0; g < 8; ++g) {
+    float* n = sink.numerator + at.o + x + g * plane;
+    const __m256 old = _mm256_loadu_ps(n);
+    _mm256_storeu_ps(n, _mm256_blendv_ps(old, _mm256_add_ps(old, _mm256_mul_ps(w, rows[g])), add));
+  }
+  float* den = sink.denominator + at.m + x;
+  const __m256 old = _mm256_loadu_ps(den);
+  _mm256_storeu_ps(den, _mm256_blendv_ps(old, _mm256_add_ps(old, w), add));
+}
+
+template <int Kc>
+__attribute__((target("avx2"))) void RowAvx2(const Projection& P, float fy, const float* z, const float* s,
+                                               int64_t Hs, int64_t Ws, const float* r, float inv, int64_t W,
+                                               int64_t plane, const Sink& sink, const RowOffsets& at) {
+  int64_t x = 0;
+  for (; x + 8 <= W; x += 8) EightPixelsAvx2<Kc>(P, fy, z, s, Hs, Ws, r, inv, plane, sink, at, x);
+  Row<Kc>(P, fy, z, s, Hs, Ws, Kc, r, kSimdGroups, inv, plane, sink, at, x, W);
+}
+
+// KernelRows for groups == kSimdGroups and C = 8, 16 or 32 on AVX2.
+__attribute__((target("avx2"))) void KernelRowsAvx2(const Projection* proj, const float* ref, const float* src,
+                                                    const float* depth, int64_t D, int64_t H, int64_t W,
+                                                    int64_t Hs, int64_t Ws, int64_t C, const Sink& sink,
+                                                    int64_t begin, int64_t end) {
+  const float inv = static_cast<float>(kSimdGroups) / static_cast<float>(C);
+  const int64_t plane = D * H * W;
+  for (int64_t row = begin; row < end; ++row) {
+    const int64_t b = row / (D * H), d = (row / H) % D, y = row % H;
+    const float* z = depth + row * W;
+    const float* s = src + b * Hs * Ws * C;
+    const float* r = ref + (b * H + y) * W * C;
+    const RowOffsets at{(b * kSimdGroups * D + d) * H * W + y * W, row * W, (b * H + y) * W};
+    const float fy = static_cast<float>(y);
+    switch (C) {
+      case 8: RowAvx2<8>(proj[b], fy, z, s, Hs, Ws, r, inv, W, plane, sink, at); break;
+      case 16: RowAvx2<16>(proj[b], fy, z, s, Hs, Ws, r, inv, W, plane, sink, at); break;
+      default: RowAvx2<32>(proj[b], fy, z, s, Hs, Ws, r, inv, W, plane, sink, at);
+    }
+  }
+}
+
+bool UsesAvx2Rows(int64_t C, int64_t groups) {
+  return g_simd.load() && groups == kSimdGroups && (C == 8 || C == 16 || C == 32) && CpuHasAvx2();
+}
+#else
+bool UsesAvx2Rows(int64_t, int64_t) { return false; }
+#endif
 
 // The kernel over every row of ref [B, C, H, W], src [B, C, Hs, Ws], depth
 // [B, D, H, W] (float32, CPU) into `sink`.
@@ -152,7 +364,11 @@ void RunKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::
   const float* rp = ref_last.data_ptr<float>();
   const float* sp = src_last.data_ptr<float>();
   const float* zp = depth.data_ptr<float>();
+  const bool avx2 = UsesAvx2Rows(C, groups);
   at::parallel_for(0, B * D * H, 1, [&](int64_t begin, int64_t end) {
+#if defined(__x86_64__) || defined(__i386__)
+    if (avx2) return KernelRowsAvx2(proj.data(), rp, sp, zp, D, H, W, Hs, Ws, C, sink, begin, end);
+#endif
     KernelRows(proj.data(), rp, sp, zp, D, H, W, Hs, Ws, C, groups, sink, begin, end);
   });
 }
@@ -217,6 +433,8 @@ torch::Tensor WarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tens
 }
 
 void SetFusedViewAggregation(bool enabled) { g_fused_aggregation.store(enabled); }
+
+void SetVectorisedWarpCorrelation(bool enabled) { g_simd.store(enabled); }
 
 bool AccumulateWarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tensor& src,
                                       const torch::Tensor& src_proj, const torch::Tensor& ref_proj,

@@ -48,4 +48,10 @@ bool AccumulateWarpedGroupCorrelation(const torch::Tensor& ref, const torch::Ten
 // the same benchmarks and tests.
 void SetFusedViewAggregation(bool enabled);
 
+// Process-wide switch (default on): the fused kernel takes eight pixels at a
+// time on CPUs with AVX2 (detected at run time) for 8 groups of 8, 16 or 32
+// channels (the paper preset), bitwise the same as the portable rows; off,
+// the portable rows everywhere (for the same benchmarks and tests).
+void SetVectorisedWarpCorrelation(bool enabled);
+
 }  // namespace wtmvs::model

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "model/functional/cpu_features.h"
+
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
@@ -132,10 +134,6 @@ __attribute__((target("avx2"))) WindowSums SampleWindowQuadsAvx2(const float* dx
   return SumLanes(lanes_s, lanes_ss, lanes_rs);
 }
 
-bool CpuHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-}
 #endif
 
 }  // namespace

@@ -7,11 +7,12 @@
 //                  [--attention fused|explicit] [--keep_freed_memory 1]
 //                  [--device cpu|cuda]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
-//  --fused 0|1|2|both|aggregation: warp + correlation unfused (0), fused
-//  (1, model/functional/warped_correlation.h), fused and accumulating the
-//  cost volume's view-weighted sums without per-source volumes (2, the
-//  default path), or two back to back in one run with the ratio printed
-//  (both: 0 and 2; aggregation: 1 and 2);
+//  --fused 0|1|2|3|both|aggregation|vectorised: warp + correlation unfused
+//  (0), fused (1, model/functional/warped_correlation.h), fused and
+//  accumulating the cost volume's view-weighted sums without per-source
+//  volumes (2, the default path), 2 with the kernel's portable rows only
+//  (3: no AVX2 rows), or two back to back in one run with the ratio printed
+//  (both: 0 and 2; aggregation: 1 and 2; vectorised: 3 and 2);
 //  --precision fp32|bf16|both: the transformer matmuls' precision (model/
 //  functional/matmul_precision.h), both back to back with the ratio;
 //  --blocks 0: only the full passes; --attention explicit: window attention
@@ -205,17 +206,21 @@ int main(int argc, char** argv) {
 
   // Full passes, for each kernel setting asked for; r = 0 is the warm-up.
   // Modes: 0 unfused, 1 fused warp + correlation with separate per-source
-  // volumes, 2 (default) fused kernel accumulating the view-weighted sums.
+  // volumes, 2 (default) fused kernel accumulating the view-weighted sums,
+  // 3 as 2 with the portable rows only.
   std::vector<int> modes;
   if (args["fused"] == "both") modes = {0, 2};
   else if (args["fused"] == "aggregation") modes = {1, 2};
+  else if (args["fused"] == "vectorised") modes = {3, 2};
   else modes = {std::stoi(args["fused"])};
   const auto set_mode = [](int mode) {
     SetFusedWarpCorrelation(mode >= 1);
-    SetFusedViewAggregation(mode == 2);
+    SetFusedViewAggregation(mode >= 2);
+    SetVectorisedWarpCorrelation(mode != 3);
   };
   const char* const mode_names[] = {"unfused warp + correlation", "fused warp + correlation",
-                                    "fused warp + correlation + view sums"};
+                                    "fused warp + correlation + view sums",
+                                    "fused warp + correlation + view sums, portable rows"};
   // Transformer matmul precisions: fp32, bf16 or both (the full pass and the
   // WET / regularizer blocks run in each).
   std::vector<MatmulPrecision> precisions;
@@ -336,12 +341,13 @@ int main(int argc, char** argv) {
       for (int64_t v = 1; v < V; ++v) given.push_back(torch::rand({1, 1, h, w}));
       for (int mode : modes) {
         set_mode(mode);
-        const std::string one = "stage " + std::to_string(s + 1) + " warp + gwc of one source" + (mode ? " (fused)" : "");
+        const std::string one = "stage " + std::to_string(s + 1) + " warp + gwc of one source" +
+                                (mode == 3 ? " (fused, portable)" : mode ? " (fused)" : "");
         time_block(one.c_str(), [&] {
           WarpedGroupCorrelation(feats[0], feats[1], src_projs[0], projs.select(1, 0), hyp, options.num_groups);
         });
         const std::string name = "stage " + std::to_string(s + 1) + " cost volume (" +
-                                 (mode == 2 ? "fused + sums " : mode == 1 ? "fused " : "") +
+                                 (mode == 3 ? "fused + sums, portable " : mode == 2 ? "fused + sums " : mode == 1 ? "fused " : "") +
                                  "warp + gwc" + (options.ncc_window > 0 ? " + ncc" : "") +
                                  (s == 0 ? " + view weights)" : ")");
         time_block(name.c_str(), [&] {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "model/functional/cpu_features.h"
 #include "model/functional/warping.h"
 #include "model/wtmvsnet.h"
 #include "tests/model/model_testing.h"
@@ -13,6 +14,10 @@ namespace {
 struct FusedSwitch {
   explicit FusedSwitch(bool on) { SetFusedWarpCorrelation(on); }
   ~FusedSwitch() { SetFusedWarpCorrelation(true); }
+};
+struct VectorisedSwitch {
+  explicit VectorisedSwitch(bool on) { SetVectorisedWarpCorrelation(on); }
+  ~VectorisedSwitch() { SetVectorisedWarpCorrelation(true); }
 };
 
 // A rotated and translated source camera; hypotheses from behind the source
@@ -64,6 +69,39 @@ TEST(WarpedGroupCorrelation, FusedKernelEqualsWarpThenCorrelate) {
     const double scale = reference.abs().max().item<double>();
     EXPECT_LT((fused - reference).abs().max().item<double>(), 1e-4 * scale) << "C " << C << " G " << G;
     EXPECT_TRUE(torch::isfinite(fused).all().item<bool>());
+  }
+}
+
+// The AVX2 rows (eight pixels at a time) against the portable rows: the same
+// bits, for every channel width they take, rows of 37 pixels (a tail of 5),
+// taps inside, on the border of and outside the source, both sinks.
+TEST(WarpedGroupCorrelation, VectorisedRowsGiveBitwiseTheSameVolumes) {
+  if (!CpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2: only the portable rows run";
+  torch::NoGradGuard no_grad;
+  for (const int64_t C : {8, 16, 32}) {
+    const int64_t G = 8, D = 9, H = 13, W = 37;
+    const Case c = MakeCase(C, D, H, W, 15, 33);
+    torch::manual_seed(11);
+    const torch::Tensor weight = torch::rand({1, 1, H, W}) * torch::rand({1, 1, H, W}).gt(0.2);
+    torch::Tensor valid[2], corr[2], numerator[2], denominator[2];
+    for (const bool vectorised : {false, true}) {
+      VectorisedSwitch simd(vectorised);
+      corr[vectorised] = WarpedGroupCorrelation(c.ref, c.src, c.src_proj, c.ref_proj, c.depth, G, &valid[vectorised]);
+      for (const bool weighted : {true, false}) {  // the second source adds to the first one's sums
+        ASSERT_TRUE(AccumulateWarpedGroupCorrelation(c.ref, weighted ? c.src : c.src.flip(3), c.src_proj, c.ref_proj,
+                                                     c.depth, G, weighted ? weight : torch::Tensor(),
+                                                     &numerator[vectorised], &denominator[vectorised]));
+      }
+    }
+    EXPECT_TRUE(torch::equal(corr[0], corr[1])) << "C " << C << ": max difference "
+                                                << (corr[0] - corr[1]).abs().max().item<double>();
+    EXPECT_TRUE(torch::equal(valid[0], valid[1])) << C;
+    EXPECT_TRUE(torch::equal(numerator[0], numerator[1])) << C;
+    EXPECT_TRUE(torch::equal(denominator[0], denominator[1])) << C;
+    const double frac_valid = valid[0].mean().item<double>();
+    EXPECT_GT(frac_valid, 0.1) << C;  // inside and outside the source
+    EXPECT_LT(frac_valid, 0.9) << C;
+    EXPECT_GT(corr[0].abs().sum().item<double>(), 0) << C;
   }
 }
 
