@@ -221,9 +221,11 @@ TEST(DenseCli, PipelineFromImagesWithColmapSfm) {
       << out;
   const double precision = std::stod(out.substr(out.find("precision ") + 10));
   // 98.1-98.2 % in five runs here (2026-12-18); COLMAP's SfM is not
-  // deterministic (not even on one thread), and one CI run under load got a
-  // different model and 94.9 %: the floor leaves room for that.
-  EXPECT_GT(precision, 93.0) << out;
+  // deterministic (RANSAC seeds from the clock), and two clean-clone CI runs
+  // under load got other models and 94.9 % and 92.5 % (8 of 8 cameras
+  // registered, the ICP moving the scale 1.4 %): the floor leaves room for
+  // that, and is still far above what depth off the surface would give.
+  EXPECT_GT(precision, 90.0) << out;
   // A rerun skips every step.
   ASSERT_EQ(testing::RunCommand(run, &out), 0) << out;
   EXPECT_NE(out.find("Sparse model exists"), std::string::npos) << out;
