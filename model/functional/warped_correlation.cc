@@ -153,6 +153,18 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void KernelRows(
 // paper preset's stages); Pixel serves the border taps and the row's tail.
 constexpr int64_t kSimdGroups = 8;
 
+// In each 128-bit half, the 4x4 transpose of the rows a, b, c, d:
+// out[k] = (a_k, b_k, c_k, d_k | a_{4+k}, b_{4+k}, c_{4+k}, d_{4+k}).
+__attribute__((target("avx2"), always_inline)) inline void TransposeHalves4x4(__m256 a, __m256 b, __m256 c,
+                                                                              __m256 d, __m256 out[4]) {
+  const __m256 t0 = _mm256_unpacklo_ps(a, b), t1 = _mm256_unpackhi_ps(a, b);
+  const __m256 t2 = _mm256_unpacklo_ps(c, d), t3 = _mm256_unpackhi_ps(c, d);
+  out[0] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
+  out[1] = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
+  out[2] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
+  out[3] = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+}
+
 // A pixel's 8 group values from the products ref * sample of its Kc
 // channels (p[Kc / 8]): acc_g = ((0 + p_{g Cg}) + p_{g Cg + 1}) + ..., times inv.
 template <int Kc>
@@ -165,41 +177,24 @@ __attribute__((target("avx2"), always_inline)) inline __m256 GroupValues(const _
     const __m256 odd = _mm256_shuffle_ps(p[0], p[1], _MM_SHUFFLE(3, 1, 3, 1));
     const __m256 acc = _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(zero, even), odd), inv);
     return _mm256_permutevar8x32_ps(acc, _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7));
-  } else {  // Kc == 32: a 4x4 transpose in each half, groups [0, 2, 4, 6 | 1, 3, 5, 7]
-    const __m256 t0 = _mm256_unpacklo_ps(p[0], p[1]), t1 = _mm256_unpackhi_ps(p[0], p[1]);
-    const __m256 t2 = _mm256_unpacklo_ps(p[2], p[3]), t3 = _mm256_unpackhi_ps(p[2], p[3]);
-    const __m256 q0 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(1, 0, 1, 0));
-    const __m256 q1 = _mm256_shuffle_ps(t0, t2, _MM_SHUFFLE(3, 2, 3, 2));
-    const __m256 q2 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(1, 0, 1, 0));
-    const __m256 q3 = _mm256_shuffle_ps(t1, t3, _MM_SHUFFLE(3, 2, 3, 2));
+  } else {  // Kc == 32: q[k] holds channel k of each group, groups [0, 2, 4, 6 | 1, 3, 5, 7]
+    __m256 q[4];
+    TransposeHalves4x4(p[0], p[1], p[2], p[3], q);
     const __m256 acc =
-        _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_add_ps(zero, q0), q1), q2), q3), inv);
+        _mm256_mul_ps(_mm256_add_ps(_mm256_add_ps(_mm256_add_ps(_mm256_add_ps(zero, q[0]), q[1]), q[2]), q[3]), inv);
     return _mm256_permutevar8x32_ps(acc, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
   }
 }
 
 // rows[i] (pixel i's 8 group values) -> rows[g] (group g's 8 pixels).
 __attribute__((target("avx2"), always_inline)) inline void Transpose8x8(__m256 rows[8]) {
-  const __m256 a0 = _mm256_unpacklo_ps(rows[0], rows[1]), a1 = _mm256_unpackhi_ps(rows[0], rows[1]);
-  const __m256 a2 = _mm256_unpacklo_ps(rows[2], rows[3]), a3 = _mm256_unpackhi_ps(rows[2], rows[3]);
-  const __m256 a4 = _mm256_unpacklo_ps(rows[4], rows[5]), a5 = _mm256_unpackhi_ps(rows[4], rows[5]);
-  const __m256 a6 = _mm256_unpacklo_ps(rows[6], rows[7]), a7 = _mm256_unpackhi_ps(rows[6], rows[7]);
-  const __m256 b0 = _mm256_shuffle_ps(a0, a2, _MM_SHUFFLE(1, 0, 1, 0));
-  const __m256 b1 = _mm256_shuffle_ps(a0, a2, _MM_SHUFFLE(3, 2, 3, 2));
-  const __m256 b2 = _mm256_shuffle_ps(a1, a3, _MM_SHUFFLE(1, 0, 1, 0));
-  const __m256 b3 = _mm256_shuffle_ps(a1, a3, _MM_SHUFFLE(3, 2, 3, 2));
-  const __m256 b4 = _mm256_shuffle_ps(a4, a6, _MM_SHUFFLE(1, 0, 1, 0));
-  const __m256 b5 = _mm256_shuffle_ps(a4, a6, _MM_SHUFFLE(3, 2, 3, 2));
-  const __m256 b6 = _mm256_shuffle_ps(a5, a7, _MM_SHUFFLE(1, 0, 1, 0));
-  const __m256 b7 = _mm256_shuffle_ps(a5, a7, _MM_SHUFFLE(3, 2, 3, 2));
-  rows[0] = _mm256_permute2f128_ps(b0, b4, 0x20);
-  rows[1] = _mm256_permute2f128_ps(b1, b5, 0x20);
-  rows[2] = _mm256_permute2f128_ps(b2, b6, 0x20);
-  rows[3] = _mm256_permute2f128_ps(b3, b7, 0x20);
-  rows[4] = _mm256_permute2f128_ps(b0, b4, 0x31);
-  rows[5] = _mm256_permute2f128_ps(b1, b5, 0x31);
-  rows[6] = _mm256_permute2f128_ps(b2, b6, 0x31);
-  rows[7] = _mm256_permute2f128_ps(b3, b7, 0x31);
+  __m256 lo[4], hi[4];
+  TransposeHalves4x4(rows[0], rows[1], rows[2], rows[3], lo);
+  TransposeHalves4x4(rows[4], rows[5], rows[6], rows[7], hi);
+  for (int k = 0; k < 4; ++k) {
+    rows[k] = _mm256_permute2f128_ps(lo[k], hi[k], 0x20);
+    rows[k + 4] = _mm256_permute2f128_ps(lo[k], hi[k], 0x31);
+  }
 }
 
 // Coordinate i of the source point: ((r_i0 x + r_i1 y) + r_i2) z + t_i.
