@@ -9,6 +9,7 @@
 #include <torch/version.h>
 
 #include "model/functional/matmul_precision.h"
+#include "model/functional/small_head_attention.h"
 
 namespace wtmvs::model {
 
@@ -158,6 +159,9 @@ torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k
                                   const torch::Tensor& bias, const torch::Tensor& mask, int64_t chunk) {
   const int64_t num = q.size(0);
   if (!torch::GradMode::is_enabled() && g_fused_attention.load(std::memory_order_relaxed)) {
+    if (!MultipliesInBFloat16(q)) {
+      if (const torch::Tensor out = SmallHeadAttention(q, k, v, bias, mask); out.defined()) return out;
+    }
     if (const torch::Tensor out = FusedAttention(q, k, v, bias, mask); out.defined()) return out;
   }
   if (torch::GradMode::is_enabled() || chunk <= 0 || chunk >= num || !q.device().is_cpu()) {

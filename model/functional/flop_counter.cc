@@ -45,6 +45,7 @@ double ConvolutionFlops(const OperatorCall& call) {
 }
 
 bool IsAttentionKernel(const std::string& name) {
+  if (name == "wtmvs::small_head_attention") return true;  // model/functional/small_head_attention.h
   return name.rfind("aten::_scaled_dot_product_", 0) == 0 && name.find("attention") != std::string::npos &&
          name.find("backward") == std::string::npos && name.find("math") == std::string::npos;
 }

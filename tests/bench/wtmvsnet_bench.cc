@@ -4,7 +4,7 @@
 //                  [--views 5] [--reps 3] [--threads 0] [--regularizer ct|cnn3d]
 //                  [--wet 1] [--ncc 0] [--backward 0]
 //                  [--fused both] [--precision fp32] [--blocks 1]
-//                  [--attention fused|explicit] [--keep_freed_memory 1]
+//                  [--attention fused|sdpa|explicit] [--keep_freed_memory 1]
 //                  [--device cpu|cuda]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
 //  --fused 0|1|2|3|both|aggregation|vectorised: warp + correlation unfused
@@ -17,6 +17,8 @@
 //  functional/matmul_precision.h), both back to back with the ratio;
 //  --blocks 0: only the full passes; --attention explicit: window attention
 //  without at::scaled_dot_product_attention, model/window_attention.h;
+//  sdpa: with it for every head width (fused, the default, takes model/
+//  functional/small_head_attention.h for heads of 4, 8 or 16 channels);
 //  --device cuda: the full passes on the GPU, timed after a synchronisation,
 //  with the caching allocator's peak of GPU memory; blocks, FLOP rates and
 //  the matmul peak are CPU-only and skipped)
@@ -51,6 +53,7 @@
 #include "model/functional/flop_counter.h"
 #include "model/functional/matmul_precision.h"
 #include "model/functional/memory_tracker.h"
+#include "model/functional/small_head_attention.h"
 #include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
 #include "model/losses.h"
@@ -131,6 +134,7 @@ int main(int argc, char** argv) {
   }
   using namespace wtmvs::model;
   SetFusedAttention(args["attention"] != "explicit");
+  SetSmallHeadAttention(args["attention"] == "fused");
   RuntimeOptions runtime;
   runtime.num_threads = std::stoi(args["threads"]);
   runtime.keep_freed_memory = args["keep_freed_memory"] != "0";

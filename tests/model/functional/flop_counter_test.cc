@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "model/functional/cpu_features.h"
+#include "model/functional/small_head_attention.h"
 #include "model/functional/warped_correlation.h"
 
 namespace wtmvs::model {
@@ -61,6 +63,14 @@ TEST(FlopCounter, AttentionCountsBothProductsOnceOnEitherPath) {
 #else
   GTEST_SKIP() << "at::scaled_dot_product_attention needs LibTorch >= 2";
 #endif
+}
+
+TEST(FlopCounter, SmallHeadAttentionCountsAsTheProducts) {
+  if (!CpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2: the kernel declines";
+  torch::NoGradGuard no_grad;
+  const torch::Tensor q = torch::randn({2, 4, 16, 8}), k = torch::randn({2, 4, 16, 8}), v = torch::randn({2, 4, 16, 8});
+  const double expected = 2.0 * 2 * 4 * 16 * 16 * (8 + 8);
+  EXPECT_DOUBLE_EQ(CountedFlops([&] { ASSERT_TRUE(SmallHeadAttention(q, k, v, {}, {}).defined()); }), expected);
 }
 
 TEST(FlopCounter, WarpedCorrelationFusedAndUnfusedCountAlike) {
