@@ -14,4 +14,14 @@ inline bool CpuHasAvx2() {
 #endif
 }
 
+// Whether the CPU has AVX2 and FMA (false off x86).
+inline bool CpuHasAvx2Fma() {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return has;
+#else
+  return false;
+#endif
+}
+
 }  // namespace wtmvs::model

@@ -129,7 +129,7 @@ void SetSmallHeadAttention(bool enabled) { g_enabled.store(enabled); }
 torch::Tensor SmallHeadAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                  const torch::Tensor& bias, const torch::Tensor& mask) {
 #if defined(__x86_64__) || defined(__i386__)
-  if (!g_enabled.load() || !CpuHasAvx2() || !__builtin_cpu_supports("fma") || torch::GradMode::is_enabled()) {
+  if (!g_enabled.load() || !CpuHasAvx2Fma() || torch::GradMode::is_enabled()) {
     return torch::Tensor();
   }
   const auto fits = [](const torch::Tensor& t) {

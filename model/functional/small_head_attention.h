@@ -1,4 +1,4 @@
-// Window attention for heads of few channels, on CPUs with AVX2: inference
+// Window attention for heads of few channels, on CPUs with AVX2 and FMA: inference
 // only. WET's heads have 4 channels (32 over 8 heads) and the Cost
 // Transformer's 16, where LibTorch's flash-attention kernel spends ~10
 // cycles a score on blocking around products of 4 multiply-adds; here each
@@ -14,7 +14,7 @@ namespace wtmvs::model {
 // softmax(q k^T / sqrt(d) + bias + mask) v for q, k, v [B_, h, N, d]
 // (float32, CPU), bias [h, N, N] (may be undefined), mask [nW, N, N] added
 // to window b as mask[b % nW] (may be undefined) -> [B_, h, N, d].
-// Undefined (nothing computed) unless the CPU has AVX2, d is 4, 8 or 16, N
+// Undefined (nothing computed) unless the CPU has AVX2 and FMA, d is 4, 8 or 16, N
 // is a multiple of 8 and autograd is off; the caller then takes its own path.
 torch::Tensor SmallHeadAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                  const torch::Tensor& bias, const torch::Tensor& mask);

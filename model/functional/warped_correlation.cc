@@ -146,7 +146,9 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void KernelRows(
 
 #if defined(__x86_64__) || defined(__i386__)
 // The AVX2 rows: the same operations in the same order as Pixel and Row (no
-// FMA contraction, as in the clones above), so bitwise the same results, with
+// FMA contraction, as in the AVX2 clone above; the AVX-512 clone contracts,
+// so on such CPUs the volumes differ from that clone's in the last bit), so
+// bitwise the same results as the portable rows, with
 // eight pixels at a time: their projections as vectors, each pixel's channels
 // as vectors, and the eight pixels' group values transposed into the eight
 // [.., D, H, W] planes at once. For groups == 8 and C = 8, 16 or 32 (the

@@ -66,7 +66,7 @@ TEST(FlopCounter, AttentionCountsBothProductsOnceOnEitherPath) {
 }
 
 TEST(FlopCounter, SmallHeadAttentionCountsAsTheProducts) {
-  if (!CpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2: the kernel declines";
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 and FMA: the kernel declines";
   torch::NoGradGuard no_grad;
   const torch::Tensor q = torch::randn({2, 4, 16, 8}), k = torch::randn({2, 4, 16, 8}), v = torch::randn({2, 4, 16, 8});
   const double expected = 2.0 * 2 * 4 * 16 * 16 * (8 + 8);

@@ -23,7 +23,7 @@ torch::Tensor Reference(const torch::Tensor& q, const torch::Tensor& k, const to
 }
 
 TEST(SmallHeadAttention, EqualsTheDefinition) {
-  if (!CpuHasAvx2()) GTEST_SKIP() << "this CPU has no AVX2: the kernel declines";
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 and FMA: the kernel declines";
   torch::NoGradGuard no_grad;
   torch::manual_seed(4);
   for (const int64_t d : {4, 8, 16}) {
