@@ -2,9 +2,9 @@
 // only. WET's heads have 4 channels (32 over 8 heads) and the Cost
 // Transformer's 16, where LibTorch's flash-attention kernel spends ~10
 // cycles a score on blocking around products of 4 multiply-adds; here each
-// (window, head) pair computes its scores for eight keys a vector step,
-// a one-pass softmax (a polynomial exp, ~2 ulp) and the weighted sum of the
-// values without another product call.
+// (window, head) pair computes a query's scores for eight keys a vector
+// step (and their maximum), then in one more pass over them the softmax's
+// exp (a polynomial, ~2 ulp), its sum and the weighted sum of the values.
 #pragma once
 
 #include <torch/torch.h>
