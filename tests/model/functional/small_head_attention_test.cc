@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include "model/functional/cpu_features.h"
+#include "model/wtmvsnet.h"
+#include "tests/model/model_testing.h"
 
 namespace wtmvs::model {
 namespace {
@@ -49,6 +51,24 @@ TEST(SmallHeadAttention, EqualsTheDefinition) {
     const torch::Tensor expected = Reference(heads(0), heads(1), heads(2), bias, mask);
     EXPECT_LT((out - expected).abs().max().item<double>(), 2e-6 * expected.abs().max().item<double>()) << d;
   }
+}
+
+// The network's depth with the kernel equals the flash kernel's (the tiny
+// preset's heads: 8 channels in WET and in the Cost Transformer).
+TEST(SmallHeadAttention, NetworkDepthUnchanged) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 and FMA: the kernel declines";
+  torch::manual_seed(5);
+  WtMvsNet net(WtMvsNetOptions::Tiny());
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const testing::SyntheticBatch batch = testing::MakeSyntheticBatch(3, 64, 80);
+  const auto kernel = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  SetSmallHeadAttention(false);
+  const auto flash = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  SetSmallHeadAttention(true);
+  const torch::Tensor rel = (kernel.depth - flash.depth).abs() / flash.depth;
+  EXPECT_LT(rel.max().item<double>(), 1e-4);
+  EXPECT_LT((kernel.stages[2].prob - flash.stages[2].prob).abs().max().item<double>(), 1e-4);
 }
 
 TEST(SmallHeadAttention, DeclinesWhatItDoesNotCover) {
