@@ -7,6 +7,15 @@
 
 namespace wtmvs::testing {
 
+model::WtMvsNetOutput TinyNetworkOutput() {
+  torch::manual_seed(5);
+  model::WtMvsNet net(model::WtMvsNetOptions::Tiny());
+  net->eval();
+  torch::NoGradGuard no_grad;
+  const SyntheticBatch batch = MakeSyntheticBatch(3, 64, 80);
+  return net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+}
+
 SyntheticBatch MakeSyntheticBatch(int num_views, int height, int width, uint32_t seed) {
   synth::SynthOptions options;
   options.seed = seed;

@@ -5,6 +5,8 @@
 
 #include <torch/torch.h>
 
+#include "model/wtmvsnet.h"
+
 namespace wtmvs::testing {
 
 struct SyntheticBatch {
@@ -18,6 +20,11 @@ struct SyntheticBatch {
 
 // Views of the synthesizer's object scene on a short arc.
 SyntheticBatch MakeSyntheticBatch(int num_views, int height, int width, uint32_t seed = 0);
+
+// The tiny preset's network (seed 5, eval mode, no autograd) on
+// MakeSyntheticBatch(3, 64, 80), with the process-wide kernel switches as
+// they are at the call: two calls compare two settings of a switch.
+model::WtMvsNetOutput TinyNetworkOutput();
 
 // Writes `num_views` rendered views of one scene in the BlendedMVS layout
 // under ROOT/SCENE (PNG images, cams with depth ranges, PFM depth, pair.txt).

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include "model/functional/cpu_features.h"
-#include "model/wtmvsnet.h"
 #include "tests/model/model_testing.h"
 
 namespace wtmvs::model {
@@ -57,14 +56,9 @@ TEST(SmallHeadAttention, EqualsTheDefinition) {
 // preset's heads: 8 channels in WET and in the Cost Transformer).
 TEST(SmallHeadAttention, NetworkDepthUnchanged) {
   if (!CpuHasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 and FMA: the kernel declines";
-  torch::manual_seed(5);
-  WtMvsNet net(WtMvsNetOptions::Tiny());
-  net->eval();
-  torch::NoGradGuard no_grad;
-  const testing::SyntheticBatch batch = testing::MakeSyntheticBatch(3, 64, 80);
-  const auto kernel = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  const WtMvsNetOutput kernel = testing::TinyNetworkOutput();
   SetSmallHeadAttention(false);
-  const auto flash = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  const WtMvsNetOutput flash = testing::TinyNetworkOutput();
   SetSmallHeadAttention(true);
   const torch::Tensor rel = (kernel.depth - flash.depth).abs() / flash.depth;
   EXPECT_LT(rel.max().item<double>(), 1e-4);

@@ -163,23 +163,18 @@ TEST(AccumulateWarpedGroupCorrelation, DeclinesWhereTheFusedKernelDoesNot) {
 
 // The network's depth with the fused kernel equals the unfused path's.
 TEST(WarpedGroupCorrelation, NetworkDepthUnchanged) {
-  torch::manual_seed(5);
-  WtMvsNet net(WtMvsNetOptions::Tiny());
-  net->eval();
-  torch::NoGradGuard no_grad;
-  const testing::SyntheticBatch batch = testing::MakeSyntheticBatch(3, 64, 80);
-  const auto fused = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  const WtMvsNetOutput fused = testing::TinyNetworkOutput();
   WtMvsNetOutput reference;
   {
     FusedSwitch off(false);
-    reference = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+    reference = testing::TinyNetworkOutput();
   }
   const torch::Tensor rel = (fused.depth - reference.depth).abs() / reference.depth;
   EXPECT_LT(rel.max().item<double>(), 1e-4);
   EXPECT_LT((fused.stages[0].prob - reference.stages[0].prob).abs().max().item<double>(), 1e-4);
   // The fused view aggregation alone (the kernel on for both).
   SetFusedViewAggregation(false);
-  const auto separate = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  const WtMvsNetOutput separate = testing::TinyNetworkOutput();
   SetFusedViewAggregation(true);
   const torch::Tensor rel_aggregation = (fused.depth - separate.depth).abs() / separate.depth;
   EXPECT_LT(rel_aggregation.max().item<double>(), 1e-4);
