@@ -17,7 +17,7 @@ inline bool CpuHasAvx2() {
 // Whether the CPU has AVX2 and FMA (false off x86).
 inline bool CpuHasAvx2Fma() {
 #if defined(__x86_64__) || defined(__i386__)
-  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  static const bool has = CpuHasAvx2() && __builtin_cpu_supports("fma");
   return has;
 #else
   return false;

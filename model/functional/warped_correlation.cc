@@ -98,6 +98,28 @@ struct RowOffsets {
   int64_t o = 0, m = 0, vw = 0;
 };
 
+// Row `row` = (b * D + d) * H + y of the kernel's B x D x H rows: its
+// projection, y, depths, source, reference and offsets.
+struct KernelRow {
+  const Projection* P;
+  float fy;
+  const float *z, *s, *r;
+  RowOffsets at;
+};
+
+inline __attribute__((always_inline)) KernelRow LocateRow(int64_t row, const Projection* proj, const float* ref,
+                                                          const float* src, const float* depth, int64_t D,
+                                                          int64_t H, int64_t W, int64_t Hs, int64_t Ws, int64_t C,
+                                                          int64_t groups) {
+  const int64_t b = row / (D * H), d = (row / H) % D, y = row % H;
+  return {proj + b,
+          static_cast<float>(y),
+          depth + row * W,
+          src + b * Hs * Ws * C,
+          ref + (b * H + y) * W * C,
+          {(b * groups * D + d) * H * W + y * W, row * W, (b * H + y) * W}};
+}
+
 // Pixels x in [x_begin, x_end) of one row.
 template <int Kc>
 inline __attribute__((always_inline)) void Row(const Projection& P, float fy, const float* z, const float* s,
@@ -127,19 +149,13 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void KernelRows(
     int64_t W, int64_t Hs, int64_t Ws, int64_t C, int64_t groups, const Sink& sink, int64_t begin, int64_t end) {
   const float inv = static_cast<float>(groups) / static_cast<float>(C);
   const int64_t plane = D * H * W;
-  for (int64_t row = begin; row < end; ++row) {  // row = (b * D + d) * H + y
-    const int64_t b = row / (D * H), d = (row / H) % D, y = row % H;
-    const float* z = depth + row * W;
-    const float* s = src + b * Hs * Ws * C;
-    const float* r = ref + (b * H + y) * W * C;
-    const RowOffsets at{(b * groups * D + d) * H * W + y * W, row * W, (b * H + y) * W};
-    const Projection& P = proj[b];
-    const float fy = static_cast<float>(y);
+  for (int64_t row = begin; row < end; ++row) {
+    const KernelRow k = LocateRow(row, proj, ref, src, depth, D, H, W, Hs, Ws, C, groups);
     switch (C) {  // the FPN's widths at compile time
-      case 8: Row<8>(P, fy, z, s, Hs, Ws, C, r, groups, inv, plane, sink, at, 0, W); break;
-      case 16: Row<16>(P, fy, z, s, Hs, Ws, C, r, groups, inv, plane, sink, at, 0, W); break;
-      case 32: Row<32>(P, fy, z, s, Hs, Ws, C, r, groups, inv, plane, sink, at, 0, W); break;
-      default: Row<0>(P, fy, z, s, Hs, Ws, C, r, groups, inv, plane, sink, at, 0, W);
+      case 8: Row<8>(*k.P, k.fy, k.z, k.s, Hs, Ws, C, k.r, groups, inv, plane, sink, k.at, 0, W); break;
+      case 16: Row<16>(*k.P, k.fy, k.z, k.s, Hs, Ws, C, k.r, groups, inv, plane, sink, k.at, 0, W); break;
+      case 32: Row<32>(*k.P, k.fy, k.z, k.s, Hs, Ws, C, k.r, groups, inv, plane, sink, k.at, 0, W); break;
+      default: Row<0>(*k.P, k.fy, k.z, k.s, Hs, Ws, C, k.r, groups, inv, plane, sink, k.at, 0, W);
     }
   }
 }
@@ -320,16 +336,11 @@ __attribute__((target("avx2"))) void KernelRowsAvx2(const Projection* proj, cons
   const float inv = static_cast<float>(kSimdGroups) / static_cast<float>(C);
   const int64_t plane = D * H * W;
   for (int64_t row = begin; row < end; ++row) {
-    const int64_t b = row / (D * H), d = (row / H) % D, y = row % H;
-    const float* z = depth + row * W;
-    const float* s = src + b * Hs * Ws * C;
-    const float* r = ref + (b * H + y) * W * C;
-    const RowOffsets at{(b * kSimdGroups * D + d) * H * W + y * W, row * W, (b * H + y) * W};
-    const float fy = static_cast<float>(y);
+    const KernelRow k = LocateRow(row, proj, ref, src, depth, D, H, W, Hs, Ws, C, kSimdGroups);
     switch (C) {
-      case 8: RowAvx2<8>(proj[b], fy, z, s, Hs, Ws, r, inv, W, plane, sink, at); break;
-      case 16: RowAvx2<16>(proj[b], fy, z, s, Hs, Ws, r, inv, W, plane, sink, at); break;
-      default: RowAvx2<32>(proj[b], fy, z, s, Hs, Ws, r, inv, W, plane, sink, at);
+      case 8: RowAvx2<8>(*k.P, k.fy, k.z, k.s, Hs, Ws, k.r, inv, W, plane, sink, k.at); break;
+      case 16: RowAvx2<16>(*k.P, k.fy, k.z, k.s, Hs, Ws, k.r, inv, W, plane, sink, k.at); break;
+      default: RowAvx2<32>(*k.P, k.fy, k.z, k.s, Hs, Ws, k.r, inv, W, plane, sink, k.at);
     }
   }
 }
