@@ -1,7 +1,7 @@
 // Window attention for heads of few channels, on CPUs with AVX2 and FMA: inference
 // only. WET's heads have 4 channels (32 over 8 heads) and the Cost
-// Transformer's 16, where LibTorch's flash-attention kernel spends ~10
-// cycles a score on blocking around products of 4 multiply-adds; here each
+// Transformer's 16, where LibTorch's flash-attention kernel spends ~3.6 ns
+// a score on blocking around products of 4 multiply-adds; here each
 // (window, head) pair computes a query's scores for eight keys a vector
 // step (and their maximum), then in one more pass over them the softmax's
 // exp (a polynomial, ~2 ulp), its sum and the weighted sum of the values.
