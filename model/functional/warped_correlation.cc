@@ -2,6 +2,8 @@
 
 #include <atomic>
 #include <cmath>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include <ATen/Parallel.h>
@@ -28,6 +30,19 @@ struct Projection {
   float r[9], t[3];
 };
 
+// Reference pixel (x, y) at depth z to the source pixel (*u, *v); returns
+// the source camera's Z (the point is in front of it where Z > 1e-6).
+inline __attribute__((always_inline)) float ProjectToSource(const Projection& P, float x, float y, float z, float* u,
+                                                            float* v) {
+  const float X = (P.r[0] * x + P.r[1] * y + P.r[2]) * z + P.t[0];
+  const float Y = (P.r[3] * x + P.r[4] * y + P.r[5]) * z + P.t[1];
+  const float Z = (P.r[6] * x + P.r[7] * y + P.r[8]) * z + P.t[2];
+  const float safe_z = std::fabs(Z) < 1e-6f ? 1e-6f : Z;
+  *u = X / safe_z;
+  *v = Y / safe_z;
+  return Z;
+}
+
 // One output pixel: project, sample the channels-last source [Hs, Ws, C]
 // bilinearly (grid_sample, align_corners = true, zeros outside), correlate
 // with the reference channels into corr[0, groups) (the group means) and
@@ -37,11 +52,8 @@ inline __attribute__((always_inline)) float Pixel(const Projection& P, float x, 
                                                   int64_t Hs, int64_t Ws, int64_t C_runtime, const float* ref,
                                                   int64_t groups, float inv, float* corr) {
   const int64_t C = Kc > 0 ? Kc : C_runtime;
-  const float X = (P.r[0] * x + P.r[1] * y + P.r[2]) * z + P.t[0];
-  const float Y = (P.r[3] * x + P.r[4] * y + P.r[5]) * z + P.t[1];
-  const float Z = (P.r[6] * x + P.r[7] * y + P.r[8]) * z + P.t[2];
-  const float safe_z = std::fabs(Z) < 1e-6f ? 1e-6f : Z;
-  const float u = X / safe_z, v = Y / safe_z;
+  float u, v;
+  const float Z = ProjectToSource(P, x, y, z, &u, &v);
   const float valid = (Z > 1e-6f && u >= -0.5f && u <= Ws - 0.5f && v >= -0.5f && v <= Hs - 0.5f) ? 1.f : 0.f;
   float s[Kc > 0 ? Kc : 64];  // C <= 64 (UsesFusedWarpCorrelation)
   for (int64_t c = 0; c < C; ++c) s[c] = 0.f;
@@ -354,19 +366,25 @@ bool UsesAvx2Rows(int64_t, int64_t) { return false; }
 
 // The kernel over every row of ref [B, C, H, W], src [B, C, Hs, Ws], depth
 // [B, D, H, W] (float32, CPU) into `sink`.
-void RunKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::Tensor& src_proj,
-               const torch::Tensor& ref_proj, const torch::Tensor& depth, int64_t groups, const Sink& sink) {
-  const int64_t B = ref.size(0), C = ref.size(1), H = ref.size(2), W = ref.size(3);
-  const int64_t Hs = src.size(2), Ws = src.size(3), D = depth.size(1);
+// Each batch item's reference-to-source projection.
+std::vector<Projection> Projections(const torch::Tensor& src_proj, const torch::Tensor& ref_proj) {
   const torch::Tensor m = RelativeProjection(src_proj, ref_proj).to(torch::kFloat32).contiguous();
-  std::vector<Projection> proj(B);
-  for (int64_t b = 0; b < B; ++b) {
+  std::vector<Projection> proj(m.size(0));
+  for (size_t b = 0; b < proj.size(); ++b) {
     const float* e = m.data_ptr<float>() + b * 16;
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) proj[b].r[3 * i + j] = e[4 * i + j];
       proj[b].t[i] = e[4 * i + 3];
     }
   }
+  return proj;
+}
+
+void RunKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::Tensor& src_proj,
+               const torch::Tensor& ref_proj, const torch::Tensor& depth, int64_t groups, const Sink& sink) {
+  const int64_t B = ref.size(0), C = ref.size(1), H = ref.size(2), W = ref.size(3);
+  const int64_t Hs = src.size(2), Ws = src.size(3), D = depth.size(1);
+  const std::vector<Projection> proj = Projections(src_proj, ref_proj);
   const torch::Tensor ref_last = ref.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, C]
   const torch::Tensor src_last = src.permute({0, 2, 3, 1}).contiguous();  // [B, Hs, Ws, C]
   const float* rp = ref_last.data_ptr<float>();
@@ -411,6 +429,119 @@ torch::Tensor FusedKernel(const torch::Tensor& ref, const torch::Tensor& src, co
   return out;
 }
 
+// The fused kernel's backward for the (b, y) rows [begin, end) of B x H:
+// with g = grad_out [B, G, D, H, W] over the group's C / G channels,
+//   grad_ref[b, y, x, c] += sum_d g[b, group(c), d, y, x] * sample_c
+//   grad_src[b, tap, c]  += w_tap * g[b, group(c), d, y, x] * ref[b, y, x, c]
+// for each of the sample's bilinear taps inside the source (the sample and
+// taps of Pixel). grad_ref [B, H, W, C]: rows are disjoint between threads;
+// grad_src [B, Hs, Ws, C]: the calling thread's own buffer.
+void BackwardRows(const Projection* proj, const float* ref, const float* src, const float* depth,
+                  const float* grad_out, int64_t D, int64_t H, int64_t W, int64_t Hs, int64_t Ws, int64_t C,
+                  int64_t groups, float* grad_ref, float* grad_src, int64_t begin, int64_t end) {
+  const int64_t Cg = C / groups;
+  const float inv = static_cast<float>(groups) / static_cast<float>(C);
+  float g[64];  // per channel: its group's gradient over C / G (C <= 64)
+  for (int64_t row = begin; row < end; ++row) {
+    const int64_t b = row / H, y = row % H;
+    const float* s = src + b * Hs * Ws * C;
+    float* gs = grad_src + b * Hs * Ws * C;
+    for (int64_t d = 0; d < D; ++d) {
+      const float* z = depth + ((b * D + d) * H + y) * W;
+      const float* go = grad_out + ((b * groups * D + d) * H + y) * W;  // group 0; group k is k * D * H * W on
+      for (int64_t x = 0; x < W; ++x) {
+        float u, v;
+        ProjectToSource(proj[b], static_cast<float>(x), static_cast<float>(y), z[x], &u, &v);
+        if (!(u > -1.f && u < static_cast<float>(Ws) && v > -1.f && v < static_cast<float>(Hs))) continue;
+        bool any = false;
+        for (int64_t k = 0; k < groups; ++k) {
+          const float gk = go[k * D * H * W + x] * inv;
+          any |= gk != 0.f;
+          for (int64_t c = k * Cg; c < (k + 1) * Cg; ++c) g[c] = gk;
+        }
+        if (!any) continue;
+        const float x0f = std::floor(u), y0f = std::floor(v);
+        const int64_t x0 = static_cast<int64_t>(x0f), y0 = static_cast<int64_t>(y0f);
+        const float ax = u - x0f, ay = v - y0f;
+        const float ws[4] = {(1.f - ax) * (1.f - ay), ax * (1.f - ay), (1.f - ax) * ay, ax * ay};
+        const float* r = ref + ((b * H + y) * W + x) * C;
+        float* gr = grad_ref + ((b * H + y) * W + x) * C;
+        for (int j = 0; j < 2; ++j) {
+          const int64_t yy = y0 + j;
+          if (yy < 0 || yy >= Hs) continue;
+          for (int i = 0; i < 2; ++i) {
+            const int64_t xx = x0 + i;
+            if (xx < 0 || xx >= Ws) continue;
+            const float w = ws[2 * j + i];
+            const float* t = s + (yy * Ws + xx) * C;
+            float* gt = gs + (yy * Ws + xx) * C;
+            for (int64_t c = 0; c < C; ++c) {
+              const float wg = w * g[c];
+              gr[c] += wg * t[c];
+              gt[c] += wg * r[c];
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+// Gradients of ref [B, C, H, W] and src [B, C, Hs, Ws] from grad_out [B, G, D, H, W].
+std::pair<torch::Tensor, torch::Tensor> FusedKernelBackward(const torch::Tensor& ref, const torch::Tensor& src,
+                                                            const torch::Tensor& src_proj,
+                                                            const torch::Tensor& ref_proj, const torch::Tensor& depth,
+                                                            int64_t groups, const torch::Tensor& grad_out) {
+  const int64_t B = ref.size(0), C = ref.size(1), H = ref.size(2), W = ref.size(3);
+  const int64_t Hs = src.size(2), Ws = src.size(3), D = depth.size(1);
+  const std::vector<Projection> proj = Projections(src_proj, ref_proj);
+  const torch::Tensor ref_last = ref.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, C]
+  const torch::Tensor src_last = src.permute({0, 2, 3, 1}).contiguous();  // [B, Hs, Ws, C]
+  const torch::Tensor go = grad_out.to(torch::kFloat32).contiguous();
+  const torch::Tensor z = depth.contiguous();
+  torch::Tensor grad_ref = torch::zeros({B, H, W, C}, ref_last.options());
+  const int threads = at::get_num_threads();
+  // One source gradient per thread (the taps of different rows meet), summed after.
+  torch::Tensor grad_src = torch::zeros({threads, B, Hs, Ws, C}, src_last.options());
+  at::parallel_for(0, B * H, 1, [&](int64_t begin, int64_t end) {
+    const int t = at::get_thread_num();
+    TORCH_CHECK(t >= 0 && t < threads, "FusedKernelBackward: thread ", t, " of ", threads);
+    BackwardRows(proj.data(), ref_last.data_ptr<float>(), src_last.data_ptr<float>(), z.data_ptr<float>(),
+                 go.data_ptr<float>(), D, H, W, Hs, Ws, C, groups, grad_ref.data_ptr<float>(),
+                 grad_src.data_ptr<float>() + t * B * Hs * Ws * C, begin, end);
+  });
+  return {grad_ref.permute({0, 3, 1, 2}).contiguous(), grad_src.sum(0).permute({0, 3, 1, 2}).contiguous()};
+}
+
+// The fused kernel under autograd (training): forward as at inference, the
+// gradients of ref and src by FusedKernelBackward (the depths and cameras
+// take none); outputs the correlation and the valid flag (not differentiable).
+class FusedWarpCorrelationFunction : public torch::autograd::Function<FusedWarpCorrelationFunction> {
+ public:
+  static torch::autograd::variable_list forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& ref,
+                                                const torch::Tensor& src, const torch::Tensor& src_proj,
+                                                const torch::Tensor& ref_proj, const torch::Tensor& depth,
+                                                int64_t groups) {
+    torch::Tensor valid;
+    const torch::Tensor out = FusedKernel(ref, src, src_proj, ref_proj, depth, groups, &valid);
+    ctx->save_for_backward({ref, src, src_proj, ref_proj, depth});
+    ctx->saved_data["groups"] = groups;
+    ctx->mark_non_differentiable({valid});
+    return {out, valid};
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::autograd::variable_list saved = ctx->get_saved_variables();
+    torch::Tensor grad_ref, grad_src;
+    if (grads[0].defined()) {
+      std::tie(grad_ref, grad_src) = FusedKernelBackward(saved[0], saved[1], saved[2], saved[3], saved[4],
+                                                         ctx->saved_data["groups"].toInt(), grads[0]);
+    }
+    return {grad_ref, grad_src, torch::Tensor(), torch::Tensor(), torch::Tensor(), torch::Tensor()};
+  }
+};
+
 }  // namespace
 
 torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor& warped, int64_t groups) {
@@ -420,10 +551,27 @@ torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor
   return (warped * ref.unsqueeze(2)).view({B, groups, C / groups, D, H, W}).mean(2);
 }
 
+namespace {
+
+// Whether the kernel covers these inputs, with or without autograd.
+bool KernelCovers(const torch::Tensor& ref, const torch::Tensor& src) {
+  return g_fused.load() && ref.device().is_cpu() && src.device().is_cpu() && ref.scalar_type() == torch::kFloat32 &&
+         src.scalar_type() == torch::kFloat32 && ref.size(1) <= 64;
+}
+
+bool NeedsGrad(const torch::Tensor& ref, const torch::Tensor& src) {
+  return torch::GradMode::is_enabled() && (ref.requires_grad() || src.requires_grad());
+}
+
+}  // namespace
+
 bool UsesFusedWarpCorrelation(const torch::Tensor& ref, const torch::Tensor& src) {
-  const bool needs_grad = torch::GradMode::is_enabled() && (ref.requires_grad() || src.requires_grad());
-  return g_fused.load() && !needs_grad && ref.device().is_cpu() && src.device().is_cpu() &&
-         ref.scalar_type() == torch::kFloat32 && src.scalar_type() == torch::kFloat32 && ref.size(1) <= 64;
+  return KernelCovers(ref, src) && !NeedsGrad(ref, src);
+}
+
+bool UsesFusedWarpCorrelationBackward(const torch::Tensor& ref, const torch::Tensor& src,
+                                      const torch::Tensor& depth) {
+  return KernelCovers(ref, src) && NeedsGrad(ref, src) && !depth.requires_grad() && depth.device().is_cpu();
 }
 
 void SetFusedWarpCorrelation(bool enabled) { g_fused.store(enabled); }
@@ -432,6 +580,14 @@ torch::Tensor WarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tens
                                      const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
                                      const torch::Tensor& depth, int64_t groups, torch::Tensor* valid) {
   CheckInputs(ref, src, groups);
+  if (UsesFusedWarpCorrelationBackward(ref, src, depth)) {
+    CheckDepth(ref, depth);
+    RECORD_FUNCTION("wtmvs::warped_group_correlation", std::vector<c10::IValue>({ref, depth}));  // FlopCounter
+    const torch::autograd::variable_list out = FusedWarpCorrelationFunction::apply(
+        ref, src, src_proj, ref_proj, depth.to(torch::kFloat32), groups);
+    if (valid) *valid = out[1];
+    return out[0];
+  }
   if (!UsesFusedWarpCorrelation(ref, src)) {
     return GroupWiseCorrelation(ref, HomographyWarp(src, src_proj, ref_proj, depth, valid), groups);
   }

@@ -1,11 +1,13 @@
 // Plane-sweep warping and group-wise correlation in one pass: the cost of
 // one source view without the warped [B, C, D, H, W] source volume.
 //
-// On CPU, for float32 without autograd (inference) and C <= 64, a kernel
-// projects each reference pixel, samples each
-// source feature bilinearly at the projected point and correlates it with the
-// reference in place (at::parallel_for over the D x H rows); otherwise (CUDA,
-// training, other dtypes) it is HomographyWarp followed by
+// On CPU, for float32 and C <= 64, a kernel projects each reference pixel,
+// samples each source feature bilinearly at the projected point and
+// correlates it with the reference in place (at::parallel_for over the D x H
+// rows); under autograd (training) the same kernel runs forward and its own
+// backward kernel gives the gradients of the reference and source features
+// (the depth hypotheses must not need one). Otherwise (CUDA, other dtypes,
+// depths with a gradient) it is HomographyWarp followed by
 // GroupWiseCorrelation, the definition it is tested against.
 #pragma once
 
@@ -25,11 +27,17 @@ torch::Tensor WarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tens
                                      const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
                                      const torch::Tensor& depth, int64_t groups, torch::Tensor* valid = nullptr);
 
-// Whether WarpedGroupCorrelation takes the fused kernel for these inputs.
+// Whether WarpedGroupCorrelation takes the fused kernel without autograd
+// for these inputs (inference).
 bool UsesFusedWarpCorrelation(const torch::Tensor& ref, const torch::Tensor& src);
 
-// Process-wide switch (default on) so benchmarks and tests can time and
-// compare the unfused path; not thread-safe to flip while the network runs.
+// Whether it takes the fused kernel and its backward (training: autograd on
+// and ref or src needing a gradient, depth not).
+bool UsesFusedWarpCorrelationBackward(const torch::Tensor& ref, const torch::Tensor& src,
+                                      const torch::Tensor& depth);
+
+// Process-wide switch (default on, both directions) so benchmarks and tests
+// can time and compare the unfused path; not thread-safe to flip while the network runs.
 void SetFusedWarpCorrelation(bool enabled);
 
 // The cost volume's per-source step without the per-source volumes: with w =

@@ -4,6 +4,7 @@
 
 #include "model/functional/cpu_features.h"
 #include "model/functional/warping.h"
+#include "model/losses.h"
 #include "model/wtmvsnet.h"
 #include "tests/model/model_testing.h"
 
@@ -114,6 +115,49 @@ TEST(WarpedGroupCorrelation, TrainingKeepsTheDifferentiablePath) {
   EXPECT_GT(src.grad().abs().sum().item<double>(), 0);
 }
 
+// Under autograd the fused kernel and its backward give the unfused path's
+// volume, valid flag and gradients of both feature maps (border taps and
+// points outside the source included).
+TEST(WarpedGroupCorrelation, FusedBackwardGivesTheUnfusedGradients) {
+  for (const auto& [C, G] : {std::pair<int64_t, int64_t>{8, 8}, {16, 8}, {32, 4}}) {
+    const int64_t D = 5, H = 13, W = 17;
+    const Case c = MakeCase(C, D, H, W, 15, 19);
+    torch::manual_seed(5);
+    const torch::Tensor grad_out = torch::randn({1, G, D, H, W});
+    auto run = [&](bool fused) {
+      FusedSwitch on(fused);
+      const torch::Tensor ref = c.ref.clone().requires_grad_(true), src = c.src.clone().requires_grad_(true);
+      EXPECT_EQ(UsesFusedWarpCorrelationBackward(ref, src, c.depth), fused);
+      torch::Tensor valid;
+      const torch::Tensor out = WarpedGroupCorrelation(ref, src, c.src_proj, c.ref_proj, c.depth, G, &valid);
+      (out * grad_out).sum().backward();
+      return std::vector<torch::Tensor>{out.detach(), ref.grad(), src.grad(), valid};
+    };
+    const std::vector<torch::Tensor> fused = run(true), reference = run(false);
+    for (size_t k = 0; k < 3; ++k) {
+      ASSERT_TRUE(fused[k].defined()) << C << " " << k;
+      ASSERT_EQ(fused[k].sizes(), reference[k].sizes()) << C << " " << k;
+      const double scale = reference[k].abs().max().item<double>();
+      EXPECT_GT(scale, 0) << C << " " << k;
+      EXPECT_LT((fused[k] - reference[k]).abs().max().item<double>(), 1e-5 * scale) << C << " " << k;
+    }
+    EXPECT_TRUE(torch::equal(fused[3], reference[3])) << C;
+    const double frac_valid = reference[3].mean().item<double>();
+    EXPECT_GT(frac_valid, 0.1) << C;  // inside and outside the source
+    EXPECT_LT(frac_valid, 0.9) << C;
+  }
+}
+
+// Depths that need a gradient keep the differentiable definition.
+TEST(WarpedGroupCorrelation, DepthWithAGradientKeepsTheDefinition) {
+  const Case c = MakeCase(8, 4, 9, 11, 9, 11);
+  const torch::Tensor src = c.src.clone().requires_grad_(true), depth = c.depth.clone().requires_grad_(true);
+  EXPECT_FALSE(UsesFusedWarpCorrelationBackward(c.ref, src, depth));
+  WarpedGroupCorrelation(c.ref, src, c.src_proj, c.ref_proj, depth, 4).sum().backward();
+  ASSERT_TRUE(depth.grad().defined());
+  EXPECT_GT(depth.grad().abs().sum().item<double>(), 0);
+}
+
 TEST(AccumulateWarpedGroupCorrelation, EqualsTheWeightedSumOfSeparateVolumes) {
   torch::NoGradGuard no_grad;
   const int64_t C = 16, G = 8, D = 7, H = 19, W = 23;
@@ -179,6 +223,40 @@ TEST(WarpedGroupCorrelation, NetworkDepthUnchanged) {
   const torch::Tensor rel_aggregation = (fused.depth - separate.depth).abs() / separate.depth;
   EXPECT_LT(rel_aggregation.max().item<double>(), 1e-4);
   EXPECT_LT((fused.stages[2].prob - separate.stages[2].prob).abs().max().item<double>(), 1e-4);
+}
+
+// A training step's gradients with the fused kernel and its backward equal
+// the unfused path's: the tiny network (training mode) on the synthetic
+// batch, the training loss, every parameter's gradient.
+TEST(WarpedGroupCorrelation, NetworkGradientsUnchanged) {
+  const testing::SyntheticBatch b = testing::MakeSyntheticBatch(3, 32, 48, 3);
+  auto gradients = [&](bool fused) {
+    FusedSwitch on(fused);
+    torch::manual_seed(5);
+    WtMvsNet net(WtMvsNetOptions::Tiny());
+    const WtMvsNetOutput out = net->forward(b.images, b.K, b.E, b.depth_min, b.depth_max);
+    LossOptions loss_options;
+    loss_options.geo_weight = 0.5;
+    WtMvsNetLoss(out, b.depth, b.K, b.E, loss_options).total.backward();
+    std::vector<torch::Tensor> grads;
+    for (const torch::Tensor& p : net->parameters()) grads.push_back(p.grad().defined() ? p.grad().clone() : p.grad());
+    return grads;
+  };
+  const std::vector<torch::Tensor> fused = gradients(true), reference = gradients(false);
+  ASSERT_EQ(fused.size(), reference.size());
+  // Gradients that are zero but for rounding (biases before a batch norm)
+  // are compared against the largest gradient's scale.
+  double largest = 0;
+  for (const torch::Tensor& g : reference) largest = std::max(largest, g.defined() ? g.abs().max().item<double>() : 0.0);
+  int compared = 0;
+  for (size_t k = 0; k < fused.size(); ++k) {
+    ASSERT_EQ(fused[k].defined(), reference[k].defined()) << k;
+    if (!reference[k].defined()) continue;
+    const double scale = reference[k].abs().max().item<double>();
+    EXPECT_LE((fused[k] - reference[k]).abs().max().item<double>(), 1e-4 * scale + 1e-6 * largest) << "parameter " << k;
+    compared += scale > 1e-6 * largest;
+  }
+  EXPECT_GT(compared, static_cast<int>(fused.size()) / 2);
 }
 
 }  // namespace
