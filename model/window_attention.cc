@@ -158,11 +158,15 @@ void SetFusedAttention(bool enabled) { g_fused_attention.store(enabled); }
 torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                   const torch::Tensor& bias, const torch::Tensor& mask, int64_t chunk) {
   const int64_t num = q.size(0);
-  if (!torch::GradMode::is_enabled() && g_fused_attention.load(std::memory_order_relaxed)) {
+  if (g_fused_attention.load(std::memory_order_relaxed)) {
+    // The small-head kernel at inference and in training (its own backward);
+    // the flash kernel at inference only.
     if (!MultipliesInBFloat16(q)) {
       if (const torch::Tensor out = SmallHeadAttention(q, k, v, bias, mask); out.defined()) return out;
     }
-    if (const torch::Tensor out = FusedAttention(q, k, v, bias, mask); out.defined()) return out;
+    if (!torch::GradMode::is_enabled()) {
+      if (const torch::Tensor out = FusedAttention(q, k, v, bias, mask); out.defined()) return out;
+    }
   }
   if (torch::GradMode::is_enabled() || chunk <= 0 || chunk >= num || !q.device().is_cpu()) {
     return AttendOnce(q, k, v, bias, mask);

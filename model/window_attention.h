@@ -37,16 +37,18 @@ void EffectiveWindow(const std::array<int64_t, 3>& size, const Window3& window, 
 // softmax(q k^T * scale + bias + mask) v.
 //   q, k, v: [B_, h, N, d]; bias: [h, N, N] or undefined; mask: [nW, N, N]
 //   or undefined (B_ must then be a multiple of nW, windows in partition
-//   order). With autograd off: LibTorch >= 2's fused
-//   scaled_dot_product_attention (unless SetFusedAttention(false)), else with
-//   chunk > 0 windows `chunk` at a time in parallel so that the score tensor
-//   stays small.
+//   order). Unless SetFusedAttention(false): for float32 heads of 4, 8 or
+//   16 channels on AVX2 + FMA the project's small-head kernel, with autograd
+//   on or off (model/functional/small_head_attention.h); otherwise with
+//   autograd off LibTorch >= 2's fused scaled_dot_product_attention. Else
+//   the explicit product, with chunk > 0 and autograd off windows `chunk`
+//   at a time in parallel so that the score tensor stays small.
 torch::Tensor WindowAttentionCore(const torch::Tensor& q, const torch::Tensor& k,
                                   const torch::Tensor& v, const torch::Tensor& bias,
                                   const torch::Tensor& mask, int64_t chunk);
 
-// Process-wide switch of the fused inference path above (default on; the
-// bench and tests compare both).
+// Process-wide switch of the fused kernels above (default on; the bench and
+// tests compare both).
 void SetFusedAttention(bool enabled);
 
 struct WindowAttentionOptions {

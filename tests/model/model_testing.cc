@@ -1,7 +1,10 @@
 #include "tests/model/model_testing.h"
 
 
+#include <algorithm>
+
 #include "model/image_tensor.h"
+#include "model/losses.h"
 #include "model/synth/renderer.h"
 #include "model/synth/synth_workspace.h"
 
@@ -14,6 +17,50 @@ model::WtMvsNetOutput TinyNetworkOutput() {
   torch::NoGradGuard no_grad;
   const SyntheticBatch batch = MakeSyntheticBatch(3, 64, 80);
   return net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+}
+
+std::vector<torch::Tensor> TinyNetworkGradients() {
+  const SyntheticBatch b = MakeSyntheticBatch(3, 32, 48, 3);
+  torch::manual_seed(5);
+  model::WtMvsNet net(model::WtMvsNetOptions::Tiny());
+  const model::WtMvsNetOutput out = net->forward(b.images, b.K, b.E, b.depth_min, b.depth_max);
+  model::LossOptions loss_options;
+  loss_options.geo_weight = 0.5;
+  model::WtMvsNetLoss(out, b.depth, b.K, b.E, loss_options).total.backward();
+  std::vector<torch::Tensor> grads;
+  for (const torch::Tensor& p : net->parameters()) grads.push_back(p.grad().defined() ? p.grad().clone() : p.grad());
+  return grads;
+}
+
+bool GradientsAgree(const std::vector<torch::Tensor>& got, const std::vector<torch::Tensor>& expected,
+                    double relative, std::string* why) {
+  if (got.size() != expected.size()) {
+    *why = "different numbers of parameters";
+    return false;
+  }
+  double largest = 0;
+  for (const torch::Tensor& g : expected) largest = std::max(largest, g.defined() ? g.abs().max().item<double>() : 0.0);
+  size_t nonzero = 0;
+  for (size_t k = 0; k < got.size(); ++k) {
+    if (got[k].defined() != expected[k].defined()) {
+      *why = "parameter " + std::to_string(k) + ": a gradient on one side only";
+      return false;
+    }
+    if (!expected[k].defined()) continue;
+    const double scale = expected[k].abs().max().item<double>();
+    const double diff = (got[k] - expected[k]).abs().max().item<double>();
+    if (!(diff <= relative * scale + 1e-6 * largest)) {
+      *why = "parameter " + std::to_string(k) + ": differs by " + std::to_string(diff) + " at scale " +
+             std::to_string(scale);
+      return false;
+    }
+    nonzero += scale > 1e-6 * largest;
+  }
+  if (2 * nonzero <= got.size()) {
+    *why = "only " + std::to_string(nonzero) + " of " + std::to_string(got.size()) + " gradients are nonzero";
+    return false;
+  }
+  return true;
 }
 
 SyntheticBatch MakeSyntheticBatch(int num_views, int height, int width, uint32_t seed) {

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -25,6 +26,19 @@ SyntheticBatch MakeSyntheticBatch(int num_views, int height, int width, uint32_t
 // MakeSyntheticBatch(3, 64, 80), with the process-wide kernel switches as
 // they are at the call: two calls compare two settings of a switch.
 model::WtMvsNetOutput TinyNetworkOutput();
+
+// Every parameter's gradient (clones; undefined where a parameter takes
+// none) of the training loss (WtMvsNetLoss, geometric weight 0.5) of the
+// tiny preset's network (seed 5, training mode) on MakeSyntheticBatch(3, 32,
+// 48, 3), with the process-wide kernel switches as they are at the call.
+std::vector<torch::Tensor> TinyNetworkGradients();
+
+// Whether two sets of gradients agree: each within `relative` of its own
+// largest magnitude, plus 1e-6 of the largest over all (gradients that are
+// zero but for rounding, as a bias before a batch norm); more than half of
+// them nonzero. *why says what does not.
+bool GradientsAgree(const std::vector<torch::Tensor>& got, const std::vector<torch::Tensor>& expected,
+                    double relative, std::string* why);
 
 // Writes `num_views` rendered views of one scene in the BlendedMVS layout
 // under ROOT/SCENE (PNG images, cams with depth ranges, PFM depth, pair.txt).

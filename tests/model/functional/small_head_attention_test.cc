@@ -52,6 +52,44 @@ TEST(SmallHeadAttention, EqualsTheDefinition) {
   }
 }
 
+// Under autograd: the output and the gradients of q, k, v and the bias equal
+// the definition's (in double), with and without bias and mask, for
+// non-contiguous heads as WindowAttention passes them.
+TEST(SmallHeadAttention, GradientsEqualTheDefinition) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 and FMA: the kernel declines";
+  torch::manual_seed(6);
+  for (const int64_t d : {4, 8, 16}) {
+    const int64_t nW = 3, B_ = 2 * nW, h = 2, N = 40;
+    const torch::Tensor packed = torch::randn({B_, N, 3 * h * d});
+    const torch::Tensor bias0 = torch::randn({h, N, N});
+    const torch::Tensor mask = torch::zeros({nW, N, N}).masked_fill_(torch::rand({nW, N, N}) < 0.3, -100.f);
+    const torch::Tensor grad_out = torch::randn({B_, h, N, d});
+    for (const bool with_terms : {false, true}) {
+      auto run = [&](bool kernel) {
+        const torch::Tensor x = (3 * packed).detach().requires_grad_(true);
+        const torch::Tensor bias = bias0.clone().requires_grad_(true);
+        auto heads = [&](int64_t i) {
+          return x.slice(-1, i * h * d, (i + 1) * h * d).reshape({B_, N, h, d}).permute({0, 2, 1, 3});
+        };
+        const torch::Tensor b = with_terms ? bias : torch::Tensor(), m = with_terms ? mask : torch::Tensor();
+        const torch::Tensor out = kernel ? SmallHeadAttention(heads(0), heads(1), heads(2), b, m)
+                                         : Reference(heads(0), heads(1), heads(2), b, m);
+        EXPECT_TRUE(out.defined());
+        (out * grad_out).sum().backward();
+        return std::vector<torch::Tensor>{out.detach(), x.grad(), with_terms ? bias.grad() : torch::zeros({1})};
+      };
+      const std::vector<torch::Tensor> got = run(true), expected = run(false);
+      for (size_t i = 0; i < got.size(); ++i) {
+        ASSERT_TRUE(got[i].defined()) << d << " " << i;
+        const double scale = expected[i].abs().max().item<double>();
+        EXPECT_LT((got[i] - expected[i]).abs().max().item<double>(), 2e-5 * scale + 1e-12)
+            << "d " << d << " terms " << with_terms << " output " << i;
+      }
+      EXPECT_GT(expected[1].abs().max().item<double>(), 0);
+    }
+  }
+}
+
 // The network's depth with the kernel equals the flash kernel's (the tiny
 // preset's heads: 8 channels in WET and in the Cost Transformer).
 TEST(SmallHeadAttention, NetworkDepthUnchanged) {
@@ -77,8 +115,23 @@ TEST(SmallHeadAttention, DeclinesWhatItDoesNotCover) {
   const torch::Tensor fits = torch::randn({2, 2, 40, 4});
   EXPECT_FALSE(SmallHeadAttention(fits, fits, fits, {}, {}).defined());
   SetSmallHeadAttention(true);
-  torch::GradMode::set_enabled(true);
-  EXPECT_FALSE(SmallHeadAttention(fits, fits, fits, {}, {}).defined());
+  torch::GradMode::set_enabled(true);  // training: differentiable
+  const torch::Tensor trained = fits.clone().requires_grad_(true);
+  const torch::Tensor out = SmallHeadAttention(trained, trained, trained, {}, {});
+  ASSERT_TRUE(out.defined());
+  EXPECT_TRUE(out.requires_grad());
+}
+
+// A training step's gradients with the kernel and its backward equal the
+// explicit product's (the tiny preset's heads: 8 channels).
+TEST(SmallHeadAttention, NetworkGradientsUnchanged) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 and FMA: the kernel declines";
+  const std::vector<torch::Tensor> kernel = testing::TinyNetworkGradients();
+  SetSmallHeadAttention(false);
+  const std::vector<torch::Tensor> reference = testing::TinyNetworkGradients();
+  SetSmallHeadAttention(true);
+  std::string why;
+  EXPECT_TRUE(testing::GradientsAgree(kernel, reference, 1e-4, &why)) << why;
 }
 
 }  // namespace

@@ -4,7 +4,6 @@
 
 #include "model/functional/cpu_features.h"
 #include "model/functional/warping.h"
-#include "model/losses.h"
 #include "model/wtmvsnet.h"
 #include "tests/model/model_testing.h"
 
@@ -226,37 +225,16 @@ TEST(WarpedGroupCorrelation, NetworkDepthUnchanged) {
 }
 
 // A training step's gradients with the fused kernel and its backward equal
-// the unfused path's: the tiny network (training mode) on the synthetic
-// batch, the training loss, every parameter's gradient.
+// the unfused path's (the tiny network's training loss, every parameter).
 TEST(WarpedGroupCorrelation, NetworkGradientsUnchanged) {
-  const testing::SyntheticBatch b = testing::MakeSyntheticBatch(3, 32, 48, 3);
-  auto gradients = [&](bool fused) {
-    FusedSwitch on(fused);
-    torch::manual_seed(5);
-    WtMvsNet net(WtMvsNetOptions::Tiny());
-    const WtMvsNetOutput out = net->forward(b.images, b.K, b.E, b.depth_min, b.depth_max);
-    LossOptions loss_options;
-    loss_options.geo_weight = 0.5;
-    WtMvsNetLoss(out, b.depth, b.K, b.E, loss_options).total.backward();
-    std::vector<torch::Tensor> grads;
-    for (const torch::Tensor& p : net->parameters()) grads.push_back(p.grad().defined() ? p.grad().clone() : p.grad());
-    return grads;
-  };
-  const std::vector<torch::Tensor> fused = gradients(true), reference = gradients(false);
-  ASSERT_EQ(fused.size(), reference.size());
-  // Gradients that are zero but for rounding (biases before a batch norm)
-  // are compared against the largest gradient's scale.
-  double largest = 0;
-  for (const torch::Tensor& g : reference) largest = std::max(largest, g.defined() ? g.abs().max().item<double>() : 0.0);
-  int compared = 0;
-  for (size_t k = 0; k < fused.size(); ++k) {
-    ASSERT_EQ(fused[k].defined(), reference[k].defined()) << k;
-    if (!reference[k].defined()) continue;
-    const double scale = reference[k].abs().max().item<double>();
-    EXPECT_LE((fused[k] - reference[k]).abs().max().item<double>(), 1e-4 * scale + 1e-6 * largest) << "parameter " << k;
-    compared += scale > 1e-6 * largest;
+  const std::vector<torch::Tensor> fused = testing::TinyNetworkGradients();
+  std::vector<torch::Tensor> reference;
+  {
+    FusedSwitch off(false);
+    reference = testing::TinyNetworkGradients();
   }
-  EXPECT_GT(compared, static_cast<int>(fused.size()) / 2);
+  std::string why;
+  EXPECT_TRUE(testing::GradientsAgree(fused, reference, 1e-4, &why)) << why;
 }
 
 }  // namespace
