@@ -364,8 +364,6 @@ bool UsesAvx2Rows(int64_t C, int64_t groups) {
 bool UsesAvx2Rows(int64_t, int64_t) { return false; }
 #endif
 
-// The kernel over every row of ref [B, C, H, W], src [B, C, Hs, Ws], depth
-// [B, D, H, W] (float32, CPU) into `sink`.
 // Each batch item's reference-to-source projection.
 std::vector<Projection> Projections(const torch::Tensor& src_proj, const torch::Tensor& ref_proj) {
   const torch::Tensor m = RelativeProjection(src_proj, ref_proj).to(torch::kFloat32).contiguous();
@@ -380,6 +378,8 @@ std::vector<Projection> Projections(const torch::Tensor& src_proj, const torch::
   return proj;
 }
 
+// The kernel over every row of ref [B, C, H, W], src [B, C, Hs, Ws], depth
+// [B, D, H, W] (float32, CPU) into `sink`.
 void RunKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::Tensor& src_proj,
                const torch::Tensor& ref_proj, const torch::Tensor& depth, int64_t groups, const Sink& sink) {
   const int64_t B = ref.size(0), C = ref.size(1), H = ref.size(2), W = ref.size(3);
@@ -448,7 +448,7 @@ void BackwardRows(const Projection* proj, const float* ref, const float* src, co
     float* gs = grad_src + b * Hs * Ws * C;
     for (int64_t d = 0; d < D; ++d) {
       const float* z = depth + ((b * D + d) * H + y) * W;
-      const float* go = grad_out + ((b * groups * D + d) * H + y) * W;  // group 0; group k is k * D * H * W on
+      const float* go = grad_out + ((b * groups * D + d) * H + y) * W;  // group 0's row; group k's is k * D * H * W further
       for (int64_t x = 0; x < W; ++x) {
         float u, v;
         ProjectToSource(proj[b], static_cast<float>(x), static_cast<float>(y), z[x], &u, &v);
