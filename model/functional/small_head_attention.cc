@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include <ATen/Parallel.h>
@@ -85,7 +86,8 @@ __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float*
       _mm256_storeu_ps(scores + j, s);
       vmax = _mm256_max_ps(vmax, s);
     }
-    const __m256 m = _mm256_set1_ps(HorizontalMax(vmax));
+    const float row_max = HorizontalMax(vmax);
+    const __m256 m = _mm256_set1_ps(row_max);
     __m256 sum = _mm256_setzero_ps();
     __m256 acc[D];
     for (int c = 0; c < D; ++c) acc[c] = _mm256_setzero_ps();
@@ -96,7 +98,7 @@ __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float*
     }
     const float total = HorizontalSum(sum), inv = 1.f / total;
     for (int c = 0; c < D; ++c) out[i * D + c] = HorizontalSum(acc[c]) * inv;
-    if (lse) lse[i] = HorizontalMax(vmax) + std::log(total);
+    if (lse) lse[i] = row_max + std::log(total);
   }
 }
 
@@ -205,6 +207,9 @@ void AttendAllBackward(const torch::Tensor& q, const torch::Tensor& k, const tor
   if (bias.defined()) bias_parts = torch::zeros({threads, h, N, N}, q.options());
   const float* bp = bias.defined() ? bias.data_ptr<float>() : nullptr;
   const float* mp = mask.defined() ? mask.data_ptr<float>() : nullptr;
+  const float *qp = q.data_ptr<float>(), *kp = k.data_ptr<float>(), *vp = v.data_ptr<float>();
+  const float *op = out.data_ptr<float>(), *lp = lse.data_ptr<float>(), *gp = grad_out.data_ptr<float>();
+  float *gq = grad_q->data_ptr<float>(), *gk = grad_k->data_ptr<float>(), *gv = grad_v->data_ptr<float>();
   at::parallel_for(0, B_ * h, 1, [&](int64_t begin, int64_t end) {
     const int t = at::get_thread_num();
     TORCH_CHECK(t >= 0 && t < threads, "SmallHeadAttention backward: thread ", t, " of ", threads);
@@ -213,15 +218,23 @@ void AttendAllBackward(const torch::Tensor& q, const torch::Tensor& k, const tor
     for (int64_t pair = begin; pair < end; ++pair) {
       const int64_t b = pair / h, head = pair % h;
       const int64_t at = pair * N * D;
-      AttendPairBackward<D>(q.data_ptr<float>() + at, k.data_ptr<float>() + at, v.data_ptr<float>() + at,
-                            bp ? bp + head * N * N : nullptr, mp ? mp + (b % nW) * N * N : nullptr,
-                            out.data_ptr<float>() + at, lse.data_ptr<float>() + pair * N,
-                            grad_out.data_ptr<float>() + at, N, scale, kt.data(), vt.data(), gkt.data(), gvt.data(),
-                            ds.data(), grad_q->data_ptr<float>() + at, grad_k->data_ptr<float>() + at,
-                            grad_v->data_ptr<float>() + at, parts ? parts + head * N * N : nullptr);
+      AttendPairBackward<D>(qp + at, kp + at, vp + at, bp ? bp + head * N * N : nullptr,
+                            mp ? mp + (b % nW) * N * N : nullptr, op + at, lp + pair * N, gp + at, N, scale,
+                            kt.data(), vt.data(), gkt.data(), gvt.data(), ds.data(), gq + at, gk + at, gv + at,
+                            parts ? parts + head * N * N : nullptr);
     }
   });
   if (bias.defined()) *grad_bias = bias_parts.sum(0);
+}
+
+// Calls f(std::integral_constant<int, D>()) for the head width d (4, 8 or 16).
+template <typename F>
+void ByHeadWidth(int64_t d, F&& f) {
+  switch (d) {
+    case 4: return f(std::integral_constant<int, 4>());
+    case 8: return f(std::integral_constant<int, 8>());
+    default: return f(std::integral_constant<int, 16>());
+  }
 }
 
 // An empty tensor (a custom function's stand-in for "none") as undefined.
@@ -238,29 +251,21 @@ class SmallHeadAttentionFunction : public torch::autograd::Function<SmallHeadAtt
     const torch::Tensor bias = OrUndefined(bias_or_empty), mask = OrUndefined(mask_or_empty);
     torch::Tensor out = torch::empty(q.sizes(), q.options());
     torch::Tensor lse = torch::empty({q.size(0), q.size(1), q.size(2)}, q.options());
-    switch (q.size(3)) {
-      case 4: AttendAll<4>(q, k, v, bias, mask, &out, &lse); break;
-      case 8: AttendAll<8>(q, k, v, bias, mask, &out, &lse); break;
-      default: AttendAll<16>(q, k, v, bias, mask, &out, &lse);
-    }
-    ctx->save_for_backward({q, k, v, bias_or_empty, mask_or_empty, out, lse});
+    ByHeadWidth(q.size(3), [&](auto d) { AttendAll<d>(q, k, v, bias, mask, &out, &lse); });
+    ctx->save_for_backward({q, k, v, bias, mask, out, lse});
     return out;
   }
 
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
                                                  torch::autograd::variable_list grads) {
-    torch::autograd::variable_list s = ctx->get_saved_variables();
-    s[3] = OrUndefined(s[3]);
-    s[4] = OrUndefined(s[4]);
+    const torch::autograd::variable_list s = ctx->get_saved_variables();  // bias, mask: undefined where none
     const torch::Tensor& q = s[0];
     torch::Tensor grad_q = torch::empty_like(q), grad_k = torch::empty_like(q), grad_v = torch::empty_like(q),
                   grad_bias;
     const torch::Tensor grad_out = grads[0].to(torch::kFloat32).contiguous();
-    switch (q.size(3)) {
-      case 4: AttendAllBackward<4>(q, s[1], s[2], s[3], s[4], s[5], s[6], grad_out, &grad_q, &grad_k, &grad_v, &grad_bias); break;
-      case 8: AttendAllBackward<8>(q, s[1], s[2], s[3], s[4], s[5], s[6], grad_out, &grad_q, &grad_k, &grad_v, &grad_bias); break;
-      default: AttendAllBackward<16>(q, s[1], s[2], s[3], s[4], s[5], s[6], grad_out, &grad_q, &grad_k, &grad_v, &grad_bias);
-    }
+    ByHeadWidth(q.size(3), [&](auto d) {
+      AttendAllBackward<d>(q, s[1], s[2], s[3], s[4], s[5], s[6], grad_out, &grad_q, &grad_k, &grad_v, &grad_bias);
+    });
     return {grad_q, grad_k, grad_v, grad_bias, torch::Tensor()};
   }
 };
@@ -297,11 +302,7 @@ torch::Tensor SmallHeadAttention(const torch::Tensor& q, const torch::Tensor& k,
     return SmallHeadAttentionFunction::apply(qc, kc, vc, bc.defined() ? bc : none, mc.defined() ? mc : none);
   }
   torch::Tensor out = torch::empty(q.sizes(), q.options());
-  switch (d) {
-    case 4: AttendAll<4>(qc, kc, vc, bc, mc, &out); break;
-    case 8: AttendAll<8>(qc, kc, vc, bc, mc, &out); break;
-    default: AttendAll<16>(qc, kc, vc, bc, mc, &out);
-  }
+  ByHeadWidth(d, [&](auto width) { AttendAll<width>(qc, kc, vc, bc, mc, &out); });
   return out;
 #else
   (void)q, (void)k, (void)v, (void)bias, (void)mask;

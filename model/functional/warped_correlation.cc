@@ -43,6 +43,43 @@ inline __attribute__((always_inline)) float ProjectToSource(const Projection& P,
   return Z;
 }
 
+// The bilinear taps of grid_sample (align_corners = true, zeros outside) at
+// source pixel (u, v): the top-left tap and the weights of (x0, y0), (x0 +
+// 1, y0), (x0, y0 + 1), (x0 + 1, y0 + 1). The forward and the backward
+// kernels sample through it.
+struct BilinearTaps {
+  int64_t x0 = 0, y0 = 0;
+  float w[4];
+};
+
+// False where no tap lies inside the Hs x Ws source (NaN included).
+inline __attribute__((always_inline)) bool TapsAt(float u, float v, int64_t Hs, int64_t Ws, BilinearTaps* t) {
+  if (!(u > -1.f && u < static_cast<float>(Ws) && v > -1.f && v < static_cast<float>(Hs))) return false;
+  const float x0f = std::floor(u), y0f = std::floor(v);
+  t->x0 = static_cast<int64_t>(x0f);
+  t->y0 = static_cast<int64_t>(y0f);
+  const float ax = u - x0f, ay = v - y0f;
+  t->w[0] = (1.f - ax) * (1.f - ay);
+  t->w[1] = ax * (1.f - ay);
+  t->w[2] = (1.f - ax) * ay;
+  t->w[3] = ax * ay;
+  return true;
+}
+
+// Calls f(weight, pixel index yy * Ws + xx) for each tap inside the source.
+template <typename F>
+inline __attribute__((always_inline)) void ForEachTapInside(const BilinearTaps& t, int64_t Hs, int64_t Ws, F&& f) {
+  for (int j = 0; j < 2; ++j) {
+    const int64_t yy = t.y0 + j;
+    if (yy < 0 || yy >= Hs) continue;
+    for (int i = 0; i < 2; ++i) {
+      const int64_t xx = t.x0 + i;
+      if (xx < 0 || xx >= Ws) continue;
+      f(t.w[2 * j + i], yy * Ws + xx);
+    }
+  }
+}
+
 // One output pixel: project, sample the channels-last source [Hs, Ws, C]
 // bilinearly (grid_sample, align_corners = true, zeros outside), correlate
 // with the reference channels into corr[0, groups) (the group means) and
@@ -57,12 +94,10 @@ inline __attribute__((always_inline)) float Pixel(const Projection& P, float x, 
   const float valid = (Z > 1e-6f && u >= -0.5f && u <= Ws - 0.5f && v >= -0.5f && v <= Hs - 0.5f) ? 1.f : 0.f;
   float s[Kc > 0 ? Kc : 64];  // C <= 64 (UsesFusedWarpCorrelation)
   for (int64_t c = 0; c < C; ++c) s[c] = 0.f;
-  // Also rejects NaN: every tap would fall outside.
-  if (u > -1.f && u < static_cast<float>(Ws) && v > -1.f && v < static_cast<float>(Hs)) {
-    const float x0f = std::floor(u), y0f = std::floor(v);
-    const int64_t x0 = static_cast<int64_t>(x0f), y0 = static_cast<int64_t>(y0f);
-    const float ax = u - x0f, ay = v - y0f;
-    const float w00 = (1.f - ax) * (1.f - ay), w01 = ax * (1.f - ay), w10 = (1.f - ax) * ay, w11 = ax * ay;
+  BilinearTaps taps;
+  if (TapsAt(u, v, Hs, Ws, &taps)) {
+    const int64_t x0 = taps.x0, y0 = taps.y0;
+    const float w00 = taps.w[0], w01 = taps.w[1], w10 = taps.w[2], w11 = taps.w[3];
     if (x0 >= 0 && x0 + 1 < Ws && y0 >= 0 && y0 + 1 < Hs) {  // interior: all four taps
       const float* a = src + (y0 * Ws + x0) * C;
       const float* b = a + C;
@@ -70,17 +105,10 @@ inline __attribute__((always_inline)) float Pixel(const Projection& P, float x, 
       const float* d2 = c2 + C;
       for (int64_t c = 0; c < C; ++c) s[c] = w00 * a[c] + w01 * b[c] + w10 * c2[c] + w11 * d2[c];
     } else {
-      const int64_t xs[2] = {x0, x0 + 1}, ys[2] = {y0, y0 + 1};
-      const float ws[4] = {w00, w01, w10, w11};
-      for (int j = 0; j < 2; ++j) {
-        if (ys[j] < 0 || ys[j] >= Hs) continue;
-        for (int i = 0; i < 2; ++i) {
-          if (xs[i] < 0 || xs[i] >= Ws) continue;
-          const float w = ws[2 * j + i];
-          const float* t = src + (ys[j] * Ws + xs[i]) * C;
-          for (int64_t c = 0; c < C; ++c) s[c] += w * t[c];
-        }
-      }
+      ForEachTapInside(taps, Hs, Ws, [&](float w, int64_t at) {
+        const float* t = src + at * C;
+        for (int64_t c = 0; c < C; ++c) s[c] += w * t[c];
+      });
     }
   }
   const int64_t Cg = C / groups;
@@ -452,7 +480,8 @@ void BackwardRows(const Projection* proj, const float* ref, const float* src, co
       for (int64_t x = 0; x < W; ++x) {
         float u, v;
         ProjectToSource(proj[b], static_cast<float>(x), static_cast<float>(y), z[x], &u, &v);
-        if (!(u > -1.f && u < static_cast<float>(Ws) && v > -1.f && v < static_cast<float>(Hs))) continue;
+        BilinearTaps taps;
+        if (!TapsAt(u, v, Hs, Ws, &taps)) continue;
         bool any = false;
         for (int64_t k = 0; k < groups; ++k) {
           const float gk = go[k * D * H * W + x] * inv;
@@ -460,28 +489,17 @@ void BackwardRows(const Projection* proj, const float* ref, const float* src, co
           for (int64_t c = k * Cg; c < (k + 1) * Cg; ++c) g[c] = gk;
         }
         if (!any) continue;
-        const float x0f = std::floor(u), y0f = std::floor(v);
-        const int64_t x0 = static_cast<int64_t>(x0f), y0 = static_cast<int64_t>(y0f);
-        const float ax = u - x0f, ay = v - y0f;
-        const float ws[4] = {(1.f - ax) * (1.f - ay), ax * (1.f - ay), (1.f - ax) * ay, ax * ay};
         const float* r = ref + ((b * H + y) * W + x) * C;
         float* gr = grad_ref + ((b * H + y) * W + x) * C;
-        for (int j = 0; j < 2; ++j) {
-          const int64_t yy = y0 + j;
-          if (yy < 0 || yy >= Hs) continue;
-          for (int i = 0; i < 2; ++i) {
-            const int64_t xx = x0 + i;
-            if (xx < 0 || xx >= Ws) continue;
-            const float w = ws[2 * j + i];
-            const float* t = s + (yy * Ws + xx) * C;
-            float* gt = gs + (yy * Ws + xx) * C;
-            for (int64_t c = 0; c < C; ++c) {
-              const float wg = w * g[c];
-              gr[c] += wg * t[c];
-              gt[c] += wg * r[c];
-            }
+        ForEachTapInside(taps, Hs, Ws, [&](float w, int64_t at) {
+          const float* t = s + at * C;
+          float* gt = gs + at * C;
+          for (int64_t c = 0; c < C; ++c) {
+            const float wg = w * g[c];
+            gr[c] += wg * t[c];
+            gt[c] += wg * r[c];
           }
-        }
+        });
       }
     }
   }
@@ -580,8 +598,7 @@ torch::Tensor WarpedGroupCorrelation(const torch::Tensor& ref, const torch::Tens
                                      const torch::Tensor& src_proj, const torch::Tensor& ref_proj,
                                      const torch::Tensor& depth, int64_t groups, torch::Tensor* valid) {
   CheckInputs(ref, src, groups);
-  if (UsesFusedWarpCorrelationBackward(ref, src, depth)) {
-    CheckDepth(ref, depth);
+  if (UsesFusedWarpCorrelationBackward(ref, src, depth)) {  // FusedKernel checks the depth
     RECORD_FUNCTION("wtmvs::warped_group_correlation", std::vector<c10::IValue>({ref, depth}));  // FlopCounter
     const torch::autograd::variable_list out = FusedWarpCorrelationFunction::apply(
         ref, src, src_proj, ref_proj, depth.to(torch::kFloat32), groups);
