@@ -25,6 +25,8 @@
 #   ring_val  the ring with rich appearance from the texture pool's held-out
 #             half (photographs never rendered into training data)
 #   walk_val  a walk past terrain and buildings, held-out textures, sky
+#   walks_val four more walks like walk_val (seeds 5204-5207): one walk's
+#             figure is mostly its largest uniform face
 #   clutter_val  recipe-v1-like scenes (seeds 5202, 5203; random rigs) with
 #             held-out textures
 # Real images:
@@ -39,7 +41,7 @@ CLI="${1:?colmap-wtmvs}"
 CKPT="$(realpath "${2:?checkpoint}")"
 WORK="${3:?work folder}"
 THREADS="${4:-0}"
-SETS="${WTMVS_VALIDATE_SETS-indist ring ring_val walk_val clutter_val}"
+SETS="${WTMVS_VALIDATE_SETS-indist ring ring_val walk_val walks_val clutter_val}"
 mkdir -p "$WORK"
 TABLE="$WORK/table.md"
 # shellcheck disable=SC2206
@@ -52,7 +54,7 @@ synth_args() {
     indist) echo "${base[@]} --Synth.num_images 12 --Synth.arc_deg 70" ;;
     ring) echo "${base[@]} --Synth.num_images 20 --Synth.arc_deg 360" ;;
     ring_val) echo "${base[@]} --Synth.num_images 20 --Synth.arc_deg 360 --Synth.appearance rich --Synth.texture_split val" ;;
-    walk_val) echo "${base[@]} --Synth.num_images 12 --Synth.scene_type walk --Synth.appearance rich --Synth.texture_split val" ;;
+    walk_val | walks_val) echo "${base[@]} --Synth.num_images 12 --Synth.scene_type walk --Synth.appearance rich --Synth.texture_split val" ;;
     clutter_val) echo "${base[@]} --Synth.num_images 12 --Synth.scene_type clutter --Synth.appearance photo --Synth.texture_split val" ;;
     *) echo "unknown set $1" >&2; exit 2 ;;
   esac
@@ -62,6 +64,7 @@ seeds() {
     indist) echo 5000 5001 5002 5003 ;;
     ring | ring_val) echo 5200 ;;
     walk_val) echo 5201 ;;
+    walks_val) echo 5204 5205 5206 5207 ;;
     clutter_val) echo 5202 5203 ;;
   esac
 }

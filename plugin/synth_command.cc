@@ -107,6 +107,9 @@ int RunSynth(int argc, char** argv) {
                            "Surface samples tried for sparse points.");
   manager.AddDefaultOption("Synth.noise_sigma", &options.noise_sigma,
                            "Sensor noise (0-1 units); photo draws its own (0.003-0.02 per scene).");
+  manager.AddDefaultOption("Synth.low_texture_share", &options.low_texture_share,
+                           "rich/photo: share of nearly uniform surfaces; < 0 = the appearance's own "
+                           "(rich 0.15, photo 0.12).");
   manager.AddDefaultOption("Synth.write_gt_as_stereo", &options.write_gt_as_stereo,
                            "Also write the GT maps as stereo/*/NAME.geometric.bin.");
   return RunGuarded([&] {

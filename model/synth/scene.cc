@@ -572,6 +572,12 @@ AppearanceMix PhotoMix() {
   return mix;
 }
 
+AppearanceMix WithLowTextureShare(AppearanceMix mix, double share) {
+  mix.low_texture_share = std::clamp(share, 0.0, 1.0);
+  mix.photo_share = std::min(mix.photo_share, 1.0 - mix.low_texture_share);
+  return mix;
+}
+
 void ApplyRichAppearance(uint32_t seed, std::vector<bridge::RgbImage> textures, Scene* scene,
                          const AppearanceMix& mix) {
   std::mt19937 rng(seed * 2654435761u + 99u);

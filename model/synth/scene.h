@@ -108,6 +108,9 @@ struct AppearanceMix {
 };
 AppearanceMix RichMix();   // the `rich` appearance
 AppearanceMix PhotoMix();  // recipe v1 (`photo` appearance)
+// `mix` with `share` (0-1) of its surfaces nearly uniform, taken from the
+// procedural share first, then from the photographs'.
+AppearanceMix WithLowTextureShare(AppearanceMix mix, double share);
 
 // "Rich" appearance on top of a scene's procedural materials: some surfaces
 // get photographs from `textures` (if any), some low texture, some glossy

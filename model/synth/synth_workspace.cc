@@ -30,6 +30,7 @@ void SynthOptions::Check() const {
   bridge::CheckOption(arc_deg > 0 && arc_deg <= 360, "arc_deg must be in (0, 360]");
   bridge::CheckOption(num_points >= 0, "num_points must be >= 0");
   bridge::CheckOption(noise_sigma >= 0, "noise_sigma must be >= 0");
+  bridge::CheckOption(low_texture_share <= 1, Str("low_texture_share must be <= 1, got ", low_texture_share));
   bridge::CheckOption(scene_type == "object" || scene_type == "walk" || scene_type == "clutter",
                       Str("scene_type must be object, walk or clutter, got '", scene_type, "'"));
   bridge::CheckOption(appearance == "basic" || appearance == "rich" || appearance == "photo",
@@ -264,7 +265,9 @@ void ApplyAppearance(const SynthOptions& options, Scene* scene) {
   } else {
     textures = DefaultTextures();
   }
-  ApplyRichAppearance(options.seed, std::move(textures), scene, photo ? PhotoMix() : RichMix());
+  AppearanceMix mix = photo ? PhotoMix() : RichMix();
+  if (options.low_texture_share >= 0) mix = WithLowTextureShare(mix, options.low_texture_share);
+  ApplyRichAppearance(options.seed, std::move(textures), scene, mix);
 }
 
 // Per-view rendering settings: v0 (basic), rich, or recipe v1 (photo: random

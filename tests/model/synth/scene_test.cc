@@ -152,6 +152,36 @@ TEST(Scene, RichAppearanceUsesPhotographsLowTextureAndGloss) {
   EXPECT_NEAR(scene.Albedo(hit)(2), photo.data[2 * 64 * 64 + idx], 1e-6);
 }
 
+TEST(Scene, LowTextureShareRepaintsOnlyTheSurfacesItTakes) {
+  bridge::RgbImage photo;
+  photo.width = photo.height = 8;
+  photo.data.assign(3 * 8 * 8, 0.5f);
+  int flat_default = 0, flat_more = 0, flat_none = 0, surfaces = 0;
+  for (uint32_t seed = 0; seed < 20; ++seed) {
+    Scene base = MakeClutterScene(seed), more = base, none = base;
+    ApplyRichAppearance(seed, {photo}, &base, PhotoMix());
+    ApplyRichAppearance(seed, {photo}, &more, WithLowTextureShare(PhotoMix(), 0.5));
+    ApplyRichAppearance(seed, {photo}, &none, WithLowTextureShare(PhotoMix(), 0.0));
+    for (size_t i = 1; i < base.primitives.size(); ++i) {  // the first is never flat
+      const Material &b = base.primitives[i].material, &m = more.primitives[i].material;
+      const bool base_flat = b.contrast < 0.1, more_flat = m.contrast < 0.1;
+      ++surfaces;
+      flat_default += base_flat;
+      flat_more += more_flat;
+      flat_none += none.primitives[i].material.contrast < 0.1;
+      if (base_flat) EXPECT_TRUE(more_flat) << "seed " << seed << " surface " << i;
+      if (!more_flat) EXPECT_EQ(m.texture, b.texture) << "seed " << seed << " surface " << i;
+      EXPECT_EQ(m.specular, b.specular);  // gloss keeps its own draws
+    }
+  }
+  EXPECT_EQ(flat_none, 0);
+  EXPECT_NEAR(static_cast<double>(flat_default) / surfaces, 0.12, 0.05);
+  EXPECT_NEAR(static_cast<double>(flat_more) / surfaces, 0.5, 0.08);
+  // Past the photographs' share, photographs give way too.
+  EXPECT_DOUBLE_EQ(WithLowTextureShare(PhotoMix(), 0.8).photo_share, 0.2);
+  EXPECT_DOUBLE_EQ(WithLowTextureShare(PhotoMix(), 0.3).photo_share, PhotoMix().photo_share);
+}
+
 TEST(Scene, LoadsTexturePhotographsFromAFolder) {
   EXPECT_TRUE(LoadTextures("/nonexistent/folder").empty());
   const std::vector<bridge::RgbImage> textures = DefaultTextures();
