@@ -71,9 +71,10 @@ struct SynthOptions {
   int num_points = 3000;
   double noise_sigma = 0.01;  // basic and rich; photo draws its own per scene
   // rich/photo: share of surfaces painted nearly uniform (contrast 0.06),
-  // taken from the procedural ones; < 0 = the appearance's own (rich 0.15,
-  // photo 0.12). Only the thresholds change: geometry, textures and the
-  // other surfaces' draws stay those of the seed.
+  // taken from the procedural ones, past them from the photographs; < 0 =
+  // the appearance's own (rich 0.15, photo 0.12). Geometry and rigs stay
+  // the seed's, and so do the photographs and gloss while the share leaves
+  // the photographs' own (photo 0.5, rich 0.4) whole.
   double low_texture_share = -1;
   // Also write the GT maps as stereo/{depth,normal}_maps/NAME.geometric.bin.
   bool write_gt_as_stereo = false;
