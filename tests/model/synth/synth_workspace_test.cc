@@ -161,6 +161,30 @@ TEST(SynthWorkspace, OptionsAreChecked) {
   options = SynthOptions();
   options.texture_path = "/nonexistent";
   EXPECT_THROW(options.Check(), std::invalid_argument);
+  options = SynthOptions();
+  options.low_texture_share = 1.5;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+}
+
+TEST(SynthWorkspace, LowTextureShareReachesTheScene) {
+  SynthOptions options;
+  options.scene_type = "clutter";
+  options.appearance = "photo";
+  options.num_images = 2;
+  options.width = 32;
+  options.height = 32;
+  options.num_points = 0;
+  const auto flat_surfaces = [](const SynthResult& result) {
+    int flat = 0;
+    for (const auto& prim : result.scene.primitives) flat += prim.material.contrast < 0.1;
+    return flat;
+  };
+  const SynthResult own = SynthesizeScene(options);
+  options.low_texture_share = 1.0;  // every surface but the first
+  const SynthResult all = SynthesizeScene(options);
+  ASSERT_EQ(all.scene.primitives.size(), own.scene.primitives.size());
+  EXPECT_LT(flat_surfaces(own), static_cast<int>(own.scene.primitives.size()) / 2);
+  EXPECT_EQ(flat_surfaces(all), static_cast<int>(all.scene.primitives.size()) - 1);
 }
 
 TEST(SynthWorkspace, RecipeV1ScenesAreExactDeterministicAndVaried) {
