@@ -10,6 +10,7 @@
 #include <ATen/record_function.h>
 
 #include "model/functional/cpu_features.h"
+#include "model/functional/parallel_chunks.h"
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -210,9 +211,7 @@ void AttendAllBackward(const torch::Tensor& q, const torch::Tensor& k, const tor
   const float *qp = q.data_ptr<float>(), *kp = k.data_ptr<float>(), *vp = v.data_ptr<float>();
   const float *op = out.data_ptr<float>(), *lp = lse.data_ptr<float>(), *gp = grad_out.data_ptr<float>();
   float *gq = grad_q->data_ptr<float>(), *gk = grad_k->data_ptr<float>(), *gv = grad_v->data_ptr<float>();
-  at::parallel_for(0, B_ * h, 1, [&](int64_t begin, int64_t end) {
-    const int t = at::get_thread_num();
-    TORCH_CHECK(t >= 0 && t < threads, "SmallHeadAttention backward: thread ", t, " of ", threads);
+  ParallelForChunks(B_ * h, [&](int64_t t, int64_t begin, int64_t end) {
     std::vector<float> kt(D * N), vt(D * N), gkt(D * N), gvt(D * N), ds(N);
     float* parts = bias_parts.defined() ? bias_parts.data_ptr<float>() + t * h * N * N : nullptr;
     for (int64_t pair = begin; pair < end; ++pair) {

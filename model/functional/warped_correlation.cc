@@ -10,6 +10,7 @@
 #include <ATen/record_function.h>
 
 #include "model/functional/cpu_features.h"
+#include "model/functional/parallel_chunks.h"
 #include "model/functional/warping.h"
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -419,7 +420,7 @@ void RunKernel(const torch::Tensor& ref, const torch::Tensor& src, const torch::
   const float* sp = src_last.data_ptr<float>();
   const float* zp = depth.data_ptr<float>();
   const bool avx2 = UsesAvx2Rows(C, groups);
-  at::parallel_for(0, B * D * H, 1, [&](int64_t begin, int64_t end) {
+  ParallelForChunks(B * D * H, [&](int64_t, int64_t begin, int64_t end) {
 #if defined(__x86_64__) || defined(__i386__)
     if (avx2) return KernelRowsAvx2(proj.data(), rp, sp, zp, D, H, W, Hs, Ws, C, sink, begin, end);
 #endif
@@ -521,9 +522,7 @@ std::pair<torch::Tensor, torch::Tensor> FusedKernelBackward(const torch::Tensor&
   const int threads = at::get_num_threads();
   // One source gradient per thread (the taps of different rows meet), summed after.
   torch::Tensor grad_src = torch::zeros({threads, B, Hs, Ws, C}, src_last.options());
-  at::parallel_for(0, B * H, 1, [&](int64_t begin, int64_t end) {
-    const int t = at::get_thread_num();
-    TORCH_CHECK(t >= 0 && t < threads, "FusedKernelBackward: thread ", t, " of ", threads);
+  ParallelForChunks(B * H, [&](int64_t t, int64_t begin, int64_t end) {
     BackwardRows(proj.data(), ref_last.data_ptr<float>(), src_last.data_ptr<float>(), z.data_ptr<float>(),
                  go.data_ptr<float>(), D, H, W, Hs, Ws, C, groups, grad_ref.data_ptr<float>(),
                  grad_src.data_ptr<float>() + t * B * Hs * Ws * C, begin, end);

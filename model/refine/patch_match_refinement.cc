@@ -11,6 +11,7 @@
 
 #include "colmap_bridge/errors.h"
 #include "fusion/normals.h"
+#include "model/functional/parallel_chunks.h"
 #include "model/refine/counter_hash.h"
 #include "model/refine/planar_fill.h"
 #include "model/refine/window_cost.h"
@@ -328,7 +329,9 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
   const int half_sweep = 2 * iteration + colour;
   // Neighbours (the other colour) changed before this are unchanged since the pixel's last visit.
   const int unchanged_before = half_sweep >= 2 ? half_sweep - 1 : -1;
-  at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
+  // Rows in chunks dealt in turn: untextured rows (sky, a black backdrop) are
+  // skipped, so their cost is far from uniform down the image.
+  ParallelForChunks(H, [&](int64_t, int64_t begin, int64_t end) {
     ReferenceWindow window = scorer.NewReferenceWindow();
     for (int r = static_cast<int>(begin); r < end; ++r) {
       for (int c = (r + colour) & 1; c < W; c += 2) {
