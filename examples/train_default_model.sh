@@ -5,7 +5,17 @@
 #
 #   examples/train_default_model.sh PATH/TO/colmap-wtmvs WORK_DIR [threads] [recipe]
 #
-# Recipe v4 (default; docs/model-card.md): recipe v3 once more from the v3
+# Recipe v5 (default; docs/model-card.md "v5 (shipped)"): two fine-tunings
+# from the v4 weights (from git history, commit 845d197), 5 views, 256x320
+# crops, 3 epochs of 300 steps each, Adam 2e-4 halved after epoch 2, moving
+# average 0.995:
+#   1. seed 5 on 60 clutter scenes (seeds 11000-11059, 6-45 deg between
+#      neighbours, low-texture share 0.3) into WORK/checkpoints_v5_stage1;
+#   2. seed 6 from stage 1's moving average on those and 60 more (seeds
+#      15000-15059, the same settings) into WORK/checkpoints_v5;
+# v5 is WORK/checkpoints_v5/model_000003.ema.ckpt.
+#
+# Recipe v4 (WTMVS_RECIPE=v4): recipe v3 once more from the v3
 # weights (from git history, commit f15a908), seed 4: same data, 5 views,
 # 256x320 crops, 3 epochs of 200 steps, Adam 2e-4 halved after epoch 2,
 # moving average 0.995; v4 is WORK/checkpoints_v4/model_000003.ema.ckpt.
@@ -47,7 +57,7 @@ HERE="$(cd "$(dirname "$0")" && pwd)"
 CLI="${1:?path to colmap-wtmvs}"
 WORK="${2:?work folder}"
 THREADS="${3:-0}"
-RECIPE="${4:-${WTMVS_RECIPE:-v4}}"
+RECIPE="${4:-${WTMVS_RECIPE:-v5}}"
 DATA="$WORK/train_data"
 WEIGHTS="$HERE/../model/weights"
 
@@ -55,11 +65,11 @@ synth_v0() {  # ROOT SEED COUNT
   "$CLI" synth --workspace_path "$1" --Synth.output_type blendedmvs --Synth.num_scenes "$3" \
     --Synth.seed "$2" --Synth.num_images 12 --Synth.width 320 --Synth.height 256 --Synth.arc_deg 70
 }
-synth_clutter() {  # ROOT SEED COUNT MIN_SPACING_DEG MAX_SPACING_DEG
+synth_clutter() {  # ROOT SEED COUNT MIN_SPACING_DEG MAX_SPACING_DEG [LOW_TEXTURE_SHARE]
   "$CLI" synth --workspace_path "$1" --Synth.output_type blendedmvs --Synth.num_scenes "$3" \
     --Synth.seed "$2" --Synth.scene_type clutter --Synth.appearance photo --Synth.pair_rule colmap \
     --Synth.num_images 10 --Synth.width 384 --Synth.height 320 \
-    --Synth.rig_min_spacing_deg "$4" --Synth.rig_max_spacing_deg "$5"
+    --Synth.rig_min_spacing_deg "$4" --Synth.rig_max_spacing_deg "$5" --Synth.low_texture_share "${6:--1}"
 }
 # Synthesizes one data set into DATA/NAME unless it is complete.
 synth_set() {  # NAME KIND SEED COUNT [spacing...]
@@ -88,6 +98,32 @@ if [ "$RECIPE" = v0 ]; then
 fi
 
 mkdir -p "$DATA"
+# five_view_train BASE RECIPE SEED STEPS: the five-view fine-tuning of the
+# checkpoint BASE on DATA/list.txt into WORK/checkpoints_RECIPE (recipes v3-v5).
+five_view_train() {
+  "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_$2" --resume 1 \
+    --init_checkpoint "$1" --WTMVS.num_threads "$THREADS" \
+    --Train.num_views 5 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 2e-4 \
+    --Train.num_epochs 3 --Train.lr_milestones 2 --Train.max_steps_per_epoch "$4" --Train.log_every 25 \
+    --Train.seed "$3" --Train.ema_decay 0.995
+}
+# Weights committed at COMMIT, saved as WORK/wtmvsnet_synth_NAME.ckpt; prints that path.
+committed_weights() {  # COMMIT NAME
+  local path="$WORK/wtmvsnet_synth_$2.ckpt"
+  [ -f "$path" ] || git -C "$HERE/.." show "$1:model/weights/wtmvsnet_synth.ckpt" > "$path"
+  echo "$path"
+}
+if [ "$RECIPE" = v5 ]; then
+  synth_set v5_lt clutter 11000 60 6 45 0.3 &
+  synth_set v5_new clutter 15000 60 6 45 0.3 &
+  wait
+  write_list v5_lt
+  five_view_train "$(committed_weights 845d197 v4)" v5_stage1 5 300
+  write_list v5_lt v5_new
+  five_view_train "$WORK/checkpoints_v5_stage1/model_000003.ema.ckpt" v5 6 300
+  exit 0
+fi
+
 # Two processes at a time (one per core); the scenes do not depend on each other.
 synth_set v1_a clutter 10000 60 3 30 &
 synth_set v1_b clutter 10060 60 3 30 &
@@ -106,20 +142,8 @@ synth_set v2_a clutter 11000 60 6 45 &
 synth_set v2_b clutter 11060 60 6 45 &
 wait
 write_list v1_a v1_b v2_a v2_b v0
-# five_view_fine_tune COMMIT BASE_NAME RECIPE SEED: recipes v3 and v4, the
-# five-view fine-tuning of the weights committed at COMMIT (saved as
-# WORK/wtmvsnet_synth_BASE_NAME.ckpt) into WORK/checkpoints_RECIPE.
-five_view_fine_tune() {
-  local commit="$1" base="$WORK/wtmvsnet_synth_$2.ckpt" recipe="$3" seed="$4"
-  [ -f "$base" ] || git -C "$HERE/.." show "$commit:model/weights/wtmvsnet_synth.ckpt" > "$base"
-  exec "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_$recipe" --resume 1 \
-    --init_checkpoint "$base" --WTMVS.num_threads "$THREADS" \
-    --Train.num_views 5 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 2e-4 \
-    --Train.num_epochs 3 --Train.lr_milestones 2 --Train.max_steps_per_epoch 200 --Train.log_every 25 \
-    --Train.seed "$seed" --Train.ema_decay 0.995
-}
-if [ "$RECIPE" = v4 ]; then five_view_fine_tune f15a908 v3 v4 4; fi
-if [ "$RECIPE" = v3 ]; then five_view_fine_tune bb15361 v2 v3 3; fi
+if [ "$RECIPE" = v4 ]; then five_view_train "$(committed_weights f15a908 v3)" v4 4 200; exit 0; fi
+if [ "$RECIPE" = v3 ]; then five_view_train "$(committed_weights bb15361 v2)" v3 3 200; exit 0; fi
 "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints" --resume 1 \
   --init_checkpoint "$WEIGHTS/wtmvsnet_synth_v1.ckpt" --WTMVS.num_threads "$THREADS" \
   --Train.num_views 3 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 3e-4 \
