@@ -107,18 +107,26 @@ five_view_train() {
     --Train.num_epochs 3 --Train.lr_milestones 2 --Train.max_steps_per_epoch "$4" --Train.log_every 25 \
     --Train.seed "$3" --Train.ema_decay 0.995
 }
-# Weights committed at COMMIT, saved as WORK/wtmvsnet_synth_NAME.ckpt; prints that path.
+# Weights committed at COMMIT, saved as WORK/wtmvsnet_synth_NAME.ckpt (through
+# a temporary name, so a failed `git show` leaves no file a rerun would trust);
+# prints that path. Call it in an assignment, so that under `set -e` a
+# failure stops the script.
 committed_weights() {  # COMMIT NAME
   local path="$WORK/wtmvsnet_synth_$2.ckpt"
-  [ -f "$path" ] || git -C "$HERE/.." show "$1:model/weights/wtmvsnet_synth.ckpt" > "$path"
+  if [ ! -f "$path" ]; then
+    # (errexit is off inside command substitution: each step returns on failure)
+    git -C "$HERE/.." show "$1:model/weights/wtmvsnet_synth.ckpt" > "$path.tmp" || { rm -f "$path.tmp"; return 1; }
+    mv "$path.tmp" "$path" || return 1
+  fi
   echo "$path"
 }
 if [ "$RECIPE" = v5 ]; then
   synth_set v5_lt clutter 11000 60 6 45 0.3 &
   synth_set v5_new clutter 15000 60 6 45 0.3 &
   wait
+  v4="$(committed_weights 845d197 v4)"
   write_list v5_lt
-  five_view_train "$(committed_weights 845d197 v4)" v5_stage1 5 300
+  five_view_train "$v4" v5_stage1 5 300
   write_list v5_lt v5_new
   five_view_train "$WORK/checkpoints_v5_stage1/model_000003.ema.ckpt" v5 6 300
   exit 0
@@ -142,8 +150,8 @@ synth_set v2_a clutter 11000 60 6 45 &
 synth_set v2_b clutter 11060 60 6 45 &
 wait
 write_list v1_a v1_b v2_a v2_b v0
-if [ "$RECIPE" = v4 ]; then five_view_train "$(committed_weights f15a908 v3)" v4 4 200; exit 0; fi
-if [ "$RECIPE" = v3 ]; then five_view_train "$(committed_weights bb15361 v2)" v3 3 200; exit 0; fi
+if [ "$RECIPE" = v4 ]; then v3="$(committed_weights f15a908 v3)"; five_view_train "$v3" v4 4 200; exit 0; fi
+if [ "$RECIPE" = v3 ]; then v2="$(committed_weights bb15361 v2)"; five_view_train "$v2" v3 3 200; exit 0; fi
 "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints" --resume 1 \
   --init_checkpoint "$WEIGHTS/wtmvsnet_synth_v1.ckpt" --WTMVS.num_threads "$THREADS" \
   --Train.num_views 3 --Train.source_pool 4 --Train.height 256 --Train.width 320 --Train.learning_rate 3e-4 \

@@ -203,9 +203,8 @@ void AttendAllBackward(const torch::Tensor& q, const torch::Tensor& k, const tor
   const int64_t B_ = q.size(0), h = q.size(1), N = q.size(2);
   const int64_t nW = mask.defined() ? mask.size(0) : 1;
   const float scale = 1.f / std::sqrt(static_cast<float>(D));
-  const int threads = at::get_num_threads();
   torch::Tensor bias_parts;
-  if (bias.defined()) bias_parts = torch::zeros({threads, h, N, N}, q.options());
+  if (bias.defined()) bias_parts = torch::zeros({ParallelChunkThreads(), h, N, N}, q.options());
   const float* bp = bias.defined() ? bias.data_ptr<float>() : nullptr;
   const float* mp = mask.defined() ? mask.data_ptr<float>() : nullptr;
   const float *qp = q.data_ptr<float>(), *kp = k.data_ptr<float>(), *vp = v.data_ptr<float>();

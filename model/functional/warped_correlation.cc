@@ -519,9 +519,8 @@ std::pair<torch::Tensor, torch::Tensor> FusedKernelBackward(const torch::Tensor&
   const torch::Tensor go = grad_out.to(torch::kFloat32).contiguous();
   const torch::Tensor z = depth.contiguous();
   torch::Tensor grad_ref = torch::zeros({B, H, W, C}, ref_last.options());
-  const int threads = at::get_num_threads();
   // One source gradient per thread (the taps of different rows meet), summed after.
-  torch::Tensor grad_src = torch::zeros({threads, B, Hs, Ws, C}, src_last.options());
+  torch::Tensor grad_src = torch::zeros({ParallelChunkThreads(), B, Hs, Ws, C}, src_last.options());
   ParallelForChunks(B * H, [&](int64_t t, int64_t begin, int64_t end) {
     BackwardRows(proj.data(), ref_last.data_ptr<float>(), src_last.data_ptr<float>(), z.data_ptr<float>(),
                  go.data_ptr<float>(), D, H, W, Hs, Ws, C, groups, grad_ref.data_ptr<float>(),

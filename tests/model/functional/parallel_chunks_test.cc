@@ -32,7 +32,7 @@ TEST(ParallelForChunks, RunsEveryIndexOnceOnAThreadInRange) {
     const std::vector<int64_t> owner = ThreadOfEachIndex(n);
     for (int64_t i = 0; i < n; ++i) {
       EXPECT_GE(owner[i], 0) << "index " << i << " of " << n;
-      EXPECT_LT(owner[i], 2) << "index " << i << " of " << n;
+      EXPECT_LT(owner[i], ParallelChunkThreads()) << "index " << i << " of " << n;
     }
   }
 }
@@ -46,14 +46,25 @@ TEST(ParallelForChunks, DealsChunksInTurn) {
   for (int64_t i = 0; i < 160; ++i) EXPECT_EQ(owner[i], (i / 10) % 2) << "index " << i;
 }
 
-// Inside another parallel region the chunks run on the calling thread, each once.
+// Inside another parallel region (two outer iterations, one per thread) each
+// call runs its chunks on the calling thread, each index once, with thread
+// values a per-thread buffer can be indexed by.
 TEST(ParallelForChunks, NestedRunsEveryIndexOnce) {
   Threads threads(2);
-  std::vector<int64_t> owner;
-  at::parallel_for(0, 1, 1, [&](int64_t, int64_t) { owner = ThreadOfEachIndex(100); });
-  for (int64_t i = 0; i < 100; ++i) {
-    EXPECT_GE(owner[i], 0) << "index " << i;
-    EXPECT_LT(owner[i], 2) << "index " << i;
+  std::vector<std::vector<int64_t>> owners(2);
+  std::vector<int> nested(2, 0);
+  at::parallel_for(0, 2, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t k = begin; k < end; ++k) {
+      nested[k] = at::in_parallel_region();
+      owners[k] = ThreadOfEachIndex(100);
+    }
+  });
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_TRUE(nested[k]) << "outer iteration " << k << " ran outside a parallel region";
+    for (int64_t i = 0; i < 100; ++i) {
+      EXPECT_GE(owners[k][i], 0) << "outer " << k << " index " << i;
+      EXPECT_LT(owners[k][i], ParallelChunkThreads()) << "outer " << k << " index " << i;
+    }
   }
 }
 
