@@ -5,7 +5,7 @@
 #
 #   examples/train_default_model.sh PATH/TO/colmap-wtmvs WORK_DIR [threads] [recipe]
 #
-# Recipe v5 (default; docs/model-card.md "v5 (shipped)"): two fine-tunings
+# Recipe v6 (default; docs/model-card.md "v6 (shipped)"): three fine-tunings
 # from the v4 weights (from git history, commit 845d197), 5 views, 256x320
 # crops, 3 epochs of 300 steps each, Adam 2e-4 halved after epoch 2, moving
 # average 0.995:
@@ -13,7 +13,12 @@
 #      neighbours, low-texture share 0.3) into WORK/checkpoints_v5_stage1;
 #   2. seed 6 from stage 1's moving average on those and 60 more (seeds
 #      15000-15059, the same settings) into WORK/checkpoints_v5;
-# v5 is WORK/checkpoints_v5/model_000003.ema.ckpt.
+#   3. seed 7 from stage 2's moving average on 120 new scenes (seeds
+#      16000-16119, the same settings) into WORK/checkpoints_v6;
+# v6 is WORK/checkpoints_v6/model_000003.ema.ckpt.
+#
+# Recipe v5 (WTMVS_RECIPE=v5): stages 1 and 2 of recipe v6; v5 is
+# WORK/checkpoints_v5/model_000003.ema.ckpt.
 #
 # Recipe v4 (WTMVS_RECIPE=v4): recipe v3 once more from the v3
 # weights (from git history, commit f15a908), seed 4: same data, 5 views,
@@ -57,7 +62,7 @@ HERE="$(cd "$(dirname "$0")" && pwd)"
 CLI="${1:?path to colmap-wtmvs}"
 WORK="${2:?work folder}"
 THREADS="${3:-0}"
-RECIPE="${4:-${WTMVS_RECIPE:-v5}}"
+RECIPE="${4:-${WTMVS_RECIPE:-v6}}"
 DATA="$WORK/train_data"
 WEIGHTS="$HERE/../model/weights"
 
@@ -99,7 +104,7 @@ fi
 
 mkdir -p "$DATA"
 # five_view_train BASE RECIPE SEED STEPS: the five-view fine-tuning of the
-# checkpoint BASE on DATA/list.txt into WORK/checkpoints_RECIPE (recipes v3-v5).
+# checkpoint BASE on DATA/list.txt into WORK/checkpoints_RECIPE (recipes v3-v6).
 five_view_train() {
   "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_$2" --resume 1 \
     --init_checkpoint "$1" --WTMVS.num_threads "$THREADS" \
@@ -120,7 +125,7 @@ committed_weights() {  # COMMIT NAME
   fi
   echo "$path"
 }
-if [ "$RECIPE" = v5 ]; then
+if [ "$RECIPE" = v5 ] || [ "$RECIPE" = v6 ]; then
   synth_set v5_lt clutter 11000 60 6 45 0.3 &
   synth_set v5_new clutter 15000 60 6 45 0.3 &
   wait
@@ -129,6 +134,12 @@ if [ "$RECIPE" = v5 ]; then
   five_view_train "$v4" v5_stage1 5 300
   write_list v5_lt v5_new
   five_view_train "$WORK/checkpoints_v5_stage1/model_000003.ema.ckpt" v5 6 300
+  if [ "$RECIPE" = v5 ]; then exit 0; fi
+  synth_set v6_a clutter 16000 60 6 45 0.3 &
+  synth_set v6_b clutter 16060 60 6 45 0.3 &
+  wait
+  write_list v6_a v6_b
+  five_view_train "$WORK/checkpoints_v5/model_000003.ema.ckpt" v6 7 300
   exit 0
 fi
 
