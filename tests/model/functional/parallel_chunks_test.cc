@@ -28,11 +28,13 @@ std::vector<int64_t> ThreadOfEachIndex(int64_t n) {
 
 TEST(ParallelForChunks, RunsEveryIndexOnceOnAThreadInRange) {
   Threads threads(2);
+  // Buffers sized by ParallelChunkThreads() must cover every thread value below.
+  EXPECT_EQ(ParallelChunkThreads(), 2);
   for (int64_t n : {0, 1, 3, 17, 1000}) {
     const std::vector<int64_t> owner = ThreadOfEachIndex(n);
     for (int64_t i = 0; i < n; ++i) {
       EXPECT_GE(owner[i], 0) << "index " << i << " of " << n;
-      EXPECT_LT(owner[i], ParallelChunkThreads()) << "index " << i << " of " << n;
+      EXPECT_LT(owner[i], 2) << "index " << i << " of " << n;
     }
   }
 }
@@ -63,7 +65,7 @@ TEST(ParallelForChunks, NestedRunsEveryIndexOnce) {
     EXPECT_TRUE(nested[k]) << "outer iteration " << k << " ran outside a parallel region";
     for (int64_t i = 0; i < 100; ++i) {
       EXPECT_GE(owners[k][i], 0) << "outer " << k << " index " << i;
-      EXPECT_LT(owners[k][i], ParallelChunkThreads()) << "outer " << k << " index " << i;
+      EXPECT_LT(owners[k][i], 2) << "outer " << k << " index " << i;
     }
   }
 }
