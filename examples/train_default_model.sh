@@ -5,7 +5,15 @@
 #
 #   examples/train_default_model.sh PATH/TO/colmap-wtmvs WORK_DIR [threads] [recipe]
 #
-# Recipe v6 (default; docs/model-card.md "v6 (shipped)"): three fine-tunings
+# Recipe v7 (default; docs/model-card.md "v7 (shipped)"): recipe v6, then a
+# fourth fine-tuning, seed 9, from stage 3's moving average on 120 new clutter
+# scenes (seeds 17000-17119, the same settings) and 40 walk scenes (seeds
+# 17200-17239: the walk kind with the photo appearance, low-texture share 0.3,
+# 10 views of 384x320, walk length / focal 5 / 0.8, 8 / 1.0, 12 / 1.2 and
+# 16 / 0.7, 10 scenes each) into WORK/checkpoints_v7; v7 is
+# WORK/checkpoints_v7/model_000003.ema.ckpt.
+#
+# Recipe v6 (WTMVS_RECIPE=v6; docs/model-card.md "v6"): three fine-tunings
 # from the v4 weights (from git history, commit 845d197), 5 views, 256x320
 # crops, 3 epochs of 300 steps each, Adam 2e-4 halved after epoch 2, moving
 # average 0.995:
@@ -62,7 +70,7 @@ HERE="$(cd "$(dirname "$0")" && pwd)"
 CLI="${1:?path to colmap-wtmvs}"
 WORK="${2:?work folder}"
 THREADS="${3:-0}"
-RECIPE="${4:-${WTMVS_RECIPE:-v6}}"
+RECIPE="${4:-${WTMVS_RECIPE:-v7}}"
 DATA="$WORK/train_data"
 WEIGHTS="$HERE/../model/weights"
 
@@ -75,6 +83,12 @@ synth_clutter() {  # ROOT SEED COUNT MIN_SPACING_DEG MAX_SPACING_DEG [LOW_TEXTUR
     --Synth.seed "$2" --Synth.scene_type clutter --Synth.appearance photo --Synth.pair_rule colmap \
     --Synth.num_images 10 --Synth.width 384 --Synth.height 320 \
     --Synth.rig_min_spacing_deg "$4" --Synth.rig_max_spacing_deg "$5" --Synth.low_texture_share "${6:--1}"
+}
+synth_walk() {  # ROOT SEED COUNT WALK_LENGTH FOCAL_FACTOR LOW_TEXTURE_SHARE
+  "$CLI" synth --workspace_path "$1" --Synth.output_type blendedmvs --Synth.num_scenes "$3" \
+    --Synth.seed "$2" --Synth.scene_type walk --Synth.appearance photo --Synth.pair_rule colmap \
+    --Synth.num_images 10 --Synth.width 384 --Synth.height 320 \
+    --Synth.walk_length "$4" --Synth.focal_factor "$5" --Synth.low_texture_share "$6"
 }
 # Synthesizes one data set into DATA/NAME unless it is complete.
 synth_set() {  # NAME KIND SEED COUNT [spacing...]
@@ -104,7 +118,7 @@ fi
 
 mkdir -p "$DATA"
 # five_view_train BASE RECIPE SEED STEPS: the five-view fine-tuning of the
-# checkpoint BASE on DATA/list.txt into WORK/checkpoints_RECIPE (recipes v3-v6).
+# checkpoint BASE on DATA/list.txt into WORK/checkpoints_RECIPE (recipes v3-v7).
 five_view_train() {
   "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints_$2" --resume 1 \
     --init_checkpoint "$1" --WTMVS.num_threads "$THREADS" \
@@ -125,7 +139,7 @@ committed_weights() {  # COMMIT NAME
   fi
   echo "$path"
 }
-if [ "$RECIPE" = v5 ] || [ "$RECIPE" = v6 ]; then
+if [ "$RECIPE" = v5 ] || [ "$RECIPE" = v6 ] || [ "$RECIPE" = v7 ]; then
   synth_set v5_lt clutter 11000 60 6 45 0.3 &
   synth_set v5_new clutter 15000 60 6 45 0.3 &
   wait
@@ -140,6 +154,14 @@ if [ "$RECIPE" = v5 ] || [ "$RECIPE" = v6 ]; then
   wait
   write_list v6_a v6_b
   five_view_train "$WORK/checkpoints_v5/model_000003.ema.ckpt" v6 7 300
+  if [ "$RECIPE" = v6 ]; then exit 0; fi
+  synth_set v7_a clutter 17000 60 6 45 0.3 &
+  synth_set v7_b clutter 17060 60 6 45 0.3 &
+  (synth_set v7_w0 walk 17200 10 5 0.8 0.3 && synth_set v7_w1 walk 17210 10 8 1.0 0.3 &&
+    synth_set v7_w2 walk 17220 10 12 1.2 0.3 && synth_set v7_w3 walk 17230 10 16 0.7 0.3) &
+  wait
+  write_list v7_a v7_b v7_w0 v7_w1 v7_w2 v7_w3
+  five_view_train "$WORK/checkpoints_v6/model_000003.ema.ckpt" v7 9 300
   exit 0
 fi
 

@@ -116,10 +116,10 @@ TEST(ShippedWeights, HoldUpOnAHeldOutRingWithHeldOutTextures) {
   const fusion::DepthErrors geometric = Score(ws, InputType::kGeometric);
   std::printf("held-out ring, network: photometric %.1f%% within 1%% of the range; geometric coverage %.1f%%, "
               "%.1f%% within 1%%\n", 100 * photometric.within_1, 100 * geometric.coverage, 100 * geometric.within_1);
-  // Measured with v6 and the local read-out (v5; v4; v3 local / v3 winner-take-all; v2, v1 winner-take-all):
-  EXPECT_GT(photometric.within_1, 0.74);  // 0.828 (0.832; 0.825; 0.819 / 0.818; 0.803, 0.780)
-  EXPECT_GT(geometric.coverage, 0.65);    // 0.767 (0.769; 0.759; 0.758 / 0.750; 0.732, 0.698)
-  EXPECT_GT(geometric.within_1, 0.9);      // 0.956 (0.952; 0.954; 0.950 / 0.950; 0.947, 0.932)
+  // Measured with v7 and the local read-out (v6; v5; v4; v3 local / v3 winner-take-all; v2, v1 winner-take-all):
+  EXPECT_GT(photometric.within_1, 0.74);  // 0.833 (0.828; 0.832; 0.825; 0.819 / 0.818; 0.803, 0.780)
+  EXPECT_GT(geometric.coverage, 0.65);    // 0.773 (0.767; 0.769; 0.759; 0.758 / 0.750; 0.732, 0.698)
+  EXPECT_GT(geometric.within_1, 0.9);      // 0.958 (0.956; 0.952; 0.954; 0.950 / 0.950; 0.947, 0.932)
 
   // dense's defaults: the network's maps refined against the sources, then for consistency (model/refine/).
   options.refine = model::RefineOptions();
@@ -131,7 +131,7 @@ TEST(ShippedWeights, HoldUpOnAHeldOutRingWithHeldOutTextures) {
               "%.1f%% within 1%%\n", 100 * refined.within_1, 100 * refined_geometric.coverage,
               100 * refined_geometric.within_1);
   // Measured with v4, 4 sweeps and the geometric pass's 2: 0.910, 0.935, 0.960 (without the pass 0.910,
-  // 0.886, 0.970); with v5 the same to the digit; with v6 0.911, 0.934, 0.960.
+  // 0.886, 0.970); with v5 the same to the digit; with v6 0.911, 0.934, 0.960; with v7 the same to the digit.
   EXPECT_GT(refined.within_1, 0.87);
   EXPECT_GT(refined_geometric.coverage, 0.89);
   EXPECT_GT(refined_geometric.within_1, 0.93);
