@@ -91,7 +91,7 @@ synth_walk() {  # ROOT SEED COUNT WALK_LENGTH FOCAL_FACTOR LOW_TEXTURE_SHARE
     --Synth.walk_length "$4" --Synth.focal_factor "$5" --Synth.low_texture_share "$6"
 }
 # Synthesizes one data set into DATA/NAME unless it is complete.
-synth_set() {  # NAME KIND SEED COUNT [spacing...]
+synth_set() {  # NAME KIND SEED COUNT [the kind's arguments...]
   local name="$1" kind="$2"
   shift 2
   [ -f "$DATA/$name/.complete" ] && return 0
@@ -157,8 +157,14 @@ if [ "$RECIPE" = v5 ] || [ "$RECIPE" = v6 ] || [ "$RECIPE" = v7 ]; then
   if [ "$RECIPE" = v6 ]; then exit 0; fi
   synth_set v7_a clutter 17000 60 6 45 0.3 &
   synth_set v7_b clutter 17060 60 6 45 0.3 &
-  (synth_set v7_w0 walk 17200 10 5 0.8 0.3 && synth_set v7_w1 walk 17210 10 8 1.0 0.3 &&
-    synth_set v7_w2 walk 17220 10 12 1.2 0.3 && synth_set v7_w3 walk 17230 10 16 0.7 0.3) &
+  # (one statement each, not an && list, under which errexit would be off
+  # inside synth_set and a failed synth would still be marked complete)
+  (
+    synth_set v7_w0 walk 17200 10 5 0.8 0.3
+    synth_set v7_w1 walk 17210 10 8 1.0 0.3
+    synth_set v7_w2 walk 17220 10 12 1.2 0.3
+    synth_set v7_w3 walk 17230 10 16 0.7 0.3
+  ) &
   wait
   write_list v7_a v7_b v7_w0 v7_w1 v7_w2 v7_w3
   five_view_train "$WORK/checkpoints_v6/model_000003.ema.ckpt" v7 9 300
