@@ -78,16 +78,19 @@ synth_v0() {  # ROOT SEED COUNT
   "$CLI" synth --workspace_path "$1" --Synth.output_type blendedmvs --Synth.num_scenes "$3" \
     --Synth.seed "$2" --Synth.num_images 12 --Synth.width 320 --Synth.height 256 --Synth.arc_deg 70
 }
-synth_clutter() {  # ROOT SEED COUNT MIN_SPACING_DEG MAX_SPACING_DEG [LOW_TEXTURE_SHARE]
+# COUNT scenes of 10 views of 384x320 with photo textures and pair.txt by
+# dense's own rule (recipes v1-v7), the scene kind's options after COUNT.
+synth_photo() {  # ROOT SEED COUNT OPTION...
   "$CLI" synth --workspace_path "$1" --Synth.output_type blendedmvs --Synth.num_scenes "$3" \
-    --Synth.seed "$2" --Synth.scene_type clutter --Synth.appearance photo --Synth.pair_rule colmap \
-    --Synth.num_images 10 --Synth.width 384 --Synth.height 320 \
+    --Synth.seed "$2" --Synth.appearance photo --Synth.pair_rule colmap \
+    --Synth.num_images 10 --Synth.width 384 --Synth.height 320 "${@:4}"
+}
+synth_clutter() {  # ROOT SEED COUNT MIN_SPACING_DEG MAX_SPACING_DEG [LOW_TEXTURE_SHARE]
+  synth_photo "$1" "$2" "$3" --Synth.scene_type clutter \
     --Synth.rig_min_spacing_deg "$4" --Synth.rig_max_spacing_deg "$5" --Synth.low_texture_share "${6:--1}"
 }
 synth_walk() {  # ROOT SEED COUNT WALK_LENGTH FOCAL_FACTOR LOW_TEXTURE_SHARE
-  "$CLI" synth --workspace_path "$1" --Synth.output_type blendedmvs --Synth.num_scenes "$3" \
-    --Synth.seed "$2" --Synth.scene_type walk --Synth.appearance photo --Synth.pair_rule colmap \
-    --Synth.num_images 10 --Synth.width 384 --Synth.height 320 \
+  synth_photo "$1" "$2" "$3" --Synth.scene_type walk \
     --Synth.walk_length "$4" --Synth.focal_factor "$5" --Synth.low_texture_share "$6"
 }
 # Synthesizes one data set into DATA/NAME unless it is complete.
@@ -98,6 +101,14 @@ synth_set() {  # NAME KIND SEED COUNT [the kind's arguments...]
   rm -rf "${DATA:?}/$name"
   "synth_$kind" "$DATA/$name" "$@" > "$WORK/synth_$name.log" 2>&1
   touch "$DATA/$name/.complete"
+}
+# Waits for every background job and fails if one failed. A plain `wait`
+# returns 0 whatever its jobs returned, and write_list would then list the
+# scenes a failed synthesis left behind.
+wait_all() {
+  local pid status=0
+  for pid in $(jobs -p); do wait "$pid" || status=$?; done
+  return "$status"
 }
 # Lists the scenes of the named sets in DATA/list.txt.
 write_list() {
@@ -142,7 +153,7 @@ committed_weights() {  # COMMIT NAME
 if [ "$RECIPE" = v5 ] || [ "$RECIPE" = v6 ] || [ "$RECIPE" = v7 ]; then
   synth_set v5_lt clutter 11000 60 6 45 0.3 &
   synth_set v5_new clutter 15000 60 6 45 0.3 &
-  wait
+  wait_all
   v4="$(committed_weights 845d197 v4)"
   write_list v5_lt
   five_view_train "$v4" v5_stage1 5 300
@@ -151,7 +162,7 @@ if [ "$RECIPE" = v5 ] || [ "$RECIPE" = v6 ] || [ "$RECIPE" = v7 ]; then
   if [ "$RECIPE" = v5 ]; then exit 0; fi
   synth_set v6_a clutter 16000 60 6 45 0.3 &
   synth_set v6_b clutter 16060 60 6 45 0.3 &
-  wait
+  wait_all
   write_list v6_a v6_b
   five_view_train "$WORK/checkpoints_v5/model_000003.ema.ckpt" v6 7 300
   if [ "$RECIPE" = v6 ]; then exit 0; fi
@@ -165,7 +176,7 @@ if [ "$RECIPE" = v5 ] || [ "$RECIPE" = v6 ] || [ "$RECIPE" = v7 ]; then
     synth_set v7_w2 walk 17220 10 12 1.2 0.3
     synth_set v7_w3 walk 17230 10 16 0.7 0.3
   ) &
-  wait
+  wait_all
   write_list v7_a v7_b v7_w0 v7_w1 v7_w2 v7_w3
   five_view_train "$WORK/checkpoints_v6/model_000003.ema.ckpt" v7 9 300
   exit 0
@@ -175,7 +186,7 @@ fi
 synth_set v1_a clutter 10000 60 3 30 &
 synth_set v1_b clutter 10060 60 3 30 &
 synth_set v0 v0 1000 24
-wait
+wait_all
 if [ "$RECIPE" = v1 ]; then
   write_list v1_a v1_b v0
   exec "$CLI" train --dataset_path "$DATA" --output_path "$WORK/checkpoints" --resume 1 \
@@ -187,7 +198,7 @@ fi
 
 synth_set v2_a clutter 11000 60 6 45 &
 synth_set v2_b clutter 11060 60 6 45 &
-wait
+wait_all
 write_list v1_a v1_b v2_a v2_b v0
 if [ "$RECIPE" = v4 ]; then v3="$(committed_weights f15a908 v3)"; five_view_train "$v3" v4 4 200; exit 0; fi
 if [ "$RECIPE" = v3 ]; then v2="$(committed_weights bb15361 v2)"; five_view_train "$v2" v3 3 200; exit 0; fi
