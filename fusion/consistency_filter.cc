@@ -11,6 +11,8 @@ void ConsistencyFilterOptions::Check() const {
   bridge::CheckOption(max_reproj_error > 0, "max_reproj_error must be > 0");
   bridge::CheckOption(max_relative_depth_error > 0, "max_relative_depth_error must be > 0");
   bridge::CheckOption(min_num_consistent >= 1, "min_num_consistent must be >= 1");
+  bridge::CheckOption(min_triangulation_angle_deg >= 0 && min_triangulation_angle_deg < 90,
+                      "min_triangulation_angle_deg must be in [0, 90)");
 }
 
 bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, const std::vector<size_t>& neighbours,
@@ -22,10 +24,21 @@ bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, cons
     throw std::invalid_argument("FilterDepthMap: camera size does not match the depth map");
   }
   std::vector<ViewTransform> to_src, to_ref;
+  std::vector<Eigen::Vector3d> centres;  // the neighbours' camera centres in the reference's camera frame
   for (size_t n : neighbours) {
     to_src.push_back(MakeViewTransform(camera, views.at(n).camera));
     to_ref.push_back(MakeViewTransform(views[n].camera, camera));
+    centres.push_back(camera.R * views[n].camera.Center() + camera.t);
   }
+  const Eigen::Matrix3d K_inv = camera.K.inverse();
+  const double max_cos_angle = std::cos(options.min_triangulation_angle_deg * M_PI / 180.0);
+  // Whether the rays from the reference centre (the origin) and from `centre`
+  // to the point x meet at the minimum angle or more.
+  const auto wide_enough = [&](const Eigen::Vector3d& x, const Eigen::Vector3d& centre) {
+    if (options.min_triangulation_angle_deg <= 0) return true;
+    const Eigen::Vector3d from_source = x - centre;
+    return x.dot(from_source) <= max_cos_angle * x.norm() * from_source.norm();
+  };
   bridge::Mat out(depth.width, depth.height, 1, 0.f);
   if (num_consistent) *num_consistent = bridge::Mat(depth.width, depth.height, 1, 0.f);
   const double max_err2 = options.max_reproj_error * options.max_reproj_error;
@@ -34,7 +47,9 @@ bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, cons
       const double d = depth.At(r, c);
       if (!(d > 0)) continue;
       int agree = 0;
+      const Eigen::Vector3d x = d * (K_inv * Eigen::Vector3d(c, r, 1.0));
       for (size_t k = 0; k < neighbours.size(); ++k) {
+        if (!wide_enough(x, centres[k])) continue;
         const bridge::Mat& src_depth = *views[neighbours[k]].depth;
         ViewTransform::Hit hit;
         if (!to_src[k].NearestPixel(c, r, d, src_depth.width, src_depth.height, &hit)) continue;

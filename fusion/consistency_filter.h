@@ -4,7 +4,10 @@
 // when the reference point, projected into it, back-projected with its depth
 // (nearest pixel) and projected back into the reference lands within
 // max_reproj_error pixels and within max_relative_depth_error of the
-// reference depth.
+// reference depth, and (as COLMAP's filter_min_triangulation_angle) the rays
+// from the two camera centres to the reference point meet at an angle of at
+// least min_triangulation_angle_deg: a neighbour too close to the reference
+// for that point's depth to be measured is no witness for it.
 #pragma once
 
 #include <vector>
@@ -18,6 +21,7 @@ struct ConsistencyFilterOptions {
   double max_reproj_error = 1.0;           // pixels of the reference map
   double max_relative_depth_error = 0.01;  // |z'' - d| / d
   int min_num_consistent = 2;              // agreeing neighbour views
+  double min_triangulation_angle_deg = 0;  // per agreeing view; 0: any
 
   void Check() const;  // throws std::invalid_argument
 };

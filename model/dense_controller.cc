@@ -429,6 +429,7 @@ std::string AdaptedWeightsKey(const DenseOptions& options, const DenseJob& job) 
         << "\nmin_confidence " << options.min_confidence << "\ndepth_readout " << options.depth_readout
         << "\nfilter " << options.geometric.max_reproj_error << " " << options.geometric.max_relative_depth_error
         << " " << options.geometric.min_num_consistent;
+    if (options.geometric.min_triangulation_angle_deg > 0) key << " " << options.geometric.min_triangulation_angle_deg;
   }
   key << "\nadapt_seed " << a.seed
       << "\nmax_image_size " << options.max_image_size << "\norientation " << options.orientation

@@ -41,6 +41,11 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Geometric filter: relative depth error.");
   manager.AddDefaultOption("WTMVS.filter_min_num_consistent", &options.geometric.min_num_consistent,
                            "Geometric filter: agreeing views (clamped to the sources available).");
+  manager.AddDefaultOption("WTMVS.filter_min_triangulation_angle",
+                           &options.geometric.min_triangulation_angle_deg,
+                           "Geometric filter: a source agrees only where its ray and the reference's meet at "
+                           "this angle or more (degrees; COLMAP's PatchMatchStereo.filter_min_triangulation_angle); "
+                           "0: any angle.");
   manager.AddDefaultOption("WTMVS.occlusion_fill", &options.occlusion_fill,
                            "After the geometric filter, pixels it left without depth that no source can see "
                            "(occluded or outside their images) take the background depth of their epipolar line "

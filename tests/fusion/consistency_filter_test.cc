@@ -63,5 +63,40 @@ TEST(ConsistencyFilter, WorksOnMapsSmallerThanTheImage) {
   EXPECT_GT(Valid(good), 0.85 * Valid(depths[2]));
 }
 
+TEST(ConsistencyFilter, NeighboursBelowTheTriangulationAngleAreNoWitnesses) {
+  // A fronto-parallel plane at depth 10 seen by a reference and four cameras
+  // beside it: 1 unit away (the rays meet at 4.1-5.7 deg over the image) and
+  // 3 units away (11.5-17.1 deg). Exact depth maps: 10 everywhere.
+  const int width = 64, height = 48;
+  std::vector<bridge::Mat> depths(5, bridge::Mat(width, height, 1, 10.f));
+  std::vector<DepthView> views;
+  for (const double x : {0.0, -1.0, 1.0, -3.0, 3.0}) {
+    bridge::MvsCamera camera;
+    camera.width = width;
+    camera.height = height;
+    camera.K << 60, 0, 31.5, 0, 60, 23.5, 0, 0, 1;
+    camera.t = Eigen::Vector3d(-x, 0, 0);  // centre (x, 0, 0)
+    views.push_back({&depths[views.size()], camera});
+  }
+  ConsistencyFilterOptions options;
+  const int near = Valid(FilterDepthMap(0, views, {1, 2}, options));  // no angle: what both neighbours see
+  const int far = Valid(FilterDepthMap(0, views, {3, 4}, options));
+  ASSERT_GT(near, 0.8 * width * height);
+  ASSERT_GT(far, 0.4 * width * height);
+  options.min_triangulation_angle_deg = 8;
+  EXPECT_EQ(Valid(FilterDepthMap(0, views, {1, 2}, options)), 0);
+  EXPECT_EQ(Valid(FilterDepthMap(0, views, {3, 4}, options)), far);
+  // One wide witness is not two.
+  EXPECT_EQ(Valid(FilterDepthMap(0, views, {1, 4}, options)), 0);
+  options.min_num_consistent = 1;
+  EXPECT_GT(Valid(FilterDepthMap(0, views, {1, 4}, options)), 0.7 * width * height);
+  // Below their angle the near neighbours count again.
+  options.min_num_consistent = 2;
+  options.min_triangulation_angle_deg = 4;
+  EXPECT_EQ(Valid(FilterDepthMap(0, views, {1, 2}, options)), near);
+  options.min_triangulation_angle_deg = 90;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace wtmvs::fusion
