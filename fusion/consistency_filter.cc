@@ -30,12 +30,12 @@ bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, cons
     to_ref.push_back(MakeViewTransform(views[n].camera, camera));
     centres.push_back(camera.R * views[n].camera.Center() + camera.t);
   }
+  const bool check_angle = options.min_triangulation_angle_deg > 0;
   const Eigen::Matrix3d K_inv = camera.K.inverse();
   const double max_cos_angle = std::cos(options.min_triangulation_angle_deg * M_PI / 180.0);
   // Whether the rays from the reference centre (the origin) and from `centre`
   // to the point x meet at the minimum angle or more.
   const auto wide_enough = [&](const Eigen::Vector3d& x, const Eigen::Vector3d& centre) {
-    if (options.min_triangulation_angle_deg <= 0) return true;
     const Eigen::Vector3d from_source = x - centre;
     return x.dot(from_source) <= max_cos_angle * x.norm() * from_source.norm();
   };
@@ -47,9 +47,11 @@ bridge::Mat FilterDepthMap(size_t ref, const std::vector<DepthView>& views, cons
       const double d = depth.At(r, c);
       if (!(d > 0)) continue;
       int agree = 0;
-      const Eigen::Vector3d x = d * (K_inv * Eigen::Vector3d(c, r, 1.0));
+      // The reference point in its camera's frame, only where the angle is checked.
+      const Eigen::Vector3d x = check_angle ? Eigen::Vector3d(d * (K_inv * Eigen::Vector3d(c, r, 1.0)))
+                                            : Eigen::Vector3d::Zero();
       for (size_t k = 0; k < neighbours.size(); ++k) {
-        if (!wide_enough(x, centres[k])) continue;
+        if (check_angle && !wide_enough(x, centres[k])) continue;
         const bridge::Mat& src_depth = *views[neighbours[k]].depth;
         ViewTransform::Hit hit;
         if (!to_src[k].NearestPixel(c, r, d, src_depth.width, src_depth.height, &hit)) continue;
