@@ -228,6 +228,9 @@ TEST(DenseCli, PipelineFromImagesWithColmapSfm) {
   // A third (2026-12-22, twenty-first session) got 89.9 % (recall 96.9 %,
   // the ICP moving the scale 1.4 % again) with the same weights and maps
   // code as runs at 98 %: the floor is under that spread.
+  // Debian's COLMAP 3.8 cannot be made repeatable here: with one thread and
+  // --random_seed 1 for every step, the features agree between runs but the
+  // matches and two-view geometries do not (checked 2026-12-22).
   EXPECT_GT(precision, 85.0) << out;
   // A rerun skips every step.
   ASSERT_EQ(testing::RunCommand(run, &out), 0) << out;
