@@ -29,7 +29,7 @@ import imageio
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from colmap_maps import read_mat  # noqa: E402
+from colmap_maps import read_mat, read_sparse_cameras  # noqa: E402
 
 BBOX = np.array([[-0.073568, 0.021728, -0.012445], [0.028855, 0.181892, 0.062736]])
 
@@ -76,39 +76,6 @@ def make_model(data_dir, out_dir, database):
             fi.write(f"{image_id} {q[0]!r} {q[1]!r} {q[2]!r} {q[3]!r} {t[0]!r} {t[1]!r} {t[2]!r} {camera_id} {name}\n\n")
     open(os.path.join(sparse, "points3D.txt"), "w").close()
     print(f"GT model of {len(rows)} images in {sparse}")
-
-
-def read_sparse_cameras(sparse):
-    """cameras.bin / images.bin of the workspace -> {name: (K, R, t, w, h)}."""
-    with open(os.path.join(sparse, "cameras.bin"), "rb") as f:
-        n = struct.unpack("<Q", f.read(8))[0]
-        cameras = {}
-        for _ in range(n):
-            cid, model, w, h = struct.unpack("<iiQQ", f.read(24))
-            num = {0: 3, 1: 4}.get(model)
-            if num is None:
-                sys.exit(f"{sparse}/cameras.bin: camera model {model} is not SIMPLE_PINHOLE/PINHOLE")
-            p = struct.unpack(f"<{num}d", f.read(8 * num))
-            fx, fy, cx, cy = (p[0], p[0], p[1], p[2]) if num == 3 else p
-            cameras[cid] = (np.array([[fx, 0, cx - 0.5], [0, fy, cy - 0.5], [0, 0, 1]]), w, h)
-    out = {}
-    with open(os.path.join(sparse, "images.bin"), "rb") as f:
-        n = struct.unpack("<Q", f.read(8))[0]
-        for _ in range(n):
-            iid, qw, qx, qy, qz, tx, ty, tz, cid = struct.unpack("<i7di", f.read(64))
-            name = b""
-            while (ch := f.read(1)) != b"\0":
-                name += ch
-            npts = struct.unpack("<Q", f.read(8))[0]
-            f.read(24 * npts)
-            q = np.array([qw, qx, qy, qz])
-            w_, x, y, z = q / np.linalg.norm(q)
-            R = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w_ * z), 2 * (x * z + w_ * y)],
-                          [2 * (x * y + w_ * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w_ * x)],
-                          [2 * (x * z - w_ * y), 2 * (y * z + w_ * x), 1 - 2 * (x * x + y * y)]])
-            K, w, h = cameras[cid]
-            out[name.decode()] = (K, R, np.array([tx, ty, tz]), w, h)
-    return out
 
 
 def in_box(points, margin=0.1):
