@@ -308,6 +308,15 @@ void RefineReference(const char* what, const DenseJob& job, bridge::image_t ref_
             << " s";
 }
 
+// The first `max_sources` of a reference's sources (all when 0): those a
+// refinement matches it against (WTMVS.refine_max_sources,
+// WTMVS.refine_geometric_max_sources).
+std::vector<bridge::image_t> FirstSources(const bridge::SourceViews& problem, int max_sources) {
+  std::vector<bridge::image_t> ids = problem.src_ids;
+  if (max_sources > 0 && ids.size() > static_cast<size_t>(max_sources)) ids.resize(max_sources);
+  return ids;
+}
+
 // WTMVS.refine_iterations > 0: the network's depth (before the confidence
 // threshold) refined against the sources (model/refine/patch_match_refinement.h);
 // pixels the refinement matches take its depth, the others keep the network's.
@@ -318,7 +327,7 @@ void RefineAgainstSources(const DenseOptions& options, const DenseJob& job, cons
   const bool from_network = refine.init == "network";
   const int width = maps->depth.width, height = maps->depth.height;
   const bridge::Mat start = from_network ? maps->network_depth : bridge::Mat(width, height, 1, 0.f);  // 0: random
-  RefineReference("refinement", job, problem.ref_id, problem.src_ids, start,
+  RefineReference("refinement", job, problem.ref_id, FirstSources(problem, options.refine.max_sources), start,
                   from_network ? maps->confidence : bridge::Mat(), refine, {}, &maps->depth);
 }
 
@@ -545,7 +554,7 @@ bridge::Mat RefineForConsistency(const DenseOptions& options, const DenseJob& jo
   bridge::Mat depth = *load(problem.ref_id);
   std::vector<bridge::image_t> source_ids;
   std::vector<fusion::DepthView> source_depths;
-  for (bridge::image_t id : problem.src_ids) {
+  for (bridge::image_t id : FirstSources(problem, options.refine.geometric_max_sources)) {
     const bridge::Mat* d = load(id);
     if (d == nullptr) continue;
     source_ids.push_back(id);

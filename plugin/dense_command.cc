@@ -91,6 +91,9 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Refinement: NCC taps every this many pixels of the window (2: a quarter of them).");
   manager.AddDefaultOption("WTMVS.refine_num_best_sources", &options.refine.num_best_sources,
                            "Refinement: a plane's cost is the mean of this many best sources' 1 - NCC.");
+  manager.AddDefaultOption("WTMVS.refine_max_sources", &options.refine.max_sources,
+                           "Refinement: match against the first this many sources (view selection's ranking); the "
+                           "network sees all WTMVS.num_src_images (0: all).");
   manager.AddDefaultOption("WTMVS.refine_max_cost", &options.refine.max_cost,
                            "Refinement: pixels matched at most this cost (1 - NCC) take the refined depth; "
                            "the others keep the network's.");
@@ -109,8 +112,13 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "(0: off).");
   manager.AddDefaultOption("WTMVS.refine_geometric_weight", &options.refine.geometric_weight,
                            "Geometric pass: cost per pixel of forward-backward reprojection error, added to 1 - NCC.");
+  manager.AddDefaultOption("WTMVS.refine_geometric_max_sources", &options.refine.geometric_max_sources,
+                           "Geometric pass: match against the first this many sources (0: all).");
   manager.AddDefaultOption("WTMVS.refine_geometric_max_error", &options.refine.geometric_max_error,
                            "Geometric pass: the reprojection error's cap (pixels).");
+  manager.AddDefaultOption("WTMVS.refine_bound_geometric_costs", &options.refine.bound_geometric_costs,
+                           "Geometric pass: score a source's window only where its reprojection term leaves it a "
+                           "chance to count (the same maps bit for bit; 0: every window, for timing).");
   manager.AddDefaultOption("WTMVS.refine_min_texture_stddev", &options.refine.min_texture_stddev,
                            "Refinement: windows with a grey standard deviation below this (images in [0, 1]) "
                            "are not matched.");

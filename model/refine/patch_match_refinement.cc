@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <utility>
 
@@ -174,33 +175,95 @@ class PlaneScorer {
   }
 
   // The cost of the plane (depth at this pixel, normal) at pixel (r, c) whose
-  // reference window is `window` (ReferenceTaps).
-  float Cost(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal) const {
+  // reference window is `window` (ReferenceTaps). Where the true cost is at
+  // least `cutoff` the result may be any value from `cutoff` to the true cost
+  // (a caller keeping only costs below `cutoff` sees no difference).
+  float Cost(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal,
+             float cutoff = std::numeric_limits<float>::infinity()) const {
     const Eigen::Vector3d ray = Ray(r, c);
     const double n_dot_x = depth * normal.dot(ray);
     if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatchCost;
     const Eigen::Vector3d m = K_inv_.transpose() * normal / n_dot_x;
+    if (!depth_projections_.empty() && options_.bound_geometric_costs) {
+      return BoundedGeometricCost(window, r, c, depth, m, cutoff);
+    }
     std::array<float, kMaxSources> costs;
     int num = 0;
     for (const SourceProjection& p : projections_) {
-      const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> H = p.A + p.b * m.transpose();
-      costs[num] = WindowCost(layout_, window.taps.data(), p.image, H.data(), c, r, min_var_,
-                              window.weights.empty() ? nullptr : window.weights.data(), window.total_weight);
-      if (!depth_projections_.empty()) {
-        costs[num] += static_cast<float>(
-            options_.geometric_weight *
-            RoundTripError(depth_projections_[num], c, r, depth, options_.geometric_max_error));
-      }
+      costs[num] = SourceWindowCost(window, p, m, r, c);
+      if (!depth_projections_.empty()) costs[num] += GeometricTerm(num, r, c, depth);
       ++num;
     }
     std::partial_sort(costs.begin(), costs.begin() + num_best_, costs.begin() + num);
-    float sum = 0;
-    for (int k = 0; k < num_best_; ++k) sum += costs[k];
-    return sum / num_best_;
+    return MeanOfFirst(costs.data(), num_best_);
   }
 
  private:
   size_t Index(int r, int c) const { return static_cast<size_t>(r) * ref_.width + c; }
+
+  // 1 - NCC of the window in source `p` through the plane's homography (m: the plane as Cost computes it).
+  float SourceWindowCost(const ReferenceWindow& window, const SourceProjection& p, const Eigen::Vector3d& m, int r,
+                         int c) const {
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> H = p.A + p.b * m.transpose();
+    return WindowCost(layout_, window.taps.data(), p.image, H.data(), c, r, min_var_,
+                      window.weights.empty() ? nullptr : window.weights.data(), window.total_weight);
+  }
+
+  // Source k's geometric term: geometric_weight x its capped round-trip error.
+  float GeometricTerm(int k, int r, int c, double depth) const {
+    return static_cast<float>(options_.geometric_weight *
+                              RoundTripError(depth_projections_[k], c, r, depth, options_.geometric_max_error));
+  }
+
+  // The mean of values[0, n), summed in this order (a cost's own arithmetic).
+  static float MeanOfFirst(const float* values, int n) {
+    float sum = 0;
+    for (int k = 0; k < n; ++k) sum += values[k];
+    return sum / n;
+  }
+
+  // The geometric pass's cost, bitwise the same as scoring every source:
+  // a source's cost is its 1 - NCC (>= 0) plus its geometric term, so the
+  // term alone bounds it from below. Windows are scored in the order of
+  // their bounds, and no further window once the best num_best_ costs are
+  // known to be no more than any later bound (an occluded or inconsistent
+  // source, at the capped error, is then never matched), or once even the
+  // bounds put the plane at `cutoff` or above.
+  float BoundedGeometricCost(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& m,
+                             float cutoff) const {
+    const int num = static_cast<int>(projections_.size());
+    std::array<float, kMaxSources> bound;
+    std::array<int, kMaxSources> order;
+    for (int k = 0; k < num; ++k) {
+      bound[k] = GeometricTerm(k, r, c, depth);
+      order[k] = k;
+    }
+    std::sort(order.begin(), order.begin() + num, [&](int a, int b) { return bound[a] < bound[b]; });
+    std::array<float, kMaxSources> best;  // the smallest costs scored so far, ascending (num_best_ of them at most)
+    int num_scored = 0;
+    for (int j = 0; j < num; ++j) {
+      const float next = bound[order[j]];  // no source from j on costs less
+      if (num_scored == num_best_ && best[num_best_ - 1] <= next) break;
+      if (cutoff < std::numeric_limits<float>::infinity()) {
+        // The smallest num_best_ of the scored costs and the later bounds, ascending.
+        std::array<float, kMaxSources> least;
+        int a = 0, b = j;
+        for (int k = 0; k < num_best_; ++k) {
+          least[k] = (a < num_scored && (b >= num || best[a] <= bound[order[b]])) ? best[a++] : bound[order[b++]];
+        }
+        const float lower = MeanOfFirst(least.data(), num_best_);
+        if (lower >= cutoff) return lower;
+      }
+      float cost = SourceWindowCost(window, projections_[order[j]], m, r, c);
+      cost += next;
+      int k = std::min(num_scored, num_best_ - 1);
+      if (num_scored == num_best_ && !(cost < best[k])) continue;
+      for (; k > 0 && best[k - 1] > cost; --k) best[k] = best[k - 1];
+      best[k] = cost;
+      num_scored = std::min(num_scored + 1, num_best_);
+    }
+    return MeanOfFirst(best.data(), num_best_);
+  }
   // The reference's grey level at tap k of the window at (r, c), borders clamped.
   float Grey(int r, int c, int k) const {
     const int rr = std::clamp(r + static_cast<int>(layout_.dy[k]), 0, ref_.height - 1);
@@ -357,7 +420,7 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
         };
         auto consider = [&](double depth, const Eigen::Vector3d& normal) {
           if (!(depth >= lo && depth <= hi)) return;
-          const float cost = scorer.Cost(window, r, c, depth, normal);
+          const float cost = scorer.Cost(window, r, c, depth, normal, best_cost);
           if (cost < best_cost) {
             best_cost = cost;
             best_depth = depth;

@@ -15,6 +15,9 @@ void RefineOptions::Check() const {
   bridge::CheckOption(window_step >= 1 && window_step <= window_radius,
                       Str("WTMVS.refine_window_step must be in [1, refine_window_radius], got ", window_step));
   bridge::CheckOption(num_best_sources >= 1, Str("WTMVS.refine_num_best_sources must be >= 1, got ", num_best_sources));
+  bridge::CheckOption(max_sources >= 0, Str("WTMVS.refine_max_sources must be >= 0, got ", max_sources));
+  bridge::CheckOption(geometric_max_sources >= 0,
+                      Str("WTMVS.refine_geometric_max_sources must be >= 0, got ", geometric_max_sources));
   bridge::CheckOption(max_cost >= 0 && max_cost <= 2, Str("WTMVS.refine_max_cost must be in [0, 2], got ", max_cost));
   bridge::CheckOption(depth_perturbation >= 0 && depth_perturbation < 1,
                       Str("WTMVS.refine_depth_perturbation must be in [0, 1), got ", depth_perturbation));

@@ -29,6 +29,11 @@ struct RefineOptions {
   // A plane's cost: the mean of the best this many sources' 1 - NCC (the rest
   // may be occluded); clamped to the sources available.
   int num_best_sources = 2;
+  // The photometric sweeps match a reference against its first this many
+  // sources (view selection's ranking) while the network sees all of them:
+  // each further source costs the sweeps as much as a source already costs
+  // them. 0: all.
+  int max_sources = 0;
   // A refined pixel keeps its depth when its cost (1 - NCC, in [0, 2]) is at
   // most this; above it the pixel keeps what the network alone gives it (its
   // depth where its confidence passes WTMVS.min_confidence, else none).
@@ -57,6 +62,14 @@ struct RefineOptions {
   int geometric_iterations = 2;
   double geometric_weight = 0.3;
   double geometric_max_error = 3.0;
+  // The geometric pass's max_sources (0: all).
+  int geometric_max_sources = 0;
+  // The geometric pass scores a source's window only where its geometric
+  // term leaves it a chance of being among the best num_best_sources and of
+  // beating the pixel's plane (the same maps, bit for bit; fewer windows).
+  // false: every source's window at every plane, the reference it is tested
+  // and timed against.
+  bool bound_geometric_costs = true;
   // Planar fill (model/refine/planar_fill.h): segments of windows with a
   // grey-level deviation below planar_fill_max_stddev, left unmatched by the
   // sweeps, take the plane the matched pixels on and around them agree on

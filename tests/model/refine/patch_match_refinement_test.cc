@@ -14,8 +14,8 @@
 namespace wtmvs::model {
 namespace {
 
-// Three rendered views of the synthesizer's object scene on a short arc (8
-// degrees apart) and the reference's exact depth.
+// Rendered views of the synthesizer's object scene on a short arc (three:
+// 8 degrees apart), the middle one the reference, and its exact depth.
 struct Views {
   GreyView reference;
   std::vector<GreyView> sources;
@@ -33,18 +33,22 @@ GreyView ToGrey(const synth::RenderedView& view, const bridge::MvsCamera& camera
   return g;
 }
 
-Views MakeViews() {
+Views MakeViews(int num_images = 3) {
   synth::SynthOptions options;
-  options.num_images = 3;
+  options.num_images = num_images;
   options.width = 128;
   options.height = 96;
-  options.arc_deg = 16;
+  options.arc_deg = 8 * (num_images - 1);
   const synth::Scene scene = synth::MakeObjectScene(0);
   const auto cameras = synth::MakeArcCameras(options);
   Views v;
-  for (int i : {1, 0, 2}) {
+  std::vector<int> order = {num_images / 2};
+  for (int i = 0; i < num_images; ++i) {
+    if (i != num_images / 2) order.push_back(i);
+  }
+  for (int i : order) {
     const synth::RenderedView view = synth::Render(scene, cameras[i], synth::RenderOptions());
-    if (i == 1) {
+    if (i == num_images / 2) {
       v.reference = ToGrey(view, cameras[i]);
       v.gt = view.depth;
     } else {
@@ -181,6 +185,39 @@ TEST(PatchMatchRefinement, TheGeometricTermScoresAgreementWithTheSourcesDepth) {
   EXPECT_THROW(RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, options,
                               {depth_views(wrong)[0]}),
                std::invalid_argument);
+}
+
+// The geometric pass scores only the windows that can matter
+// (RefineOptions::bound_geometric_costs): the same maps, bit for bit, as
+// scoring every source, with four sources of which the best two count, one
+// source's depth map off (no plane agrees with it: its windows are skipped)
+// and one source's map missing where the reference's left half projects
+// (capped errors there).
+TEST(PatchMatchRefinement, BoundedGeometricCostsGiveTheSameMaps) {
+  const Views v = MakeViews(5);
+  ASSERT_EQ(v.sources.size(), 4u);
+  std::vector<bridge::Mat> maps = v.source_gt;
+  for (float& x : maps[1].data) x *= 1.3f;
+  for (int r = 0; r < maps[2].height; ++r) {
+    for (int c = 0; c < maps[2].width / 2; ++c) maps[2].At(r, c) = 0;
+  }
+  std::vector<fusion::DepthView> depth_views;
+  for (size_t k = 0; k < maps.size(); ++k) depth_views.push_back({&maps[k], v.sources[k].camera});
+  const bridge::Mat start = Disturbed(v.gt);
+  RefineOptions every = Iterations(3);
+  every.bound_geometric_costs = false;
+  RefineOptions bounded = every;
+  bounded.bound_geometric_costs = true;
+  for (int num_best : {1, 2, 3}) {
+    every.num_best_sources = bounded.num_best_sources = num_best;
+    const RefinedDepth a = RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, every, depth_views);
+    const RefinedDepth b =
+        RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, bounded, depth_views);
+    EXPECT_EQ(a.depth.data, b.depth.data) << num_best;
+    EXPECT_EQ(a.normals.data, b.normals.data) << num_best;
+    EXPECT_EQ(a.cost.data, b.cost.data) << num_best;
+    EXPECT_GT(ShareMatched(b.depth), 0.3) << num_best;  // a refinement that matches, not an empty map
+  }
 }
 
 TEST(PatchMatchRefinement, RandomPlanesConvergeWithoutAStartingDepth) {
