@@ -25,6 +25,7 @@
 #include "model/adapt/scene_adaptation.h"
 #include "model/checkpoint.h"
 #include "model/default_weights.h"
+#include "model/feature_cache.h"
 #include "model/image_tensor.h"
 #include "model/refine/patch_match_refinement.h"
 #include "model/runtime.h"
@@ -40,6 +41,7 @@ using bridge::Str;
 void DenseOptions::Check() const {
   bridge::CheckOption(!workspace_path.empty(), "workspace_path is required");
   bridge::CheckOption(max_image_size >= 32, "max_image_size must be >= 32");
+  bridge::CheckOption(feature_cache_mb >= 0, Str("WTMVS.feature_cache_mb must be >= 0, got ", feature_cache_mb));
   bridge::CheckOption(min_confidence >= 0 && min_confidence < 1, "min_confidence must be in [0, 1)");
   CheckConfidenceRule(confidence);  // WTMVS.confidence
   CheckDepthReadout(depth_readout);  // WTMVS.depth_readout
@@ -232,19 +234,37 @@ struct PredictedMaps {
   bridge::Mat depth, network_depth, confidence;
 };
 
+// The key of a view's FPN features in a FeatureCache: the image at the
+// network size of the reference it goes through with, and its orientation.
+std::string FeatureKey(bridge::image_t id, const NetworkInputs& in) {
+  return Str(id, " ", in.width, "x", in.height, in.turned ? " turned" : "");
+}
+
+// `cache` (may be null): the views' FPN features are taken from it where
+// there, and the others kept in it.
 PredictedMaps PredictMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
-                          const torch::Device& device, WtMvsNet& net, bool keep_reference_image) {
+                          const torch::Device& device, WtMvsNet& net, bool keep_reference_image,
+                          FeatureCache* cache) {
   PredictedMaps maps;
   maps.in = ReadNetworkInputs(job, problem, options.max_image_size, keep_reference_image,
                               TurnForNetwork(options, job, problem));
   const NetworkInputs& in = maps.in;
   const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
+  std::vector<bridge::image_t> ids = {problem.ref_id};
+  ids.insert(ids.end(), problem.src_ids.begin(), problem.src_ids.end());
+  std::vector<ViewFeatures> features(ids.size());
+  if (cache != nullptr) {
+    for (size_t v = 0; v < ids.size(); ++v) features[v] = cache->Find(FeatureKey(ids[v], in));
+  }
   WtMvsNetOutput out;
   {
     torch::NoGradGuard no_grad;
     out = net->forward(in.images.to(device), in.K.to(device), in.E.to(device),
                        torch::tensor({static_cast<float>(range.min)}).to(device),
-                       torch::tensor({static_cast<float>(range.max)}).to(device));
+                       torch::tensor({static_cast<float>(range.max)}).to(device), cache ? &features : nullptr);
+  }
+  if (cache != nullptr) {
+    for (size_t v = 0; v < ids.size(); ++v) cache->Insert(FeatureKey(ids[v], in), std::move(features[v]));
   }
   maps.confidence = TensorToMap(TurnBack(ConfidenceMap(out, options.confidence), in.turned)[0]);
   maps.network_depth = TensorToMap(TurnBack(DepthMap(out, options.depth_readout), in.turned)[0]);
@@ -333,9 +353,9 @@ void RefineAgainstSources(const DenseOptions& options, const DenseJob& job, cons
 
 // One reference: network, confidence threshold, refinement, maps (and preview) written.
 NetworkSize ComputePhotometricMaps(const DenseOptions& options, const DenseJob& job, const bridge::SourceViews& problem,
-                                   const torch::Device& device, WtMvsNet& net) {
+                                   const torch::Device& device, WtMvsNet& net, FeatureCache* cache) {
   const std::string& name = job.Name(problem.ref_id);
-  PredictedMaps maps = PredictMaps(options, job, problem, device, net, options.write_previews);
+  PredictedMaps maps = PredictMaps(options, job, problem, device, net, options.write_previews, cache);
   if (options.refine.enabled()) RefineAgainstSources(options, job, problem, &maps);
   const NetworkInputs& in = maps.in;
   const bridge::Workspace& ws = job.ws;
@@ -397,7 +417,7 @@ std::map<bridge::image_t, bridge::Mat> ComputePseudoLabels(const DenseOptions& o
   const auto start = std::chrono::steady_clock::now();
   std::map<bridge::image_t, bridge::Mat> depths;
   for (const bridge::SourceViews& problem : job.all_problems) {
-    depths[problem.ref_id] = PredictMaps(options, job, problem, device, net, false).depth;
+    depths[problem.ref_id] = PredictMaps(options, job, problem, device, net, false, nullptr).depth;
   }
   const DepthLoader load = [&](bridge::image_t id) -> const bridge::Mat* {
     const auto it = depths.find(id);
@@ -522,6 +542,7 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
                         WtMvsNet& net, DenseSummary* summary) {
   const auto start = std::chrono::steady_clock::now();
   const size_t total = job.problems.size();
+  FeatureCache cache(int64_t{options.feature_cache_mb} << 20);
   for (size_t i = 0; i < total; ++i) {
     const bridge::SourceViews& problem = job.problems[i];
     const std::string& name = job.Name(problem.ref_id);
@@ -530,7 +551,7 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
       continue;
     }
     const auto t0 = std::chrono::steady_clock::now();
-    const NetworkSize size = ComputePhotometricMaps(options, job, problem, device, net);
+    const NetworkSize size = ComputePhotometricMaps(options, job, problem, device, net, &cache);
     summary->processed.push_back(name);
     const auto now = std::chrono::steady_clock::now();
     const double seconds = std::chrono::duration<double>(now - t0).count();
@@ -542,6 +563,10 @@ void RunPhotometricPass(const DenseOptions& options, const DenseJob& job, const 
               << (size.turned ? " (turned 90 deg: sources above/below)" : "") << " depth [" << range.min
               << ", " << range.max << "] (" << range.origin << ") sources:" << sources << "; " << seconds
               << " s, ETA " << static_cast<int64_t>(elapsed / summary->processed.size() * (total - i - 1)) << " s";
+  }
+  if (options.feature_cache_mb > 0 && cache.hits() + cache.misses() > 0) {
+    LOG(INFO) << "FPN features: " << cache.hits() << " of " << cache.hits() + cache.misses()
+              << " views from the cache (" << cache.size() << " kept, " << (cache.bytes() >> 20) << " MB)";
   }
 }
 

@@ -27,6 +27,11 @@ struct DenseOptions {
   // Longest network input side (maps are written at the network size; K is
   // scaled per axis exactly as stereo_fusion does).
   int max_image_size = 1152;
+  // FPN features of the images already through the network are kept for the
+  // references they serve next, up to this many MB (least recently used
+  // first out; model/feature_cache.h): 17 MB an image at 640x480, 56 at
+  // 864x1152. 0: every reference computes its views' features.
+  int feature_cache_mb = 512;
   // "auto": a reference whose sources lie clearly above or below it (epipolar
   // lines close to vertical, e.g. a camera rolled 90 deg; the rule is
   // bridge::BaselinesMostlyVertical) goes through the network turned a

@@ -177,6 +177,31 @@ torch::Tensor DepthMap(const WtMvsNetOutput& out, const std::string& rule) {
 
 WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::Tensor& K, const torch::Tensor& E,
                                      const torch::Tensor& depth_min, const torch::Tensor& depth_max) {
+  return forward(images, K, E, depth_min, depth_max, nullptr);
+}
+
+namespace {
+
+// The FPN's 3 x [V, C_s, h_s, w_s] from per-view features, the missing ones
+// computed from `padded` ([V, 3, Hp, Wp]) and filled in.
+std::vector<torch::Tensor> BatchViewFeatures(FeatureNet& feature, const torch::Tensor& padded,
+                                             std::vector<ViewFeatures>* features) {
+  std::vector<std::vector<torch::Tensor>> per_scale(3);
+  for (int64_t v = 0; v < padded.size(0); ++v) {
+    ViewFeatures& f = (*features)[v];
+    if (f.empty()) f = feature(padded.slice(0, v, v + 1));
+    for (int s = 0; s < 3; ++s) per_scale[s].push_back(f[s]);
+  }
+  std::vector<torch::Tensor> fpn;
+  for (const auto& views : per_scale) fpn.push_back(torch::cat(views, 0));
+  return fpn;
+}
+
+}  // namespace
+
+WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::Tensor& K, const torch::Tensor& E,
+                                     const torch::Tensor& depth_min, const torch::Tensor& depth_max,
+                                     std::vector<ViewFeatures>* features) {
   TORCH_CHECK(images.dim() == 5 && images.size(2) == 3, "WtMvsNet expects images [B, V, 3, H, W], got ",
               images.sizes());
   const int64_t B = images.size(0), V = images.size(1), H = images.size(3), W = images.size(4);
@@ -191,7 +216,11 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
   const int64_t Hp = H + ph, Wp = W + pw;
 
   // FPN on every view: 3 x [B*V, C_s, h_s, w_s].
-  std::vector<torch::Tensor> fpn = feature(padded);
+  if (features != nullptr) {
+    TORCH_CHECK(!torch::GradMode::is_enabled() && B == 1 && static_cast<int64_t>(features->size()) == V,
+                "WtMvsNet: per-view features are for inference on one reference, one entry a view");
+  }
+  std::vector<torch::Tensor> fpn = features == nullptr ? feature(padded) : BatchViewFeatures(feature, padded, features);
   const double scales[3] = {0.25, 0.5, 1.0};
   std::vector<torch::Tensor> projs;  // per stage [B, V, 4, 4]
   for (int s = 0; s < 3; ++s) {

@@ -71,6 +71,10 @@ torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule);
 void CheckDepthReadout(const std::string& rule);
 torch::Tensor DepthMap(const WtMvsNetOutput& out, const std::string& rule);
 
+// The FPN features of one view, padded as forward pads its images:
+// {[1, 4b, Hp/4, Wp/4], [1, 2b, Hp/2, Wp/2], [1, b, Hp, Wp]}.
+using ViewFeatures = std::vector<torch::Tensor>;
+
 class WtMvsNetImpl : public torch::nn::Module {
  public:
   explicit WtMvsNetImpl(const WtMvsNetOptions& options);
@@ -81,6 +85,13 @@ class WtMvsNetImpl : public torch::nn::Module {
   // Any H x W: inputs are padded to multiples of 4 and outputs cropped.
   WtMvsNetOutput forward(const torch::Tensor& images, const torch::Tensor& K, const torch::Tensor& E,
                          const torch::Tensor& depth_min, const torch::Tensor& depth_max);
+  // Inference (no autograd, B = 1) with the views' FPN features given where
+  // known: `features` holds V entries, an empty one is computed and filled
+  // in. The same output as forward (the FPN takes images one at a time
+  // there too), without the FPN of the views given.
+  WtMvsNetOutput forward(const torch::Tensor& images, const torch::Tensor& K, const torch::Tensor& E,
+                         const torch::Tensor& depth_min, const torch::Tensor& depth_max,
+                         std::vector<ViewFeatures>* features);
 
   WtMvsNetOptions options;
 

@@ -23,6 +23,8 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "default, share/colmap-wtmvs/wtmvsnet_synth.ckpt.");
   AddViewOptions(&manager, &view_args);
   manager.AddDefaultOption("WTMVS.max_image_size", &options.max_image_size, "Longest network input side.");
+  manager.AddDefaultOption("WTMVS.feature_cache_mb", &options.feature_cache_mb,
+                           "MB of FPN features kept for the references an image serves next (0: none).");
   manager.AddDefaultOption("WTMVS.orientation", &options.orientation,
                            "auto (a reference whose sources lie above or below it goes through the network "
                            "turned 90 deg, its maps turned back) or none.");

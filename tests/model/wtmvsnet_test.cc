@@ -66,6 +66,41 @@ TEST_P(WtMvsNetSizes, ArbitrarySizesGiveDepthOfTheInputSizeWithinTheRange) {
   EXPECT_THROW(ConfidenceMap(out, "max"), std::invalid_argument);
 }
 
+// Per-view FPN features (a dense run's cache): the views given are not put
+// through the FPN again, and the output is bit for bit forward's; features
+// taken from one reference's run serve another with the views reordered.
+TEST(WtMvsNet, GivenViewFeaturesGiveTheSameOutput) {
+  torch::NoGradGuard no_grad;
+  WtMvsNet net(WtMvsNetOptions::Tiny());
+  net->eval();
+  const testing::SyntheticBatch batch = testing::MakeSyntheticBatch(3, 62, 81);  // padded to 64 x 84
+  const WtMvsNetOutput plain = net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max);
+  std::vector<ViewFeatures> features(3);
+  const WtMvsNetOutput filled =
+      net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max, &features);
+  EXPECT_TRUE(torch::equal(filled.depth, plain.depth));
+  EXPECT_TRUE(torch::equal(filled.confidence, plain.confidence));
+  for (const ViewFeatures& f : features) {
+    ASSERT_EQ(f.size(), 3u);
+    EXPECT_EQ(f[0].sizes(), torch::IntArrayRef({1, 4 * f[2].size(1), 16, 21}));
+    EXPECT_EQ(f[2].sizes(), torch::IntArrayRef({1, f[2].size(1), 64, 84}));
+  }
+  // View 1 as the reference, its sources 0 and 2: view 0's and 1's features given, 2's computed again.
+  const torch::Tensor order = torch::tensor({1, 0, 2});
+  auto reordered = [&](const torch::Tensor& t) { return t.index_select(1, order); };
+  const WtMvsNetOutput other =
+      net->forward(reordered(batch.images), reordered(batch.K), reordered(batch.E), batch.depth_min, batch.depth_max);
+  std::vector<ViewFeatures> given = {features[1], features[0], {}};
+  const WtMvsNetOutput reused = net->forward(reordered(batch.images), reordered(batch.K), reordered(batch.E),
+                                             batch.depth_min, batch.depth_max, &given);
+  EXPECT_TRUE(torch::equal(reused.depth, other.depth));
+  EXPECT_TRUE(torch::equal(given[2][0], features[2][0]));
+  EXPECT_FALSE(torch::equal(other.depth, plain.depth));  // a different reference: a different map
+  // Not for training, nor with one entry missing.
+  std::vector<ViewFeatures> two(2);
+  EXPECT_THROW(net->forward(batch.images, batch.K, batch.E, batch.depth_min, batch.depth_max, &two), c10::Error);
+}
+
 TEST(ConfidenceMap, StagesMultiplyTheirMassAtTheOutputSize) {
   WtMvsNetOutput out;
   for (const auto& [size, mass] : {std::pair<int64_t, float>{2, 0.5f}, {4, 0.8f}}) {
