@@ -38,8 +38,10 @@ DepthRangeRule ParseDepthRangeRule(const std::string& name);
 
 struct ViewSelectionOptions {
   ViewSelectionRule rule = ViewSelectionRule::kColmap;
-  // Number of source images per reference image.
-  int num_src_images = 4;
+  // Number of source images per reference image (6 since 2026-12-22, 4
+  // before: docs/model-card.md "Six sources with four in the photometric
+  // sweeps").
+  int num_src_images = 6;
   // kColmap: minimum 75th-percentile triangulation angle, degrees.
   double min_triangulation_angle = 1.0;
   // kMvsnet: score parameters, degrees.

@@ -32,8 +32,9 @@ struct RefineOptions {
   // The photometric sweeps match a reference against its first this many
   // sources (view selection's ranking) while the network sees all of them:
   // each further source costs the sweeps as much as a source already costs
-  // them. 0: all.
-  int max_sources = 0;
+  // them. 0: all. 4 since 2026-12-22, with 6 sources a reference
+  // (docs/model-card.md "Six sources with four in the photometric sweeps").
+  int max_sources = 4;
   // A refined pixel keeps its depth when its cost (1 - NCC, in [0, 2]) is at
   // most this; above it the pixel keeps what the network alone gives it (its
   // depth where its confidence passes WTMVS.min_confidence, else none).

@@ -93,6 +93,7 @@ TEST(ViewSelection, MvsnetScorePrefersAnglesNearFiveDegrees) {
 TEST(ViewSelection, PatchMatchConfigIsHonoured) {
   const SparseModel model = MakeModel();
   ViewSelectionOptions options;
+  options.num_src_images = 4;  // fewer than the model's other images
   using S = PatchMatchProblemSpec::Sources;
   const std::vector<PatchMatchProblemSpec> specs = {
       {"img2.png", S::kList, 0, {"far.png", "img0.png"}},
