@@ -592,6 +592,7 @@ bridge::Mat RefineForConsistency(const DenseOptions& options, const DenseJob& jo
   if (!confidence.SameSize(depth)) confidence = bridge::Mat();
   RefineOptions refine = options.refine;
   refine.num_iterations = options.refine.geometric_iterations;
+  refine.pixel_sources = 0;  // the bound (RefineOptions::bound_geometric_costs) picks the geometric pass's windows
   refine.seed = options.refine.seed + problem.ref_id + (uint64_t{1} << 32);
   // The start and the output are the same map: the refinement reads it whole before the matched pixels are written.
   RefineReference("geometric refinement", job, problem.ref_id, source_ids, depth, confidence, refine, source_depths,

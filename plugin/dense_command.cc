@@ -96,6 +96,9 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
   manager.AddDefaultOption("WTMVS.refine_max_sources", &options.refine.max_sources,
                            "Refinement: match against the first this many sources (view selection's ranking); the "
                            "network sees all WTMVS.num_src_images (0: all).");
+  manager.AddDefaultOption("WTMVS.refine_pixel_sources", &options.refine.pixel_sources,
+                           "Refinement: score each pixel's planes in only the this many sources that match its "
+                           "starting plane best (0: all).");
   manager.AddDefaultOption("WTMVS.refine_max_cost", &options.refine.max_cost,
                            "Refinement: pixels matched at most this cost (1 - NCC) take the refined depth; "
                            "the others keep the network's.");

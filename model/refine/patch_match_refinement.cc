@@ -23,6 +23,10 @@ namespace {
 
 constexpr int kMaxSources = 32;
 
+// A set of a reference's sources, bit k for source k.
+using SourceMask = uint32_t;
+constexpr SourceMask kAllSources = ~SourceMask{0};
+
 // The reference's windows: mean and standard deviation per pixel (borders clamped).
 struct ReferenceWindows {
   std::vector<float> mean, stddev;
@@ -178,8 +182,10 @@ class PlaneScorer {
   // reference window is `window` (ReferenceTaps). Where the true cost is at
   // least `cutoff` the result may be any value from `cutoff` to the true cost
   // (a caller keeping only costs below `cutoff` sees no difference).
+  // `sources`: the sources scored (the photometric sweeps' per-pixel choice,
+  // RefineOptions::pixel_sources; at least num_best_sources of them).
   float Cost(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal,
-             float cutoff = std::numeric_limits<float>::infinity()) const {
+             float cutoff = std::numeric_limits<float>::infinity(), SourceMask sources = kAllSources) const {
     const Eigen::Vector3d ray = Ray(r, c);
     const double n_dot_x = depth * normal.dot(ray);
     if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatchCost;
@@ -189,13 +195,34 @@ class PlaneScorer {
     }
     std::array<float, kMaxSources> costs;
     int num = 0;
-    for (const SourceProjection& p : projections_) {
-      costs[num] = SourceWindowCost(window, p, m, r, c);
-      if (!depth_projections_.empty()) costs[num] += GeometricTerm(num, r, c, depth);
+    for (int k = 0; k < static_cast<int>(projections_.size()); ++k) {
+      if (!(sources >> k & 1)) continue;
+      costs[num] = SourceWindowCost(window, projections_[k], m, r, c);
+      if (!depth_projections_.empty()) costs[num] += GeometricTerm(k, r, c, depth);
       ++num;
     }
-    std::partial_sort(costs.begin(), costs.begin() + num_best_, costs.begin() + num);
-    return MeanOfFirst(costs.data(), num_best_);
+    const int best = std::min(num_best_, num);
+    std::partial_sort(costs.begin(), costs.begin() + best, costs.begin() + num);
+    return MeanOfFirst(costs.data(), best);
+  }
+
+  // The `count` sources whose windows match the plane best at pixel (r, c)
+  // (all where count is 0 or at least the number of sources; ties to the
+  // lower index).
+  SourceMask BestSources(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal,
+                         int count) const {
+    const int num = static_cast<int>(projections_.size());
+    if (count <= 0 || count >= num) return kAllSources;
+    const Eigen::Vector3d ray = Ray(r, c);
+    const double n_dot_x = depth * normal.dot(ray);
+    if (!(depth > 0) || !(n_dot_x < 0)) return kAllSources;
+    const Eigen::Vector3d m = K_inv_.transpose() * normal / n_dot_x;
+    std::array<std::pair<float, int>, kMaxSources> costs;
+    for (int k = 0; k < num; ++k) costs[k] = {SourceWindowCost(window, projections_[k], m, r, c), k};
+    std::partial_sort(costs.begin(), costs.begin() + count, costs.begin() + num);
+    SourceMask mask = 0;
+    for (int k = 0; k < count; ++k) mask |= SourceMask{1} << costs[k].second;
+    return mask;
   }
 
  private:
@@ -303,6 +330,8 @@ struct Planes {
   std::vector<float> lower, upper;
   // The half-sweep that last changed a pixel's plane (-1: none yet).
   std::vector<int> changed_at;
+  // The sources its planes are scored in (RefineOptions::pixel_sources).
+  std::vector<SourceMask> sources;
 };
 
 void CheckInputs(const GreyView& reference, const std::vector<GreyView>& sources, const bridge::Mat& initial_depth,
@@ -340,6 +369,7 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
   planes.lower.assign(planes.depth.size(), static_cast<float>(0.5 * depth_min));
   planes.upper.assign(planes.depth.size(), static_cast<float>(2.0 * depth_max));
   planes.changed_at.assign(planes.depth.size(), -1);
+  planes.sources.assign(planes.depth.size(), kAllSources);
   at::parallel_for(0, H, 1, [&](int64_t begin, int64_t end) {
     ReferenceWindow window = scorer.NewReferenceWindow();
     for (int r = static_cast<int>(begin); r < end; ++r) {
@@ -361,7 +391,9 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
         }
         if (!scorer.Textured(r, c)) continue;
         scorer.ReferenceTaps(r, c, &window);
-        planes.cost[i] = scorer.Cost(window, r, c, planes.depth[i], planes.normal[i]);
+        planes.sources[i] = scorer.BestSources(window, r, c, planes.depth[i], planes.normal[i], options.pixel_sources);
+        planes.cost[i] = scorer.Cost(window, r, c, planes.depth[i], planes.normal[i],
+                                     std::numeric_limits<float>::infinity(), planes.sources[i]);
       }
     }
   });
@@ -420,7 +452,7 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
         };
         auto consider = [&](double depth, const Eigen::Vector3d& normal) {
           if (!(depth >= lo && depth <= hi)) return;
-          const float cost = scorer.Cost(window, r, c, depth, normal, best_cost);
+          const float cost = scorer.Cost(window, r, c, depth, normal, best_cost, planes->sources[i]);
           if (cost < best_cost) {
             best_cost = cost;
             best_depth = depth;

@@ -18,6 +18,9 @@ void RefineOptions::Check() const {
   bridge::CheckOption(max_sources >= 0, Str("WTMVS.refine_max_sources must be >= 0, got ", max_sources));
   bridge::CheckOption(geometric_max_sources >= 0,
                       Str("WTMVS.refine_geometric_max_sources must be >= 0, got ", geometric_max_sources));
+  bridge::CheckOption(pixel_sources == 0 || pixel_sources >= num_best_sources,
+                      Str("WTMVS.refine_pixel_sources must be 0 or at least refine_num_best_sources, got ",
+                          pixel_sources));
   bridge::CheckOption(max_cost >= 0 && max_cost <= 2, Str("WTMVS.refine_max_cost must be in [0, 2], got ", max_cost));
   bridge::CheckOption(depth_perturbation >= 0 && depth_perturbation < 1,
                       Str("WTMVS.refine_depth_perturbation must be in [0, 1), got ", depth_perturbation));

@@ -35,6 +35,10 @@ struct RefineOptions {
   // them. 0: all. 4 since 2026-12-22, with 6 sources a reference
   // (docs/model-card.md "Six sources with four in the photometric sweeps").
   int max_sources = 4;
+  // Per-pixel sources: each pixel's planes are scored in only the this many
+  // of its sources that match its starting plane best (chosen once, before
+  // the sweeps; at least num_best_sources). 0: all of them.
+  int pixel_sources = 0;
   // A refined pixel keeps its depth when its cost (1 - NCC, in [0, 2]) is at
   // most this; above it the pixel keeps what the network alone gives it (its
   // depth where its confidence passes WTMVS.min_confidence, else none).

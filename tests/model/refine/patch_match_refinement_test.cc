@@ -220,6 +220,29 @@ TEST(PatchMatchRefinement, BoundedGeometricCostsGiveTheSameMaps) {
   }
 }
 
+// Per-pixel sources (RefineOptions::pixel_sources): each pixel's planes
+// scored in the 3 of its 4 sources that match its starting plane best still
+// bring a disturbed depth back to the truth, and differ from scoring all;
+// asking for as many as there are is scoring all, bit for bit.
+TEST(PatchMatchRefinement, PerPixelSourcesMatchAsWell) {
+  const Views v = MakeViews(5);
+  const bridge::Mat start = Disturbed(v.gt);
+  const RefineOptions all = Iterations(4);
+  RefineOptions three = all, four = all;
+  three.pixel_sources = 3;
+  four.pixel_sources = 4;
+  const RefinedDepth a = RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, all);
+  const RefinedDepth b = RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, three);
+  EXPECT_GT(ShareWithin(b.depth, v.gt, 0.01), 0.7);
+  EXPECT_GT(ShareWithin(b.depth, v.gt, 0.01), ShareWithin(a.depth, v.gt, 0.01) - 0.03);
+  EXPECT_NE(a.cost.data, b.cost.data);
+  EXPECT_EQ(RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, four).depth.data, a.depth.data);
+  RefineOptions too_few = all;
+  too_few.pixel_sources = 1;  // fewer than the 2 best sources a cost averages
+  EXPECT_THROW(RefineDepthMap(v.reference, v.sources, start, {}, v.depth_min, v.depth_max, too_few),
+               std::invalid_argument);
+}
+
 TEST(PatchMatchRefinement, RandomPlanesConvergeWithoutAStartingDepth) {
   const Views v = MakeViews();
   const bridge::Mat none(v.reference.width, v.reference.height, 1, 0.f);
