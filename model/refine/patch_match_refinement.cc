@@ -190,7 +190,7 @@ class PlaneScorer {
     const double n_dot_x = depth * normal.dot(ray);
     if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatchCost;
     const Eigen::Vector3d m = K_inv_.transpose() * normal / n_dot_x;
-    if (!depth_projections_.empty() && options_.bound_geometric_costs) {
+    if (!depth_projections_.empty() && options_.bound_geometric_costs && sources == kAllSources) {
       return BoundedGeometricCost(window, r, c, depth, m, cutoff);
     }
     std::array<float, kMaxSources> costs;
@@ -291,6 +291,7 @@ class PlaneScorer {
     }
     return MeanOfFirst(best.data(), num_best_);
   }
+
   // The reference's grey level at tap k of the window at (r, c), borders clamped.
   float Grey(int r, int c, int k) const {
     const int rr = std::clamp(r + static_cast<int>(layout_.dy[k]), 0, ref_.height - 1);
