@@ -173,6 +173,7 @@ WtMvsNet LoadNetwork(const DenseOptions& options, const torch::Device& device, s
 struct NetworkInputs {
   int width = 0, height = 0;  // the maps' size (unturned)
   bool turned = false;
+  std::vector<bridge::image_t> ids;  // the V views: the reference, then its sources
   torch::Tensor images;  // [1, V, 3, H, W]
   torch::Tensor K;       // [1, V, 3, 3], scaled per axis
   torch::Tensor E;       // [1, V, 4, 4]
@@ -201,10 +202,10 @@ NetworkInputs ReadNetworkInputs(const DenseJob& job, const bridge::SourceViews& 
   size_options.size_multiple = kSizeMultiple;
   const bridge::MvsCamera& ref_camera = job.cameras.at(problem.ref_id);
   bridge::ComputeNetworkSize(ref_camera.width, ref_camera.height, size_options, &in.width, &in.height);
-  std::vector<bridge::image_t> ids = {problem.ref_id};
-  ids.insert(ids.end(), problem.src_ids.begin(), problem.src_ids.end());
+  in.ids = {problem.ref_id};
+  in.ids.insert(in.ids.end(), problem.src_ids.begin(), problem.src_ids.end());
   std::vector<torch::Tensor> images, Ks, Es;
-  for (bridge::image_t id : ids) {
+  for (bridge::image_t id : in.ids) {
     const std::string path = job.ws.ImagePath(job.Name(id));
     bridge::RgbImage image = bridge::ReadRgbImage(path);
     const bridge::MvsCamera& camera = job.cameras.at(id);
@@ -250,11 +251,13 @@ PredictedMaps PredictMaps(const DenseOptions& options, const DenseJob& job, cons
                               TurnForNetwork(options, job, problem));
   const NetworkInputs& in = maps.in;
   const bridge::DepthRange& range = job.ranges.at(problem.ref_id);
-  std::vector<bridge::image_t> ids = {problem.ref_id};
-  ids.insert(ids.end(), problem.src_ids.begin(), problem.src_ids.end());
-  std::vector<ViewFeatures> features(ids.size());
+  std::vector<ViewFeatures> features(in.ids.size());
+  std::vector<bool> computed(in.ids.size(), true);  // not from the cache
   if (cache != nullptr) {
-    for (size_t v = 0; v < ids.size(); ++v) features[v] = cache->Find(FeatureKey(ids[v], in));
+    for (size_t v = 0; v < in.ids.size(); ++v) {
+      features[v] = cache->Find(FeatureKey(in.ids[v], in));
+      computed[v] = features[v].empty();
+    }
   }
   WtMvsNetOutput out;
   {
@@ -264,7 +267,9 @@ PredictedMaps PredictMaps(const DenseOptions& options, const DenseJob& job, cons
                        torch::tensor({static_cast<float>(range.max)}).to(device), cache ? &features : nullptr);
   }
   if (cache != nullptr) {
-    for (size_t v = 0; v < ids.size(); ++v) cache->Insert(FeatureKey(ids[v], in), std::move(features[v]));
+    for (size_t v = 0; v < in.ids.size(); ++v) {
+      if (computed[v]) cache->Insert(FeatureKey(in.ids[v], in), std::move(features[v]));
+    }
   }
   maps.confidence = TensorToMap(TurnBack(ConfidenceMap(out, options.confidence), in.turned)[0]);
   maps.network_depth = TensorToMap(TurnBack(DepthMap(out, options.depth_readout), in.turned)[0]);

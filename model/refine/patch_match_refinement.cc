@@ -186,10 +186,8 @@ class PlaneScorer {
   // RefineOptions::pixel_sources; at least num_best_sources of them).
   float Cost(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal,
              float cutoff = std::numeric_limits<float>::infinity(), SourceMask sources = kAllSources) const {
-    const Eigen::Vector3d ray = Ray(r, c);
-    const double n_dot_x = depth * normal.dot(ray);
-    if (!(depth > 0) || !(n_dot_x < 0)) return kNoMatchCost;
-    const Eigen::Vector3d m = K_inv_.transpose() * normal / n_dot_x;
+    Eigen::Vector3d m;
+    if (!PlaneVector(r, c, depth, normal, &m)) return kNoMatchCost;
     if (!depth_projections_.empty() && options_.bound_geometric_costs && sources == kAllSources) {
       return BoundedGeometricCost(window, r, c, depth, m, cutoff);
     }
@@ -206,27 +204,43 @@ class PlaneScorer {
     return MeanOfFirst(costs.data(), best);
   }
 
-  // The `count` sources whose windows match the plane best at pixel (r, c)
-  // (all where count is 0 or at least the number of sources; ties to the
-  // lower index).
-  SourceMask BestSources(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal,
-                         int count) const {
+  // The plane's Cost in the `count` sources whose windows match it best at
+  // pixel (r, c), those sources in *sources (ties to the lower index; all of
+  // them where count is 0 or at least the number of sources). Without a
+  // geometric term the windows scored to choose them are the cost's.
+  float CostInBestSources(const ReferenceWindow& window, int r, int c, double depth, const Eigen::Vector3d& normal,
+                          int count, SourceMask* sources) const {
+    *sources = kAllSources;
     const int num = static_cast<int>(projections_.size());
-    if (count <= 0 || count >= num) return kAllSources;
-    const Eigen::Vector3d ray = Ray(r, c);
-    const double n_dot_x = depth * normal.dot(ray);
-    if (!(depth > 0) || !(n_dot_x < 0)) return kAllSources;
-    const Eigen::Vector3d m = K_inv_.transpose() * normal / n_dot_x;
+    Eigen::Vector3d m;
+    if (count <= 0 || count >= num || !PlaneVector(r, c, depth, normal, &m)) return Cost(window, r, c, depth, normal);
     std::array<std::pair<float, int>, kMaxSources> costs;
     for (int k = 0; k < num; ++k) costs[k] = {SourceWindowCost(window, projections_[k], m, r, c), k};
     std::partial_sort(costs.begin(), costs.begin() + count, costs.begin() + num);
-    SourceMask mask = 0;
-    for (int k = 0; k < count; ++k) mask |= SourceMask{1} << costs[k].second;
-    return mask;
+    *sources = 0;
+    std::array<float, kMaxSources> best;  // ascending, as Cost sorts the chosen sources' costs
+    for (int k = 0; k < count; ++k) {
+      *sources |= SourceMask{1} << costs[k].second;
+      best[k] = costs[k].first;
+    }
+    if (!depth_projections_.empty()) {
+      return Cost(window, r, c, depth, normal, std::numeric_limits<float>::infinity(), *sources);
+    }
+    return MeanOfFirst(best.data(), std::min(num_best_, count));
   }
 
  private:
   size_t Index(int r, int c) const { return static_cast<size_t>(r) * ref_.width + c; }
+
+  // The plane (depth at pixel (r, c), normal) as its homographies take it,
+  // m = K_r^-T n / (n . X), into *m; false where the depth is not positive or
+  // the plane does not face the camera.
+  bool PlaneVector(int r, int c, double depth, const Eigen::Vector3d& normal, Eigen::Vector3d* m) const {
+    const double n_dot_x = depth * normal.dot(Ray(r, c));
+    if (!(depth > 0) || !(n_dot_x < 0)) return false;
+    *m = K_inv_.transpose() * normal / n_dot_x;
+    return true;
+  }
 
   // 1 - NCC of the window in source `p` through the plane's homography (m: the plane as Cost computes it).
   float SourceWindowCost(const ReferenceWindow& window, const SourceProjection& p, const Eigen::Vector3d& m, int r,
@@ -392,9 +406,8 @@ Planes InitialPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridg
         }
         if (!scorer.Textured(r, c)) continue;
         scorer.ReferenceTaps(r, c, &window);
-        planes.sources[i] = scorer.BestSources(window, r, c, planes.depth[i], planes.normal[i], options.pixel_sources);
-        planes.cost[i] = scorer.Cost(window, r, c, planes.depth[i], planes.normal[i],
-                                     std::numeric_limits<float>::infinity(), planes.sources[i]);
+        planes.cost[i] = scorer.CostInBestSources(window, r, c, planes.depth[i], planes.normal[i],
+                                                  options.pixel_sources, &planes.sources[i]);
       }
     }
   });
