@@ -297,14 +297,18 @@ GreyView ReadGreyView(const DenseJob& job, bridge::image_t id, int width, int he
   return view;
 }
 
-// The refined depth where the refinement matched (depth > 0) into *depth;
-// returns how many pixels that is.
+// The refined depth where the refinement matched (depth > 0) into *depth,
+// and where it did not but moved the start onto a segment plane, that depth
+// (only where *depth has one: the move never gives a pixel depth); returns
+// how many pixels matched.
 size_t TakeMatchedPixels(const RefinedDepth& refined, bridge::Mat* depth) {
   size_t matched = 0;
   for (size_t k = 0; k < depth->data.size(); ++k) {
     if (refined.depth.data[k] > 0) {
       depth->data[k] = refined.depth.data[k];
       ++matched;
+    } else if (refined.unmatched_on_plane.data[k] > 0 && depth->data[k] > 0) {
+      depth->data[k] = refined.unmatched_on_plane.data[k];
     }
   }
   return matched;
@@ -598,6 +602,7 @@ bridge::Mat RefineForConsistency(const DenseOptions& options, const DenseJob& jo
   RefineOptions refine = options.refine;
   refine.num_iterations = options.refine.geometric_iterations;
   refine.pixel_sources = 0;  // the bound (RefineOptions::bound_geometric_costs) picks the geometric pass's windows
+  refine.segment_planes = options.refine.segment_planes && options.refine.geometric_segment_planes;
   refine.seed = options.refine.seed + problem.ref_id + (uint64_t{1} << 32);
   // The start and the output are the same map: the refinement reads it whole before the matched pixels are written.
   RefineReference("geometric refinement", job, problem.ref_id, source_ids, depth, confidence, refine, source_depths,

@@ -138,6 +138,19 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
                            "Planar fill: windows with a grey standard deviation below this are untextured.");
   manager.AddDefaultOption("WTMVS.refine_planar_fill_tolerance", &options.refine.planar_fill_tolerance,
                            "Planar fill: relative depth distance within which a matched pixel agrees with a plane.");
+  manager.AddDefaultOption("WTMVS.refine_segment_planes", &options.refine.segment_planes,
+                           "Refinement: an untextured segment whose depths mostly lie on one plane has its pixels "
+                           "near that plane moved onto it (a segment-wise smoothness prior).");
+  manager.AddDefaultOption("WTMVS.refine_geometric_segment_planes", &options.refine.geometric_segment_planes,
+                           "Segment planes in the geometric pass too (with WTMVS.refine_segment_planes).");
+  manager.AddDefaultOption("WTMVS.refine_segment_plane_tolerance", &options.refine.segment_plane_tolerance,
+                           "Segment planes: depth distance (a share of the reference's depth range) within which a "
+                           "pixel agrees with its segment's plane.");
+  manager.AddDefaultOption("WTMVS.refine_segment_plane_min_share", &options.refine.segment_plane_min_share,
+                           "Segment planes: the share of a segment's pixels that must agree with its plane.");
+  manager.AddDefaultOption("WTMVS.refine_segment_plane_max_change", &options.refine.segment_plane_max_change,
+                           "Segment planes: pixels farther from the plane than this share of the depth range keep "
+                           "their depth.");
   manager.AddDefaultOption("WTMVS.overwrite", &options.overwrite, "Recompute images whose outputs exist.");
   manager.AddDefaultOption("WTMVS.image_names", &image_names, "Comma-separated subset of reference images.");
   manager.AddDefaultOption("WTMVS.shard_index", &options.shard_index, "This machine's shard (0-based).");

@@ -510,9 +510,8 @@ void Sweep(int iteration, int colour, const GreyView& ref, const PlaneScorer& sc
   });
 }
 
-// The planar fill (model/refine/planar_fill.h) of the segments the sweeps
-// left unmatched for want of texture.
-void FillUntextured(const GreyView& ref, const PlaneScorer& scorer, const RefineOptions& options, Planes* planes) {
+// What the planar fill and the segment planes read of the reference.
+PlanarFillInput ReferenceForPlanes(const GreyView& ref, const PlaneScorer& scorer, const Planes& planes) {
   PlanarFillInput input;
   input.width = ref.width;
   input.height = ref.height;
@@ -521,15 +520,54 @@ void FillUntextured(const GreyView& ref, const PlaneScorer& scorer, const Refine
   input.grey = &ref.grey;
   input.window_mean = &scorer.Windows().mean;
   input.window_stddev = &scorer.Windows().stddev;
-  input.lower = &planes->lower;
-  input.upper = &planes->upper;
+  input.lower = &planes.lower;
+  input.upper = &planes.upper;
+  return input;
+}
+
+// The planar fill (model/refine/planar_fill.h) of the segments the sweeps
+// left unmatched for want of texture.
+void FillUntextured(const GreyView& ref, const PlaneScorer& scorer, const RefineOptions& options, Planes* planes) {
   PlanarFillOptions fill;
   fill.max_stddev = options.planar_fill_max_stddev;
   fill.tolerance = options.planar_fill_tolerance;
   fill.matched_cost = static_cast<float>(options.max_cost);
   fill.anchor_max_cost = static_cast<float>(0.6 * options.max_cost);
   fill.seed = options.seed;
-  FillUntexturedByPlanes(input, fill, &planes->depth, &planes->normal, &planes->cost);
+  FillUntexturedByPlanes(ReferenceForPlanes(ref, scorer, *planes), fill, &planes->depth, &planes->normal,
+                         &planes->cost);
+}
+
+// The segment planes (model/refine/planar_fill.h) over the map as it will be
+// written: the matched pixels' planes, the start's depth elsewhere. Matched
+// pixels take their new planes; the unmatched ones moved are returned
+// ([H * W]: the new depth, 0 where not moved).
+std::vector<double> SnapToSegmentPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridge::Mat& start,
+                                        double depth_min, double depth_max, const RefineOptions& options,
+                                        Planes* planes) {
+  const size_t n = planes->depth.size();
+  std::vector<double> depth(n);
+  for (size_t i = 0; i < n; ++i) {
+    depth[i] = planes->cost[i] <= options.max_cost ? planes->depth[i] : std::max(0.f, start.data[i]);
+  }
+  SegmentPlaneOptions snap;
+  snap.max_stddev = options.planar_fill_max_stddev;
+  snap.tolerance = options.segment_plane_tolerance * (depth_max - depth_min);
+  snap.min_share = options.segment_plane_min_share;
+  snap.max_change = options.segment_plane_max_change * (depth_max - depth_min);
+  snap.seed = options.seed;
+  std::vector<char> moved(n, 0);
+  SnapSegmentsToPlanes(ReferenceForPlanes(ref, scorer, *planes), snap, &depth, &planes->normal, &moved);
+  std::vector<double> unmatched_moved(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    if (!moved[i]) continue;
+    if (planes->cost[i] <= options.max_cost) {
+      planes->depth[i] = depth[i];
+    } else {
+      unmatched_moved[i] = depth[i];
+    }
+  }
+  return unmatched_moved;
 }
 
 }  // namespace
@@ -569,15 +607,21 @@ RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyVie
     }
   }
   if (options.planar_fill) FillUntextured(reference, scorer, options, &planes);
+  std::vector<double> unmatched_moved;
+  if (options.segment_planes) {
+    unmatched_moved = SnapToSegmentPlanes(reference, scorer, initial_depth, depth_min, depth_max, options, &planes);
+  }
   const int W = reference.width, H = reference.height;
   RefinedDepth out;
   out.depth = bridge::Mat(W, H, 1);
   out.normals = bridge::Mat(W, H, 3);
   out.cost = bridge::Mat(W, H, 1, kNoMatchCost);
+  out.unmatched_on_plane = bridge::Mat(W, H, 1);
   for (int r = 0; r < H; ++r) {
     for (int c = 0; c < W; ++c) {
       const size_t i = static_cast<size_t>(r) * W + c;
       out.cost.At(r, c) = planes.cost[i];
+      if (!unmatched_moved.empty()) out.unmatched_on_plane.At(r, c) = static_cast<float>(unmatched_moved[i]);
       if (!(planes.cost[i] <= options.max_cost)) continue;
       out.depth.At(r, c) = static_cast<float>(planes.depth[i]);
       for (int k = 0; k < 3; ++k) out.normals.At(r, c, k) = static_cast<float>(planes.normal[i](k));

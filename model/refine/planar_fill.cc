@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include "model/refine/counter_hash.h"
 
@@ -17,10 +18,14 @@ constexpr int kRansacIterations = 256;
 constexpr float kMaxGreyStep = 0.01f;       // window-mean step between neighbours of one segment
 constexpr float kMaxSurfaceGreyStep = 0.03f;  // an anchor's own grey level off the segment's nearby mean
 constexpr double kMinCosIncidence = 0.087;  // planes seen within 5 degrees of edge-on are not filled
+constexpr int kMaxPlaneSamples = 4096;      // a segment plane's RANSAC scores at most this many of its pixels
+// CounterHash streams of the two RANSACs.
+constexpr uint64_t kFillStream = 0;
+constexpr uint64_t kSegmentPlaneStream = 1;
 
 // Connected (4-neighbour) segments of untextured pixels whose window means
 // step by at most kMaxGreyStep; each segment's pixel indices.
-std::vector<std::vector<int>> UntexturedSegments(const PlanarFillInput& in, const PlanarFillOptions& options) {
+std::vector<std::vector<int>> UntexturedSegments(const PlanarFillInput& in, double max_stddev) {
   const int W = in.width, H = in.height;
   const std::vector<float>& mean = *in.window_mean;
   const std::vector<float>& stddev = *in.window_stddev;
@@ -28,7 +33,7 @@ std::vector<std::vector<int>> UntexturedSegments(const PlanarFillInput& in, cons
   std::vector<std::vector<int>> segments;
   std::vector<int> stack;
   for (int start = 0; start < W * H; ++start) {
-    if (visited[start] || !(stddev[start] < options.max_stddev)) continue;
+    if (visited[start] || !(stddev[start] < max_stddev)) continue;
     std::vector<int> segment;
     visited[start] = 1;
     stack.assign(1, start);
@@ -41,7 +46,7 @@ std::vector<std::vector<int>> UntexturedSegments(const PlanarFillInput& in, cons
       for (const auto& n : neighbours) {
         if (n[0] < 0 || n[0] >= H || n[1] < 0 || n[1] >= W) continue;
         const int j = n[0] * W + n[1];
-        if (visited[j] || !(stddev[j] < options.max_stddev) || std::abs(mean[j] - mean[i]) > kMaxGreyStep) continue;
+        if (visited[j] || !(stddev[j] < max_stddev) || std::abs(mean[j] - mean[i]) > kMaxGreyStep) continue;
         visited[j] = 1;
         stack.push_back(j);
       }
@@ -96,19 +101,32 @@ struct Plane {
   }
 };
 
-bool Agrees(const Plane& plane, const Anchor& a, double tolerance) {
+// How far from a plane an anchor may lie and agree with it: a share of its
+// depth plus a distance.
+struct Tolerance {
+  double relative = 0;
+  double absolute = 0;
+  double At(double depth) const { return relative * depth + absolute; }
+};
+
+bool Agrees(const Plane& plane, const Anchor& a, const Tolerance& tolerance) {
   const double d = plane.DepthAt(a.ray);
-  return d > 0 && std::abs(d - a.depth) <= tolerance * a.depth;
+  return d > 0 && std::abs(d - a.depth) <= tolerance.At(a.depth);
 }
 
-int CountAgreeing(const Plane& plane, const std::vector<Anchor>& anchors, double tolerance) {
+int CountAgreeing(const Plane& plane, const std::vector<Anchor>& anchors, const Tolerance& tolerance) {
   int n = 0;
   for (const Anchor& a : anchors) n += Agrees(plane, a, tolerance);
   return n;
 }
 
+// Whether the plane is seen at more than 5 degrees from edge-on along `ray`.
+bool SeenAtUsableAngle(const Plane& plane, const Eigen::Vector3d& ray) {
+  return -plane.n.dot(ray) >= kMinCosIncidence * ray.norm();
+}
+
 // The least-squares plane of the anchors that agree with `plane`.
-Plane Refit(const Plane& plane, const std::vector<Anchor>& anchors, double tolerance) {
+Plane Refit(const Plane& plane, const std::vector<Anchor>& anchors, const Tolerance& tolerance) {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   int n = 0;
   for (const Anchor& a : anchors) {
@@ -131,14 +149,15 @@ Plane Refit(const Plane& plane, const std::vector<Anchor>& anchors, double toler
 
 // RANSAC over the anchors' 3D points, then a least-squares refit: the plane
 // most anchors agree with (n oriented so that offset < 0: it faces the camera).
-Plane BestPlane(const std::vector<Anchor>& anchors, double tolerance, uint64_t seed, int segment_id) {
+Plane BestPlane(const std::vector<Anchor>& anchors, const Tolerance& tolerance, uint64_t seed, uint64_t stream,
+                int segment_id) {
   Plane best;
   int best_count = -1;
   const uint64_t n = anchors.size();
   for (int t = 0; t < kRansacIterations; ++t) {
-    const Anchor& a = anchors[CounterHash(seed, segment_id, 0, 3 * t) % n];
-    const Anchor& b = anchors[CounterHash(seed, segment_id, 0, 3 * t + 1) % n];
-    const Anchor& c = anchors[CounterHash(seed, segment_id, 0, 3 * t + 2) % n];
+    const Anchor& a = anchors[CounterHash(seed, segment_id, stream, 3 * t) % n];
+    const Anchor& b = anchors[CounterHash(seed, segment_id, stream, 3 * t + 1) % n];
+    const Anchor& c = anchors[CounterHash(seed, segment_id, stream, 3 * t + 2) % n];
     const Eigen::Vector3d xa = a.depth * a.ray, xb = b.depth * b.ray, xc = c.depth * c.ray;
     const Eigen::Vector3d normal = (xb - xa).cross(xc - xa);
     if (!(normal.norm() > 1e-12)) continue;
@@ -221,11 +240,12 @@ int FillSegment(const PlanarFillInput& in, const PlanarFillOptions& options, con
                 std::vector<int>* agreeing_of, std::vector<double>* depth,
                 std::vector<Eigen::Vector3d>* normal, std::vector<float>* cost) {
   if (static_cast<int>(anchors.size()) < kMinAnchors) return 0;
-  const Plane plane = BestPlane(anchors, options.tolerance, options.seed, id);
+  const Tolerance tolerance{options.tolerance, 0};
+  const Plane plane = BestPlane(anchors, tolerance, options.seed, kFillStream, id);
   if (!(plane.n.squaredNorm() > 0)) return 0;
   std::vector<Eigen::Vector2d> agreeing;
   for (const Anchor& a : anchors) {
-    if (Agrees(plane, a, options.tolerance)) agreeing.push_back(a.pixel);
+    if (Agrees(plane, a, tolerance)) agreeing.push_back(a.pixel);
   }
   if (static_cast<int>(agreeing.size()) < kMinAnchors || agreeing.size() < kMinAgreeingShare * anchors.size()) {
     return 0;
@@ -238,7 +258,7 @@ int FillSegment(const PlanarFillInput& in, const PlanarFillOptions& options, con
     const Eigen::Vector2d pixel(i % in.width, i / in.width);
     if (!InsideHull(hull, pixel)) continue;
     const Eigen::Vector3d ray = in.K_inv * Eigen::Vector3d(pixel.x(), pixel.y(), 1.0);
-    if (!(-plane.n.dot(ray) >= kMinCosIncidence * ray.norm())) continue;
+    if (!SeenAtUsableAngle(plane, ray)) continue;
     const double d = plane.DepthAt(ray);
     if (!(d >= (*in.lower)[i] && d <= (*in.upper)[i])) continue;
     (*depth)[i] = d;
@@ -249,19 +269,62 @@ int FillSegment(const PlanarFillInput& in, const PlanarFillOptions& options, con
   return filled;
 }
 
+// One segment's plane from its own pixels' depths and the pixels moved onto
+// it; the number moved.
+int SnapSegment(const PlanarFillInput& in, const SegmentPlaneOptions& options, const std::vector<int>& segment,
+                int id, std::vector<double>* depth, std::vector<Eigen::Vector3d>* normal, std::vector<char>* moved) {
+  std::vector<Anchor> points;
+  for (int i : segment) {
+    if (!((*depth)[i] > 0)) continue;
+    const Eigen::Vector2d pixel(i % in.width, i / in.width);
+    points.push_back({pixel, in.K_inv * Eigen::Vector3d(pixel.x(), pixel.y(), 1.0), (*depth)[i]});
+  }
+  if (static_cast<int>(points.size()) < kMinAnchors) return 0;
+  std::vector<Anchor> sample;  // evenly spaced over the segment's pixels
+  const size_t stride = (points.size() + kMaxPlaneSamples - 1) / kMaxPlaneSamples;
+  for (size_t k = 0; k < points.size(); k += stride) sample.push_back(points[k]);
+  const Tolerance tolerance{0, options.tolerance}, max_change{0, options.max_change};
+  Plane plane = BestPlane(sample, tolerance, options.seed, kSegmentPlaneStream, id);
+  if (!(plane.n.squaredNorm() > 0)) return 0;
+  // The pixels that will move fix the plane: its least squares over all of
+  // them, so that noise within max_change averages out.
+  plane = Refit(plane, points, max_change);
+  if (plane.offset > 0) plane.n = -plane.n, plane.offset = -plane.offset;
+  if (CountAgreeing(plane, points, tolerance) < options.min_share * points.size()) return 0;
+  int count = 0;
+  for (const Anchor& p : points) {
+    if (!SeenAtUsableAngle(plane, p.ray) || !Agrees(plane, p, max_change)) continue;
+    const int i = static_cast<int>(p.pixel.y()) * in.width + static_cast<int>(p.pixel.x());
+    (*depth)[i] = plane.DepthAt(p.ray);
+    (*normal)[i] = plane.n;
+    if (moved != nullptr) (*moved)[i] = 1;
+    ++count;
+  }
+  return count;
+}
+
+void CheckMapSizes(const PlanarFillInput& input, const std::vector<double>& depth,
+                   const std::vector<Eigen::Vector3d>& normal, size_t cost_size, const char* caller) {
+  const size_t size = static_cast<size_t>(input.width) * input.height;
+  for (const std::vector<float>* v : {input.grey, input.window_mean, input.window_stddev}) {
+    if (v == nullptr || v->size() != size) throw std::invalid_argument(std::string(caller) + ": an input map's size");
+  }
+  if (depth.size() != size || normal.size() != size || cost_size != size) {
+    throw std::invalid_argument(std::string(caller) + ": a plane map's size");
+  }
+}
+
 }  // namespace
 
 int FillUntexturedByPlanes(const PlanarFillInput& input, const PlanarFillOptions& options,
                            std::vector<double>* depth, std::vector<Eigen::Vector3d>* normal,
                            std::vector<float>* cost) {
+  CheckMapSizes(input, *depth, *normal, cost->size(), "FillUntexturedByPlanes");
   const size_t size = static_cast<size_t>(input.width) * input.height;
-  for (const std::vector<float>* v : {input.grey, input.window_mean, input.window_stddev, input.lower, input.upper}) {
-    if (v == nullptr || v->size() != size) throw std::invalid_argument("FillUntexturedByPlanes: an input map's size");
+  for (const std::vector<float>* v : {input.lower, input.upper}) {
+    if (v == nullptr || v->size() != size) throw std::invalid_argument("FillUntexturedByPlanes: a depth band's size");
   }
-  if (depth->size() != size || normal->size() != size || cost->size() != size) {
-    throw std::invalid_argument("FillUntexturedByPlanes: a plane map's size");
-  }
-  const std::vector<std::vector<int>> segments = UntexturedSegments(input, options);
+  const std::vector<std::vector<int>> segments = UntexturedSegments(input, options.max_stddev);
   std::vector<int> stamp(size, -1), segment_of(size, -1), agreeing_of(size, -1);
   for (size_t id = 0; id < segments.size(); ++id) {
     for (int i : segments[id]) segment_of[i] = static_cast<int>(id);
@@ -275,6 +338,18 @@ int FillUntexturedByPlanes(const PlanarFillInput& input, const PlanarFillOptions
                           normal, cost);
   }
   return filled;
+}
+
+int SnapSegmentsToPlanes(const PlanarFillInput& input, const SegmentPlaneOptions& options,
+                         std::vector<double>* depth, std::vector<Eigen::Vector3d>* normal,
+                         std::vector<char>* moved) {
+  CheckMapSizes(input, *depth, *normal, moved == nullptr ? depth->size() : moved->size(), "SnapSegmentsToPlanes");
+  const std::vector<std::vector<int>> segments = UntexturedSegments(input, options.max_stddev);
+  int count = 0;
+  for (size_t id = 0; id < segments.size(); ++id) {
+    count += SnapSegment(input, options, segments[id], static_cast<int>(id), depth, normal, moved);
+  }
+  return count;
 }
 
 }  // namespace wtmvs::model

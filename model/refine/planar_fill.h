@@ -48,4 +48,28 @@ int FillUntexturedByPlanes(const PlanarFillInput& input, const PlanarFillOptions
                            std::vector<double>* depth, std::vector<Eigen::Vector3d>* normal,
                            std::vector<float>* cost);
 
+// Segment planes: on a uniform face the sweeps' and the network's depths
+// scatter around the face (NCC has nothing to pin them to). Where at least
+// options.min_share of a segment's pixels (the fill's segments) lie within
+// options.tolerance of one plane (RANSAC over the segment's own depths), the
+// least-squares plane of the pixels within options.max_change of it takes
+// them: a segment-wise smoothness prior that never moves a pixel farther
+// than max_change. Not in the paper; `--WTMVS.refine_segment_planes`,
+// docs/model.md "Segment planes".
+struct SegmentPlaneOptions {
+  double max_stddev = 0.02;  // windows below this grey-level deviation are untextured (the fill's segments)
+  double tolerance = 0.01;   // depth distance (scene units) of a pixel that agrees with the segment's plane
+  double min_share = 0.3;    // of the segment's pixels with depth, those that must agree
+  double max_change = 0.03;  // depth distance (scene units) beyond which a pixel keeps its depth
+  uint64_t seed = 0;
+};
+
+// `depth` is the map as it will be written (0: no depth; those pixels are
+// neither used nor moved). A moved pixel gets the plane's depth and normal;
+// `moved` (optional, [H * W]) is set to 1 there. Returns the number of moved
+// pixels. Deterministic for a given options.seed.
+int SnapSegmentsToPlanes(const PlanarFillInput& input, const SegmentPlaneOptions& options,
+                         std::vector<double>* depth, std::vector<Eigen::Vector3d>* normal,
+                         std::vector<char>* moved = nullptr);
+
 }  // namespace wtmvs::model

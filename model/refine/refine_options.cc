@@ -39,6 +39,12 @@ void RefineOptions::Check() const {
                       Str("WTMVS.refine_planar_fill_max_stddev must be >= 0, got ", planar_fill_max_stddev));
   bridge::CheckOption(planar_fill_tolerance > 0 && planar_fill_tolerance < 1,
                       Str("WTMVS.refine_planar_fill_tolerance must be in (0, 1), got ", planar_fill_tolerance));
+  bridge::CheckOption(segment_plane_tolerance > 0 && segment_plane_tolerance < 1,
+                      Str("WTMVS.refine_segment_plane_tolerance must be in (0, 1), got ", segment_plane_tolerance));
+  bridge::CheckOption(segment_plane_min_share > 0 && segment_plane_min_share <= 1,
+                      Str("WTMVS.refine_segment_plane_min_share must be in (0, 1], got ", segment_plane_min_share));
+  bridge::CheckOption(segment_plane_max_change > 0 && segment_plane_max_change < 1,
+                      Str("WTMVS.refine_segment_plane_max_change must be in (0, 1), got ", segment_plane_max_change));
   bridge::CheckOption(min_texture_stddev >= 0, Str("WTMVS.refine_min_texture_stddev must be >= 0, got ", min_texture_stddev));
 }
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <functional>
+#include <random>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
@@ -222,6 +223,163 @@ TEST(PlanarFill, NoPlaneWhereTheAnchorsDisagree) {
   std::vector<float> short_map(3);
   in.lower = &short_map;
   EXPECT_THROW(FillUntexturedByPlanes(in, options, &depth, &normal, &cost), std::invalid_argument);
+}
+
+// A uniform segment W x H (all of a small image) for SnapSegmentsToPlanes,
+// with camera rays K^-1 (c, r, 1); each test sets its depths.
+struct Segment {
+  static constexpr int W = 60, H = 40;
+  std::vector<float> mean = std::vector<float>(W * H, 0.5f), stddev = std::vector<float>(W * H, 0.f);
+  std::vector<double> depth = std::vector<double>(W * H, 0);
+  std::vector<Eigen::Vector3d> normal = std::vector<Eigen::Vector3d>(W * H, Eigen::Vector3d(0, 0, -1));
+  std::vector<char> moved = std::vector<char>(W * H, 0);
+  PlanarFillInput in;
+  Segment() {
+    in.width = W;
+    in.height = H;
+    in.K_inv << 0.02, 0, -0.6, 0, 0.02, -0.4, 0, 0, 1;
+    in.grey = &mean;
+    in.window_mean = &mean;
+    in.window_stddev = &stddev;
+  }
+  Eigen::Vector3d Ray(int i) const { return in.K_inv * Eigen::Vector3d(i % W, i / W, 1); }
+};
+
+// The depth along `ray` of the tilted plane n . X = offset.
+double PlaneDepth(const Eigen::Vector3d& ray) {
+  const Eigen::Vector3d n = Eigen::Vector3d(0.2, -0.1, -1).normalized();
+  return n.dot(Eigen::Vector3d(0, 0, 5)) / n.dot(ray);
+}
+
+// Tolerances for faces at depth ~5 (scene units): agreement within 1.5 % of
+// the depth, moves of at most 5 %.
+SegmentPlaneOptions SnapOptions() {
+  SegmentPlaneOptions o;
+  o.tolerance = 0.075;
+  o.max_change = 0.25;
+  return o;
+}
+
+// Deterministic scatter, uniform in [-1, 1], one value per pixel.
+double Scatter(int i) {
+  static const std::vector<double> values = [] {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> uniform(-1, 1);
+    std::vector<double> v(Segment::W * Segment::H);
+    for (double& x : v) x = uniform(rng);
+    return v;
+  }();
+  return values[i];
+}
+
+// A uniform face whose depths scatter by up to 3 % around its plane (as the
+// sweeps and the network leave it): its pixels move onto the plane.
+TEST(SegmentPlanes, AScatteredFaceMovesOntoItsPlane) {
+  Segment s;
+  long long within_before = 0;
+  for (int i = 0; i < Segment::W * Segment::H; ++i) {
+    const double truth = PlaneDepth(s.Ray(i));
+    s.depth[i] = truth * (1 + 0.03 * Scatter(i));
+    within_before += std::abs(s.depth[i] - truth) <= 0.003 * truth;
+  }
+  const SegmentPlaneOptions options = SnapOptions();
+  const int moved = SnapSegmentsToPlanes(s.in, options, &s.depth, &s.normal, &s.moved);
+  EXPECT_EQ(moved, Segment::W * Segment::H);
+  long long within_after = 0;
+  const Eigen::Vector3d n = Eigen::Vector3d(0.2, -0.1, -1).normalized();
+  for (int i = 0; i < Segment::W * Segment::H; ++i) {
+    const double truth = PlaneDepth(s.Ray(i));
+    within_after += std::abs(s.depth[i] - truth) <= 0.003 * truth;
+    ASSERT_GT(s.normal[i].dot(n), 0.99) << i;
+    ASSERT_TRUE(s.moved[i]);
+  }
+  EXPECT_LT(within_before, Segment::W * Segment::H / 5);
+  EXPECT_GT(within_after, 0.95 * Segment::W * Segment::H) << within_after;
+}
+
+// Depths on no plane (scattered over 2 to 12), or with too few of them on
+// one: nothing moves.
+TEST(SegmentPlanes, NoPlaneWhereTooFewPixelsAgree) {
+  Segment s;
+  for (int i = 0; i < Segment::W * Segment::H; ++i) s.depth[i] = 2 + ((i / Segment::W) * 7 + (i % Segment::W) * 13) % 11;
+  const std::vector<double> before = s.depth;
+  EXPECT_EQ(SnapSegmentsToPlanes(s.in, SnapOptions(), &s.depth, &s.normal, &s.moved), 0);
+  EXPECT_EQ(s.depth, before);
+  // A fifth of the pixels on the plane, the rest scattered far from it: under min_share (0.3).
+  for (int i = 0; i < Segment::W * Segment::H; ++i) {
+    s.depth[i] = i % 5 == 0 ? PlaneDepth(s.Ray(i)) : PlaneDepth(s.Ray(i)) * (1.1 + 0.5 * std::abs(Scatter(i)));
+  }
+  EXPECT_EQ(SnapSegmentsToPlanes(s.in, SnapOptions(), &s.depth, &s.normal, &s.moved), 0);
+  SegmentPlaneOptions lax = SnapOptions();
+  lax.min_share = 0.15;
+  EXPECT_GT(SnapSegmentsToPlanes(s.in, lax, &s.depth, &s.normal, &s.moved), 0);
+}
+
+// Half the segment on the plane, half 20 % behind it (one uniform colour over
+// two surfaces): no pixel moves by more than max_change, pixels without depth
+// stay without, and the surface off the plane keeps its depths.
+TEST(SegmentPlanes, NoPixelMovesFartherThanMaxChange) {
+  Segment s;
+  for (int i = 0; i < Segment::W * Segment::H; ++i) {
+    const double truth = PlaneDepth(s.Ray(i));
+    s.depth[i] = (i % Segment::W) < Segment::W / 2 ? truth * (1 + 0.01 * Scatter(i)) : 1.2 * truth;
+  }
+  s.depth[5] = 0;
+  const std::vector<double> before = s.depth;
+  const SegmentPlaneOptions options = SnapOptions();
+  EXPECT_GT(SnapSegmentsToPlanes(s.in, options, &s.depth, &s.normal, &s.moved), 0);
+  int moved_behind = 0;
+  for (int i = 0; i < Segment::W * Segment::H; ++i) {
+    ASSERT_LE(std::abs(s.depth[i] - before[i]), options.max_change + 1e-12) << i;
+    moved_behind += (i % Segment::W) >= Segment::W / 2 && s.depth[i] != before[i];
+  }
+  EXPECT_EQ(s.depth[5], 0);
+  // The plane found is one of the two surfaces; the other is 20 % off it, beyond max_change.
+  const bool took_front = s.depth[0] != before[0];
+  if (took_front) {
+    EXPECT_EQ(moved_behind, 0);
+  }
+  std::vector<float> short_map(3);
+  s.in.window_stddev = &short_map;
+  EXPECT_THROW(SnapSegmentsToPlanes(s.in, options, &s.depth, &s.normal, &s.moved), std::invalid_argument);
+}
+
+// Through the refinement: a uniform patch the sweeps leave unmatched, whose
+// start (the network's depth) scatters by 2 % around it, comes back on its
+// plane in unmatched_on_plane (not in depth: it was not matched); where the
+// start has no depth, nothing is moved.
+TEST(SegmentPlanes, TheRefinementReturnsUnmatchedPixelsMovedOntoTheirPlane) {
+  const Views v = MakeViews(PlaneWithUniformPatch);
+  const bridge::Mat flat = FlatWindows(v.reference);
+  bridge::Mat start = v.gt;
+  for (size_t k = 0; k < start.data.size(); ++k) start.data[k] *= static_cast<float>(1 + 0.02 * Scatter(k % 2400));
+  for (int r = 0; r < kHeight; ++r) start.At(r, 63) = 0;  // a column without a start
+  RefineOptions o = Options(false);
+  o.segment_planes = true;
+  const RefinedDepth out = RefineDepthMap(v.reference, v.sources, start, {}, 3, 8, o);
+  long long region = 0, moved = 0, within = 0, within_start = 0;
+  for (int r = 0; r < kHeight; ++r) {
+    for (int c = 0; c < kWidth; ++c) {
+      if (!(flat.At(r, c) > 0)) continue;
+      ++region;
+      EXPECT_EQ(out.depth.At(r, c), 0.f);
+      const float d = out.unmatched_on_plane.At(r, c), truth = v.gt.At(r, c);
+      if (c == 63) {
+        EXPECT_EQ(d, 0.f);
+        continue;
+      }
+      moved += d > 0;
+      within += std::abs(d - truth) <= 0.003f * truth;
+      within_start += std::abs(start.At(r, c) - truth) <= 0.003f * truth;
+    }
+  }
+  ASSERT_GT(region, 500);
+  EXPECT_GT(moved, 0.9 * region) << moved << " of " << region;
+  EXPECT_GT(within, 0.9 * region) << within << " of " << region;
+  EXPECT_LT(within_start, 0.3 * region);
+  // Off (the default), nothing is moved.
+  const RefinedDepth off = RefineDepthMap(v.reference, v.sources, start, {}, 3, 8, Options(false));
+  for (float d : off.unmatched_on_plane.data) ASSERT_EQ(d, 0.f);
 }
 
 }  // namespace
