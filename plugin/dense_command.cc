@@ -141,6 +141,10 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
   manager.AddDefaultOption("WTMVS.refine_segment_planes", &options.refine.segment_planes,
                            "Refinement: an untextured segment whose depths mostly lie on one plane has its pixels "
                            "near that plane moved onto it (a segment-wise smoothness prior).");
+  manager.AddDefaultOption("WTMVS.refine_segment_plane_curvature_ratio",
+                           &options.refine.segment_plane_curvature_ratio,
+                           "Segment planes: a segment that a quadric fits with an RMS residual below this share of "
+                           "the plane's is curved and keeps its depths (0: no test).");
   manager.AddDefaultOption("WTMVS.refine_geometric_segment_planes", &options.refine.geometric_segment_planes,
                            "Segment planes in the geometric pass too (with WTMVS.refine_segment_planes).");
   manager.AddDefaultOption("WTMVS.refine_segment_plane_tolerance", &options.refine.segment_plane_tolerance,

@@ -555,6 +555,7 @@ std::vector<double> SnapToSegmentPlanes(const GreyView& ref, const PlaneScorer& 
   snap.tolerance = options.segment_plane_tolerance * (depth_max - depth_min);
   snap.min_share = options.segment_plane_min_share;
   snap.max_change = options.segment_plane_max_change * (depth_max - depth_min);
+  snap.curvature_ratio = options.segment_plane_curvature_ratio;
   snap.seed = options.seed;
   std::vector<char> moved(n, 0);
   SnapSegmentsToPlanes(ReferenceForPlanes(ref, scorer, *planes), snap, &depth, &planes->normal, &moved);

@@ -269,6 +269,43 @@ int FillSegment(const PlanarFillInput& in, const PlanarFillOptions& options, con
   return filled;
 }
 
+// Whether the points within `band` of the plane lie on a curved surface: a
+// quadric in inverse depth over the pixel (a plane's inverse depth is linear
+// in it) leaves an RMS depth residual below `ratio` times the plane's. On a
+// flat face with noise the two are about equal; on a uniform cylinder (a
+// pot, a leaf) the quadric takes most of the plane's residual.
+bool IsCurved(const Plane& plane, const std::vector<Anchor>& points, const Tolerance& band, double ratio) {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  std::vector<const Anchor*> near;
+  for (const Anchor& a : points) {
+    if (Agrees(plane, a, band)) near.push_back(&a), centre += a.pixel;
+  }
+  if (near.size() < 12) return false;
+  centre /= static_cast<double>(near.size());
+  const auto terms = [&](const Anchor& a) {
+    const Eigen::Vector2d p = (a.pixel - centre) / 100.0;
+    Eigen::Matrix<double, 6, 1> q;
+    q << 1, p.x(), p.y(), p.x() * p.x(), p.x() * p.y(), p.y() * p.y();
+    return q;
+  };
+  Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> rhs = Eigen::Matrix<double, 6, 1>::Zero();
+  for (const Anchor* a : near) {
+    const Eigen::Matrix<double, 6, 1> q = terms(*a);
+    normal += q * q.transpose();
+    rhs += q / a->depth;
+  }
+  const Eigen::Matrix<double, 6, 1> coef = normal.ldlt().solve(rhs);
+  double plane_sq = 0, quadric_sq = 0;
+  for (const Anchor* a : near) {
+    const double inverse = terms(*a).dot(coef);
+    const double quadric = inverse > 0 ? 1 / inverse : 0;
+    plane_sq += std::pow(plane.DepthAt(a->ray) - a->depth, 2);
+    quadric_sq += std::pow(quadric - a->depth, 2);
+  }
+  return quadric_sq < ratio * ratio * plane_sq;
+}
+
 // One segment's plane from its own pixels' depths and the pixels moved onto
 // it; the number moved.
 int SnapSegment(const PlanarFillInput& in, const SegmentPlaneOptions& options, const std::vector<int>& segment,
@@ -291,6 +328,7 @@ int SnapSegment(const PlanarFillInput& in, const SegmentPlaneOptions& options, c
   plane = Refit(plane, points, max_change);
   if (plane.offset > 0) plane.n = -plane.n, plane.offset = -plane.offset;
   if (CountAgreeing(plane, points, tolerance) < options.min_share * points.size()) return 0;
+  if (options.curvature_ratio > 0 && IsCurved(plane, points, max_change, options.curvature_ratio)) return 0;
   int count = 0;
   for (const Anchor& p : points) {
     if (!SeenAtUsableAngle(plane, p.ray) || !Agrees(plane, p, max_change)) continue;

@@ -53,14 +53,19 @@ int FillUntexturedByPlanes(const PlanarFillInput& input, const PlanarFillOptions
 // options.min_share of a segment's pixels (the fill's segments) lie within
 // options.tolerance of one plane (RANSAC over the segment's own depths), the
 // least-squares plane of the pixels within options.max_change of it takes
-// them: a segment-wise smoothness prior that never moves a pixel farther
-// than max_change. Not in the paper; `--WTMVS.refine_segment_planes`,
+// them, unless a quadric fits them much better (options.curvature_ratio): a
+// segment-wise smoothness prior for flat faces that never moves a pixel
+// farther than max_change. Not in the paper; `--WTMVS.refine_segment_planes`,
 // docs/model.md "Segment planes".
 struct SegmentPlaneOptions {
   double max_stddev = 0.02;  // windows below this grey-level deviation are untextured (the fill's segments)
   double tolerance = 0.01;   // depth distance (scene units) of a pixel that agrees with the segment's plane
   double min_share = 0.3;    // of the segment's pixels with depth, those that must agree
   double max_change = 0.03;  // depth distance (scene units) beyond which a pixel keeps its depth
+  // A segment whose pixels near the plane a quadric (in inverse depth) fits
+  // with an RMS residual below this share of the plane's is curved (a
+  // uniform pot or leaf) and keeps its depths; 0: no such test.
+  double curvature_ratio = 0.8;
   uint64_t seed = 0;
 };
 

@@ -45,6 +45,9 @@ void RefineOptions::Check() const {
                       Str("WTMVS.refine_segment_plane_min_share must be in (0, 1], got ", segment_plane_min_share));
   bridge::CheckOption(segment_plane_max_change > 0 && segment_plane_max_change < 1,
                       Str("WTMVS.refine_segment_plane_max_change must be in (0, 1), got ", segment_plane_max_change));
+  bridge::CheckOption(segment_plane_curvature_ratio >= 0 && segment_plane_curvature_ratio <= 1,
+                      Str("WTMVS.refine_segment_plane_curvature_ratio must be in [0, 1], got ",
+                          segment_plane_curvature_ratio));
   bridge::CheckOption(min_texture_stddev >= 0, Str("WTMVS.refine_min_texture_stddev must be >= 0, got ", min_texture_stddev));
 }
 

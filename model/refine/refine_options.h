@@ -88,12 +88,15 @@ struct RefineOptions {
   // the fill, a segment (the fill's) at least segment_plane_min_share of whose
   // pixels lie within segment_plane_tolerance of one plane has its pixels
   // within segment_plane_max_change of that plane moved onto it (both shares
-  // of the reference's depth range). Off by default: the walks gain 3 / 1.7
-  // points, the Aloe pair loses 3 (docs/model-card.md "Segment planes").
+  // of the reference's depth range). Off by default until measured whole:
+  // the walks gain 3.2 / 1.7 points (docs/model-card.md "Segment planes").
   bool segment_planes = false;
   double segment_plane_tolerance = 0.01;
   double segment_plane_min_share = 0.3;
   double segment_plane_max_change = 0.03;
+  // Segments a quadric fits with an RMS residual below this share of the
+  // plane's are curved and keep their depths (0: no test).
+  double segment_plane_curvature_ratio = 0.8;
   // Whether the geometric pass's refinement runs them too (the photometric
   // pass's does whenever segment_planes): off, since there they cost the real
   // temple 0.8 points of coverage (docs/model-card.md "Segment planes").

@@ -344,6 +344,24 @@ TEST(SegmentPlanes, NoPixelMovesFartherThanMaxChange) {
   EXPECT_THROW(SnapSegmentsToPlanes(s.in, options, &s.depth, &s.normal, &s.moved), std::invalid_argument);
 }
 
+// A uniform cylinder-like face (depth quadratic across it): a plane agrees
+// with over half of it, but a quadric fits it far better, so with the
+// curvature test it keeps its depths; without the test it is flattened.
+TEST(SegmentPlanes, ACurvedFaceKeepsItsDepths) {
+  Segment s;
+  for (int i = 0; i < Segment::W * Segment::H; ++i) {
+    const double x = ((i % Segment::W) - 30) / 30.0;
+    s.depth[i] = PlaneDepth(s.Ray(i)) + 0.2 * x * x;
+  }
+  const std::vector<double> before = s.depth;
+  SegmentPlaneOptions flat_only = SnapOptions();
+  EXPECT_EQ(SnapSegmentsToPlanes(s.in, flat_only, &s.depth, &s.normal, &s.moved), 0);
+  EXPECT_EQ(s.depth, before);
+  SegmentPlaneOptions no_test = SnapOptions();
+  no_test.curvature_ratio = 0;
+  EXPECT_GT(SnapSegmentsToPlanes(s.in, no_test, &s.depth, &s.normal, &s.moved), Segment::W * Segment::H / 2);
+}
+
 // Through the refinement: a uniform patch the sweeps leave unmatched, whose
 // start (the network's depth) scatters by 2 % around it, comes back on its
 // plane in unmatched_on_plane (not in depth: it was not matched); where the
