@@ -303,11 +303,12 @@ GreyView ReadGreyView(const DenseJob& job, bridge::image_t id, int width, int he
 // how many pixels matched.
 size_t TakeMatchedPixels(const RefinedDepth& refined, bridge::Mat* depth) {
   size_t matched = 0;
+  const bool moved = !refined.unmatched_on_plane.data.empty();
   for (size_t k = 0; k < depth->data.size(); ++k) {
     if (refined.depth.data[k] > 0) {
       depth->data[k] = refined.depth.data[k];
       ++matched;
-    } else if (refined.unmatched_on_plane.data[k] > 0 && depth->data[k] > 0) {
+    } else if (moved && refined.unmatched_on_plane.data[k] > 0 && depth->data[k] > 0) {
       depth->data[k] = refined.unmatched_on_plane.data[k];
     }
   }

@@ -541,8 +541,8 @@ void FillUntextured(const GreyView& ref, const PlaneScorer& scorer, const Refine
 // The segment planes (model/refine/planar_fill.h) over the map as it will be
 // written: the matched pixels' planes, the start's depth elsewhere. Matched
 // pixels take their new planes; the unmatched ones moved are returned
-// ([H * W]: the new depth, 0 where not moved).
-std::vector<double> SnapToSegmentPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridge::Mat& start,
+// (RefinedDepth::unmatched_on_plane: the new depth, 0 where not moved).
+bridge::Mat SnapToSegmentPlanes(const GreyView& ref, const PlaneScorer& scorer, const bridge::Mat& start,
                                         double depth_min, double depth_max, const RefineOptions& options,
                                         Planes* planes) {
   const size_t n = planes->depth.size();
@@ -559,13 +559,13 @@ std::vector<double> SnapToSegmentPlanes(const GreyView& ref, const PlaneScorer& 
   snap.seed = options.seed;
   std::vector<char> moved(n, 0);
   SnapSegmentsToPlanes(ReferenceForPlanes(ref, scorer, *planes), snap, &depth, &planes->normal, &moved);
-  std::vector<double> unmatched_moved(n, 0);
+  bridge::Mat unmatched_moved(ref.width, ref.height, 1);
   for (size_t i = 0; i < n; ++i) {
     if (!moved[i]) continue;
     if (planes->cost[i] <= options.max_cost) {
       planes->depth[i] = depth[i];
     } else {
-      unmatched_moved[i] = depth[i];
+      unmatched_moved.data[i] = static_cast<float>(depth[i]);
     }
   }
   return unmatched_moved;
@@ -608,21 +608,19 @@ RefinedDepth RefineDepthMap(const GreyView& reference, const std::vector<GreyVie
     }
   }
   if (options.planar_fill) FillUntextured(reference, scorer, options, &planes);
-  std::vector<double> unmatched_moved;
+  RefinedDepth out;
   if (options.segment_planes) {
-    unmatched_moved = SnapToSegmentPlanes(reference, scorer, initial_depth, depth_min, depth_max, options, &planes);
+    out.unmatched_on_plane =
+        SnapToSegmentPlanes(reference, scorer, initial_depth, depth_min, depth_max, options, &planes);
   }
   const int W = reference.width, H = reference.height;
-  RefinedDepth out;
   out.depth = bridge::Mat(W, H, 1);
   out.normals = bridge::Mat(W, H, 3);
   out.cost = bridge::Mat(W, H, 1, kNoMatchCost);
-  out.unmatched_on_plane = bridge::Mat(W, H, 1);
   for (int r = 0; r < H; ++r) {
     for (int c = 0; c < W; ++c) {
       const size_t i = static_cast<size_t>(r) * W + c;
       out.cost.At(r, c) = planes.cost[i];
-      if (!unmatched_moved.empty()) out.unmatched_on_plane.At(r, c) = static_cast<float>(unmatched_moved[i]);
       if (!(planes.cost[i] <= options.max_cost)) continue;
       out.depth.At(r, c) = static_cast<float>(planes.depth[i]);
       for (int k = 0; k < 3; ++k) out.normals.At(r, c, k) = static_cast<float>(planes.normal[i](k));

@@ -32,10 +32,10 @@ struct RefinedDepth {
   bridge::Mat depth;    // [H, W]: the refined depth, 0 where unmatched or cost > max_cost
   bridge::Mat normals;  // [H, W, 3]: camera-frame unit normals facing the camera; 0 where depth is 0
   bridge::Mat cost;     // [H, W]: the final cost, 1 - NCC in [0, 2] (2: no match)
-  // [H, W]: unmatched pixels whose starting depth the segment planes
-  // (options.segment_planes) moved onto their segment's plane: that depth;
-  // 0 elsewhere. A caller that keeps the start's depth where the refinement
-  // did not match takes this depth instead.
+  // [H, W] with options.segment_planes (empty without): unmatched pixels
+  // whose starting depth the segment planes moved onto their segment's
+  // plane: that depth; 0 elsewhere. A caller that keeps the start's depth
+  // where the refinement did not match takes this depth instead.
   bridge::Mat unmatched_on_plane;
 };
 

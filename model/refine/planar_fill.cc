@@ -269,18 +269,15 @@ int FillSegment(const PlanarFillInput& in, const PlanarFillOptions& options, con
   return filled;
 }
 
-// Whether the points within `band` of the plane lie on a curved surface: a
+// Whether the points `near` the plane lie on a curved surface: a
 // quadric in inverse depth over the pixel (a plane's inverse depth is linear
 // in it) leaves an RMS depth residual below `ratio` times the plane's. On a
 // flat face with noise the two are about equal; on a uniform cylinder (a
 // pot, a leaf) the quadric takes most of the plane's residual.
-bool IsCurved(const Plane& plane, const std::vector<Anchor>& points, const Tolerance& band, double ratio) {
-  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
-  std::vector<const Anchor*> near;
-  for (const Anchor& a : points) {
-    if (Agrees(plane, a, band)) near.push_back(&a), centre += a.pixel;
-  }
+bool IsCurved(const Plane& plane, const std::vector<const Anchor*>& near, double ratio) {
   if (near.size() < 12) return false;
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const Anchor* a : near) centre += a->pixel;
   centre /= static_cast<double>(near.size());
   const auto terms = [&](const Anchor& a) {
     const Eigen::Vector2d p = (a.pixel - centre) / 100.0;
@@ -328,12 +325,16 @@ int SnapSegment(const PlanarFillInput& in, const SegmentPlaneOptions& options, c
   plane = Refit(plane, points, max_change);
   if (plane.offset > 0) plane.n = -plane.n, plane.offset = -plane.offset;
   if (CountAgreeing(plane, points, tolerance) < options.min_share * points.size()) return 0;
-  if (options.curvature_ratio > 0 && IsCurved(plane, points, max_change, options.curvature_ratio)) return 0;
-  int count = 0;
+  std::vector<const Anchor*> near;  // the pixels within max_change: those that may move
   for (const Anchor& p : points) {
-    if (!SeenAtUsableAngle(plane, p.ray) || !Agrees(plane, p, max_change)) continue;
-    const int i = static_cast<int>(p.pixel.y()) * in.width + static_cast<int>(p.pixel.x());
-    (*depth)[i] = plane.DepthAt(p.ray);
+    if (Agrees(plane, p, max_change)) near.push_back(&p);
+  }
+  if (options.curvature_ratio > 0 && IsCurved(plane, near, options.curvature_ratio)) return 0;
+  int count = 0;
+  for (const Anchor* p : near) {
+    if (!SeenAtUsableAngle(plane, p->ray)) continue;
+    const int i = static_cast<int>(p->pixel.y()) * in.width + static_cast<int>(p->pixel.x());
+    (*depth)[i] = plane.DepthAt(p->ray);
     (*normal)[i] = plane.n;
     if (moved != nullptr) (*moved)[i] = 1;
     ++count;

@@ -395,9 +395,9 @@ TEST(SegmentPlanes, TheRefinementReturnsUnmatchedPixelsMovedOntoTheirPlane) {
   EXPECT_GT(moved, 0.9 * region) << moved << " of " << region;
   EXPECT_GT(within, 0.9 * region) << within << " of " << region;
   EXPECT_LT(within_start, 0.3 * region);
-  // Off (the default), nothing is moved.
+  // Off (the default), nothing is moved and no map is returned.
   const RefinedDepth off = RefineDepthMap(v.reference, v.sources, start, {}, 3, 8, Options(false));
-  for (float d : off.unmatched_on_plane.data) ASSERT_EQ(d, 0.f);
+  EXPECT_TRUE(off.unmatched_on_plane.data.empty());
 }
 
 }  // namespace
