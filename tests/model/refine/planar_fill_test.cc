@@ -150,6 +150,7 @@ RefineOptions Options(bool fill) {
   RefineOptions o;
   o.num_iterations = 4;
   o.planar_fill = fill;
+  o.segment_planes = false;  // the fill alone; the segment planes' own tests turn them on
   return o;
 }
 
@@ -395,7 +396,7 @@ TEST(SegmentPlanes, TheRefinementReturnsUnmatchedPixelsMovedOntoTheirPlane) {
   EXPECT_GT(moved, 0.9 * region) << moved << " of " << region;
   EXPECT_GT(within, 0.9 * region) << within << " of " << region;
   EXPECT_LT(within_start, 0.3 * region);
-  // Off (the default), nothing is moved and no map is returned.
+  // Off, nothing is moved and no map is returned.
   const RefinedDepth off = RefineDepthMap(v.reference, v.sources, start, {}, 3, 8, Options(false));
   EXPECT_TRUE(off.unmatched_on_plane.data.empty());
 }
