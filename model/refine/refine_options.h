@@ -89,8 +89,9 @@ struct RefineOptions {
   // pixels lie within segment_plane_tolerance of one plane has its pixels
   // within segment_plane_max_change of that plane moved onto it (both shares
   // of the reference's depth range). On by default since 2026-12-23: the
-  // walks gain 3.2 / 1.7 points within 1 %, no other row measured loses more
-  // than 0.1 (docs/model-card.md "Segment planes").
+  // walks gain 3.2 / 1.7 points within 1 %, the temple through `pipeline`
+  // loses 0.2 of coverage, no other row measured more than 0.1
+  // (docs/model-card.md "Segment planes").
   bool segment_planes = true;
   double segment_plane_tolerance = 0.01;
   double segment_plane_min_share = 0.3;
