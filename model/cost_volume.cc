@@ -56,14 +56,14 @@ torch::Tensor CostVolumeImpl::forward(const torch::Tensor& ref, const std::vecto
   // Stage 1 needs each source's correlation for PixelwiseNet; later stages
   // (and the network without view weights) only need the weighted sums.
   const bool needs_correlation = (options.use_view_weights() && compute_weights) || with_ncc;
+  if (!needs_correlation) {  // one pass a source, no per-source volume (inference and training)
+    const torch::Tensor mean =
+        WarpedCorrelationMean(ref, srcs, src_projs, ref_proj, hypotheses, options.groups(),
+                              options.use_view_weights() ? *view_weights : std::vector<torch::Tensor>(), 1e-5);
+    if (mean.defined()) return mean;
+  }
   torch::Tensor numerator, ncc_numerator, denominator;
   for (size_t i = 0; i < srcs.size(); ++i) {
-    if (!needs_correlation &&
-        AccumulateWarpedGroupCorrelation(ref, srcs[i], src_projs[i], ref_proj, hypotheses, options.groups(),
-                                         options.use_view_weights() ? (*view_weights)[i] : torch::Tensor(),
-                                         &numerator, &denominator)) {
-      continue;
-    }
     torch::Tensor valid;
     const torch::Tensor corr =
         WarpedGroupCorrelation(ref, srcs[i], src_projs[i], ref_proj, hypotheses, options.groups(), &valid);  // [B, G, D, H, W]

@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include <ATen/record_function.h>
+
 #include "model/functional/warping.h"
 #include "model/patch_ncc.h"
 
@@ -133,11 +135,20 @@ StageOutput WtMvsNetImpl::RunStage(int stage, const std::vector<torch::Tensor>& 
   for (size_t v = 1; v < features.size(); ++v) src_projs.push_back(projs.select(1, static_cast<int64_t>(v)));
   const torch::Tensor ref_grey = greys.empty() ? torch::Tensor() : greys[0];
   const std::vector<torch::Tensor> src_greys = greys.empty() ? greys : std::vector<torch::Tensor>(greys.begin() + 1, greys.end());
-  const torch::Tensor volume = cost_volume(features[0], srcs, projs.select(1, 0), src_projs, hypotheses, view_weights,
-                                           ref_grey, src_greys);  // [B, G (+1), D, h, w]
+  // Block scopes name each step for LibTorch's profiler (the bench's --trace).
+  torch::Tensor volume;
+  {
+    RECORD_USER_SCOPE("wtmvs::cost_volume");
+    volume = cost_volume(features[0], srcs, projs.select(1, 0), src_projs, hypotheses, view_weights, ref_grey,
+                         src_greys);  // [B, G (+1), D, h, w]
+  }
   StageOutput out;
   out.hypotheses = hypotheses;
-  out.prob = torch::softmax(Regularize(stage, volume), 1);  // [B, D, h, w]
+  {
+    RECORD_USER_SCOPE("wtmvs::regularizer");
+    out.prob = torch::softmax(Regularize(stage, volume), 1);  // [B, D, h, w]
+  }
+  RECORD_USER_SCOPE("wtmvs::readout");
   out.readout = ReadDepth(out.prob, hypotheses);
   return out;
 }
@@ -220,7 +231,11 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
     TORCH_CHECK(!torch::GradMode::is_enabled() && B == 1 && static_cast<int64_t>(features->size()) == V,
                 "WtMvsNet: per-view features are for inference on one reference, one entry a view");
   }
-  std::vector<torch::Tensor> fpn = features == nullptr ? feature(padded) : BatchViewFeatures(feature, padded, features);
+  std::vector<torch::Tensor> fpn;
+  {
+    RECORD_USER_SCOPE("wtmvs::fpn");
+    fpn = features == nullptr ? feature(padded) : BatchViewFeatures(feature, padded, features);
+  }
   const double scales[3] = {0.25, 0.5, 1.0};
   std::vector<torch::Tensor> projs;  // per stage [B, V, 4, 4]
   for (int s = 0; s < 3; ++s) {
@@ -247,8 +262,12 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
   if (options.use_wet) {
     // Pass A: stage 1 without WET; its depth places the epipolar windows.
     std::vector<torch::Tensor> weights_a;
-    const StageOutput a = RunStage(0, per_view(fpn[0]), projs[0], hyp1, &weights_a, greys[0]);
-    out.pass_a_depth = a.readout.depth.detach();
+    {
+      RECORD_USER_SCOPE("wtmvs::pass_a");
+      const StageOutput a = RunStage(0, per_view(fpn[0]), projs[0], hyp1, &weights_a, greys[0]);
+      out.pass_a_depth = a.readout.depth.detach();
+    }
+    RECORD_USER_SCOPE("wtmvs::wet");
     const int64_t C = fpn[0].size(1);
     fpn[0] = wet(fpn[0].view({B, V, C, Hp / 4, Wp / 4}), projs[0], out.pass_a_depth)
                  .reshape({B * V, C, Hp / 4, Wp / 4});
@@ -276,6 +295,7 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
         weight = F::interpolate(weight, F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kNearest));
       }
     }
+    RECORD_USER_SCOPE(s == 0 ? "wtmvs::stage1" : s == 1 ? "wtmvs::stage2" : "wtmvs::stage3");
     out.stages.push_back(RunStage(s, per_view(fpn[s]), projs[s], hypotheses, &view_weights, greys[s]));
   }
   out.depth = out.stages.back().readout.depth.slice(1, 0, H).slice(2, 0, W);

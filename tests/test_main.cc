@@ -1,9 +1,14 @@
 // GoogleTest main for every colmap-wtmvs test: starts glog and fixes the
-// random seeds before each test, as COLMAP's util/gtest_main.cc does.
+// random seeds before each test, as COLMAP's util/gtest_main.cc does, and
+// removes the run's scratch folders when every test passed.
 #include <cstdlib>
+
+#include <cstring>
 
 #include <glog/logging.h>
 #include <gtest/gtest.h>
+
+#include "tests/testing/testing.h"
 
 namespace {
 
@@ -19,5 +24,10 @@ int main(int argc, char** argv) {
   FLAGS_minloglevel = 1;  // warnings and errors only
   testing::InitGoogleTest(&argc, argv);
   testing::UnitTest::GetInstance()->listeners().Append(new SeedListener);
-  return RUN_ALL_TESTS();
+  const int status = RUN_ALL_TESTS();
+  // Scratch folders go once everything passed (kept after a failure, or
+  // with WTMVS_KEEP_TEST_DIRS=1).
+  const char* keep = std::getenv("WTMVS_KEEP_TEST_DIRS");
+  if (status == 0 && !(keep != nullptr && std::strcmp(keep, "1") == 0)) wtmvs::testing::RemoveTestDirs();
+  return status;
 }

@@ -9,6 +9,7 @@
 #include <ATen/Parallel.h>
 #include <ATen/record_function.h>
 
+#include "model/functional/avx2_reductions.h"
 #include "model/functional/cpu_features.h"
 #include "model/functional/parallel_chunks.h"
 
@@ -48,59 +49,113 @@ __attribute__((target("avx2,fma"), always_inline)) inline __m256 ExpNonPositive(
   return _mm256_andnot_ps(tiny, _mm256_mul_ps(p, _mm256_castsi256_ps(bits)));
 }
 
-__attribute__((target("avx2,fma"), always_inline)) inline float HorizontalSum(__m256 v) {
-  const __m128 s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
-  const __m128 t = _mm_add_ps(s, _mm_movehl_ps(s, s));
-  return _mm_cvtss_f32(_mm_add_ss(t, _mm_movehdup_ps(t)));
+// Register-tiled pieces of the attention's products for one (window, head)
+// pair, each loaded vector serving four rows: rows [., D] of q (or grad_out),
+// channel-major keys or values [D, N], [N, N] buffers row-major.
+//
+// out[r, j0 + j] = sum_c a[r, c] bt[c, j0 + j] for rows r < 4 and 8 NV
+// columns j (out: row stride N).
+template <int D, int NV>
+__attribute__((target("avx2,fma"), always_inline)) inline void RowsByColumnsTile(const float* a, const float* bt,
+                                                                                int64_t N, int64_t j0, float* out) {
+  __m256 acc[4][NV];
+  for (int r = 0; r < 4; ++r)
+    for (int w = 0; w < NV; ++w) acc[r][w] = _mm256_setzero_ps();
+  for (int c = 0; c < D; ++c) {
+    __m256 bv[NV];
+    for (int w = 0; w < NV; ++w) bv[w] = _mm256_loadu_ps(bt + c * N + j0 + 8 * w);
+    for (int r = 0; r < 4; ++r) {
+      const __m256 x = _mm256_broadcast_ss(a + r * D + c);
+      for (int w = 0; w < NV; ++w) acc[r][w] = _mm256_fmadd_ps(x, bv[w], acc[r][w]);
+    }
+  }
+  for (int r = 0; r < 4; ++r)
+    for (int w = 0; w < NV; ++w) _mm256_storeu_ps(out + r * N + j0 + 8 * w, acc[r][w]);
 }
 
-__attribute__((target("avx2,fma"), always_inline)) inline float HorizontalMax(__m256 v) {
-  const __m128 s = _mm_max_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
-  const __m128 t = _mm_max_ps(s, _mm_movehl_ps(s, s));
-  return _mm_cvtss_f32(_mm_max_ss(t, _mm_movehdup_ps(t)));
-}
-
-// One (window, head) pair: q, k, v [N, D] rows, term rows [N, N] each added
-// to the scores (up to two terms; null: none), out [N, D].
+// out[r, :] = sum_c a[r, c] bt[c, :] for 4 rows r over all N columns.
 template <int D>
-__attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float* k, const float* v,
-                                                  const float* term_a, const float* term_b, int64_t N,
-                                                  float scale, float* kt, float* vt, float* scores, float* out,
-                                                  float* lse) {
-  for (int64_t j = 0; j < N; ++j) {  // keys and values channel-major: [D, N]
+__attribute__((target("avx2,fma"), always_inline)) inline void RowsByColumns(const float* a, const float* bt,
+                                                                            int64_t N, float* out) {
+  int64_t j0 = 0;
+  for (; j0 + 16 <= N; j0 += 16) RowsByColumnsTile<D, 2>(a, bt, N, j0, out);
+  if (j0 < N) RowsByColumnsTile<D, 1>(a, bt, N, j0, out);  // N is a multiple of 8
+}
+
+// out[r, :] = scale * sum_l a(l, r) b[l, :] for 4 rows r of out [., D]
+// (D = 8 or 16), a(l, r) at a + l * a_step + r * a_stride, b rows [N, D].
+template <int D>
+__attribute__((target("avx2,fma"), always_inline)) inline void WeightedRowsTile(const float* a, int64_t a_step,
+                                                                               int64_t a_stride, const float* b,
+                                                                               int64_t N, float scale, float* out) {
+  constexpr int DV = D / 8;
+  __m256 acc[4][DV];
+  for (int r = 0; r < 4; ++r)
+    for (int w = 0; w < DV; ++w) acc[r][w] = _mm256_setzero_ps();
+  for (int64_t l = 0; l < N; ++l) {
+    __m256 bv[DV];
+    for (int w = 0; w < DV; ++w) bv[w] = _mm256_loadu_ps(b + l * D + 8 * w);
+    for (int r = 0; r < 4; ++r) {
+      const __m256 x = _mm256_broadcast_ss(a + l * a_step + r * a_stride);
+      for (int w = 0; w < DV; ++w) acc[r][w] = _mm256_fmadd_ps(x, bv[w], acc[r][w]);
+    }
+  }
+  const __m256 vs = _mm256_set1_ps(scale);
+  for (int r = 0; r < 4; ++r)
+    for (int w = 0; w < DV; ++w) _mm256_storeu_ps(out + r * D + 8 * w, _mm256_mul_ps(acc[r][w], vs));
+}
+
+// out[r, c] = scale * sum_l m[r, l] bt[c, l] for 2 rows r of out [., D]
+// (any D), m rows [., N], bt [D, N]: dot products over l, eight at a time.
+template <int D>
+__attribute__((target("avx2,fma"), always_inline)) inline void RowDotsTile(const float* m, const float* bt, int64_t N,
+                                                                          float scale, float* out) {
+  __m256 acc[2][D];
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < D; ++c) acc[r][c] = _mm256_setzero_ps();
+  for (int64_t l = 0; l < N; l += kLanes) {
+    const __m256 m0 = _mm256_loadu_ps(m + l), m1 = _mm256_loadu_ps(m + N + l);
     for (int c = 0; c < D; ++c) {
-      kt[c * N + j] = k[j * D + c] * scale;
-      vt[c * N + j] = v[j * D + c];
+      const __m256 bv = _mm256_loadu_ps(bt + c * N + l);
+      acc[0][c] = _mm256_fmadd_ps(m0, bv, acc[0][c]);
+      acc[1][c] = _mm256_fmadd_ps(m1, bv, acc[1][c]);
     }
   }
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < D; ++c) out[r * D + c] = HorizontalSum(acc[r][c]) * scale;
+}
+
+// outt[c, j0 + j] = scale * sum_i m[i, j0 + j] a[i, c] for all c < D and 8
+// NV columns j (narrow heads: D x NV accumulators), m [N, N] row-major, a
+// rows [N, D]; outt [D, N].
+template <int D, int NV>
+__attribute__((target("avx2,fma"), always_inline)) inline void ColumnsByRowsTile(const float* m, const float* a,
+                                                                                int64_t N, int64_t j0, float scale,
+                                                                                float* outt) {
+  __m256 acc[D][NV];
+  for (int c = 0; c < D; ++c)
+    for (int w = 0; w < NV; ++w) acc[c][w] = _mm256_setzero_ps();
   for (int64_t i = 0; i < N; ++i) {
-    __m256 qc[D];
-    for (int c = 0; c < D; ++c) qc[c] = _mm256_set1_ps(q[i * D + c]);
-    const float* ta = term_a ? term_a + i * N : nullptr;
-    const float* tb = term_b ? term_b + i * N : nullptr;
-    __m256 vmax = _mm256_set1_ps(-std::numeric_limits<float>::infinity());
-    for (int64_t j = 0; j < N; j += kLanes) {
-      __m256 s = _mm256_mul_ps(qc[0], _mm256_loadu_ps(kt + j));
-      for (int c = 1; c < D; ++c) s = _mm256_fmadd_ps(qc[c], _mm256_loadu_ps(kt + c * N + j), s);
-      if (ta) s = _mm256_add_ps(s, _mm256_loadu_ps(ta + j));
-      if (tb) s = _mm256_add_ps(s, _mm256_loadu_ps(tb + j));
-      _mm256_storeu_ps(scores + j, s);
-      vmax = _mm256_max_ps(vmax, s);
+    __m256 mv[NV];
+    for (int w = 0; w < NV; ++w) mv[w] = _mm256_loadu_ps(m + i * N + j0 + 8 * w);
+    for (int c = 0; c < D; ++c) {
+      const __m256 x = _mm256_broadcast_ss(a + i * D + c);
+      for (int w = 0; w < NV; ++w) acc[c][w] = _mm256_fmadd_ps(x, mv[w], acc[c][w]);
     }
-    const float row_max = HorizontalMax(vmax);
-    const __m256 m = _mm256_set1_ps(row_max);
-    __m256 sum = _mm256_setzero_ps();
-    __m256 acc[D];
-    for (int c = 0; c < D; ++c) acc[c] = _mm256_setzero_ps();
-    for (int64_t j = 0; j < N; j += kLanes) {
-      const __m256 p = ExpNonPositive(_mm256_sub_ps(_mm256_loadu_ps(scores + j), m));
-      sum = _mm256_add_ps(sum, p);
-      for (int c = 0; c < D; ++c) acc[c] = _mm256_fmadd_ps(p, _mm256_loadu_ps(vt + c * N + j), acc[c]);
-    }
-    const float total = HorizontalSum(sum), inv = 1.f / total;
-    for (int c = 0; c < D; ++c) out[i * D + c] = HorizontalSum(acc[c]) * inv;
-    if (lse) lse[i] = row_max + std::log(total);
   }
+  const __m256 vs = _mm256_set1_ps(scale);
+  for (int c = 0; c < D; ++c)
+    for (int w = 0; w < NV; ++w) _mm256_storeu_ps(outt + c * N + j0 + 8 * w, _mm256_mul_ps(acc[c][w], vs));
+}
+
+// ColumnsByRowsTile over all N columns: outt [D, N] = scale (m^T a)^T.
+template <int D>
+__attribute__((target("avx2,fma"), always_inline)) inline void ColumnsByRows(const float* m, const float* a, int64_t N,
+                                                                            float scale, float* outt) {
+  constexpr int NV = D <= 4 ? 2 : 1;
+  int64_t j0 = 0;
+  for (; j0 + 8 * NV <= N; j0 += 8 * NV) ColumnsByRowsTile<D, NV>(m, a, N, j0, scale, outt);
+  for (; j0 < N; j0 += 8) ColumnsByRowsTile<D, 1>(m, a, N, j0, scale, outt);
 }
 
 // The backward of one (window, head) pair, from its forward's q, k, v [N, D],
@@ -108,63 +163,131 @@ __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float*
 // softmax (recomputed as exp(s - lse)), dp = grad_out v^T, ds = p (dp -
 // rowsum(grad_out * out)):
 //   grad_q = scale ds k, grad_k = scale ds^T q, grad_v = p^T grad_out,
-//   grad_term += ds (the bias's gradient, summed over the windows by the caller).
-// kt, vt, gkt, gvt: [D, N] buffers; ds_row: [N].
+//   grad_term += ds (the bias's gradient, summed over the windows by the caller),
+// as register-tiled products over two [N, N] buffers (the pair's p and ds, in
+// L2): s and dp four rows at a time (RowsByColumns), p and ds from them, then
+// the three gradients (WeightedRowsTile for heads of 8 or 16 channels;
+// RowDotsTile and ColumnsByRows for narrower ones). kt, vt: [D, N]; delta: [N].
 template <int D>
 __attribute__((target("avx2,fma"))) void AttendPairBackward(
     const float* q, const float* k, const float* v, const float* term_a, const float* term_b, const float* out,
-    const float* lse, const float* grad_out, int64_t N, float scale, float* kt, float* vt, float* gkt, float* gvt,
-    float* ds_row, float* grad_q, float* grad_k, float* grad_v, float* grad_term) {
+    const float* lse, const float* grad_out, int64_t N, float scale, float* kt, float* vt, float* delta,
+    float* p_buf, float* ds_buf, float* grad_q, float* grad_k, float* grad_v, float* grad_term) {
   for (int64_t j = 0; j < N; ++j) {
     for (int c = 0; c < D; ++c) {
       kt[c * N + j] = k[j * D + c] * scale;
       vt[c * N + j] = v[j * D + c];
-      gkt[c * N + j] = 0.f;
-      gvt[c * N + j] = 0.f;
     }
   }
   for (int64_t i = 0; i < N; ++i) {
-    __m256 qc[D], gc[D];
-    float delta = 0.f;
-    for (int c = 0; c < D; ++c) {
-      qc[c] = _mm256_set1_ps(q[i * D + c]);
-      gc[c] = _mm256_set1_ps(grad_out[i * D + c]);
-      delta += grad_out[i * D + c] * out[i * D + c];
-    }
-    const __m256 vdelta = _mm256_set1_ps(delta), vlse = _mm256_set1_ps(lse[i]);
-    const float* ta = term_a ? term_a + i * N : nullptr;
-    const float* tb = term_b ? term_b + i * N : nullptr;
-    __m256 gq[D];
-    for (int c = 0; c < D; ++c) gq[c] = _mm256_setzero_ps();
-    for (int64_t j = 0; j < N; j += kLanes) {
-      __m256 s = _mm256_mul_ps(qc[0], _mm256_loadu_ps(kt + j));
-      for (int c = 1; c < D; ++c) s = _mm256_fmadd_ps(qc[c], _mm256_loadu_ps(kt + c * N + j), s);
-      if (ta) s = _mm256_add_ps(s, _mm256_loadu_ps(ta + j));
-      if (tb) s = _mm256_add_ps(s, _mm256_loadu_ps(tb + j));
-      const __m256 p = ExpNonPositive(_mm256_min_ps(_mm256_sub_ps(s, vlse), _mm256_setzero_ps()));
-      __m256 dp = _mm256_mul_ps(gc[0], _mm256_loadu_ps(vt + j));
-      for (int c = 1; c < D; ++c) dp = _mm256_fmadd_ps(gc[c], _mm256_loadu_ps(vt + c * N + j), dp);
-      const __m256 ds = _mm256_mul_ps(p, _mm256_sub_ps(dp, vdelta));
-      _mm256_storeu_ps(ds_row + j, ds);
-      for (int c = 0; c < D; ++c) {
-        gq[c] = _mm256_fmadd_ps(ds, _mm256_loadu_ps(kt + c * N + j), gq[c]);  // kt holds scale k
-        _mm256_storeu_ps(gkt + c * N + j, _mm256_fmadd_ps(ds, qc[c], _mm256_loadu_ps(gkt + c * N + j)));
-        _mm256_storeu_ps(gvt + c * N + j, _mm256_fmadd_ps(p, gc[c], _mm256_loadu_ps(gvt + c * N + j)));
-      }
-    }
-    for (int c = 0; c < D; ++c) grad_q[i * D + c] = HorizontalSum(gq[c]);
-    if (grad_term) {
-      float* gt = grad_term + i * N;
+    float d = 0.f;
+    for (int c = 0; c < D; ++c) d += grad_out[i * D + c] * out[i * D + c];
+    delta[i] = d;
+  }
+  for (int64_t i0 = 0; i0 < N; i0 += 4) {  // N is a multiple of 8
+    RowsByColumns<D>(q + i0 * D, kt, N, p_buf + i0 * N);          // s, before its terms
+    RowsByColumns<D>(grad_out + i0 * D, vt, N, ds_buf + i0 * N);  // dp
+    for (int64_t i = i0; i < i0 + 4; ++i) {
+      const __m256 vlse = _mm256_broadcast_ss(lse + i), vdelta = _mm256_broadcast_ss(delta + i);
+      float* pr = p_buf + i * N;
+      float* dr = ds_buf + i * N;
       for (int64_t j = 0; j < N; j += kLanes) {
-        _mm256_storeu_ps(gt + j, _mm256_add_ps(_mm256_loadu_ps(gt + j), _mm256_loadu_ps(ds_row + j)));
+        __m256 s = _mm256_loadu_ps(pr + j);
+        if (term_a) s = _mm256_add_ps(s, _mm256_loadu_ps(term_a + i * N + j));
+        if (term_b) s = _mm256_add_ps(s, _mm256_loadu_ps(term_b + i * N + j));
+        const __m256 p = ExpNonPositive(_mm256_min_ps(_mm256_sub_ps(s, vlse), _mm256_setzero_ps()));
+        const __m256 ds = _mm256_mul_ps(p, _mm256_sub_ps(_mm256_loadu_ps(dr + j), vdelta));
+        _mm256_storeu_ps(pr + j, p);
+        _mm256_storeu_ps(dr + j, ds);
+        if (grad_term) {
+          float* gt = grad_term + i * N + j;
+          _mm256_storeu_ps(gt, _mm256_add_ps(_mm256_loadu_ps(gt), ds));
+        }
       }
     }
   }
+  if constexpr (D % 8 == 0) {
+    for (int64_t r0 = 0; r0 < N; r0 += 4) {
+      WeightedRowsTile<D>(ds_buf + r0 * N, 1, N, k, N, scale, grad_q + r0 * D);  // a(l, r) = ds[r0 + r, l]
+      WeightedRowsTile<D>(ds_buf + r0, N, 1, q, N, scale, grad_k + r0 * D);      // a(l, r) = ds[l, r0 + r]
+      WeightedRowsTile<D>(p_buf + r0, N, 1, grad_out, N, 1.f, grad_v + r0 * D);  // a(l, r) = p[l, r0 + r]
+    }
+  } else {  // narrow heads: grad_q as dot products; grad_k^T, grad_v^T [D, N] as row sums
+    for (int64_t r0 = 0; r0 < N; r0 += 2) RowDotsTile<D>(ds_buf + r0 * N, kt, N, 1.f, grad_q + r0 * D);
+    float* gkt = kt;  // kt and vt are no longer needed: they take grad_k^T and grad_v^T
+    float* gvt = vt;
+    ColumnsByRows<D>(ds_buf, q, N, scale, gkt);
+    ColumnsByRows<D>(p_buf, grad_out, N, 1.f, gvt);
+    for (int64_t j = 0; j < N; ++j) {
+      for (int c = 0; c < D; ++c) {
+        grad_k[j * D + c] = gkt[c * N + j];
+        grad_v[j * D + c] = gvt[c * N + j];
+      }
+    }
+  }
+}
+
+// One (window, head) pair: q, k, v [N, D] rows, term rows [N, N] each added
+// to the scores (up to two terms; null: none), out [N, D], lse [N] (null:
+// not kept). Four queries at a time: their scores (RowsByColumns, into
+// `scores` [4, N]), each row's maximum, exp and sum, then out = p v divided
+// by the sums: WeightedRowsTile over the four rows' p for heads of 8 or 16
+// channels; for narrower ones in the exp's own pass over the row (D
+// accumulators, as fast as it gets with the exp the larger part). kt, vt:
+// [D, N] buffers.
+template <int D>
+__attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float* k, const float* v,
+                                                       const float* term_a, const float* term_b, int64_t N,
+                                                       float scale, float* kt, float* vt, float* scores, float* out,
+                                                       float* lse) {
   for (int64_t j = 0; j < N; ++j) {
     for (int c = 0; c < D; ++c) {
-      grad_k[j * D + c] = gkt[c * N + j] * scale;
-      grad_v[j * D + c] = gvt[c * N + j];
+      kt[c * N + j] = k[j * D + c] * scale;
+      vt[c * N + j] = v[j * D + c];
     }
+  }
+  for (int64_t i0 = 0; i0 < N; i0 += 4) {
+    RowsByColumns<D>(q + i0 * D, kt, N, scores);
+    float inv[4];
+    for (int r = 0; r < 4; ++r) {
+      float* sr = scores + r * N;
+      const float* ta = term_a ? term_a + (i0 + r) * N : nullptr;
+      const float* tb = term_b ? term_b + (i0 + r) * N : nullptr;
+      __m256 vmax = _mm256_set1_ps(-std::numeric_limits<float>::infinity());
+      for (int64_t j = 0; j < N; j += kLanes) {
+        __m256 s = _mm256_loadu_ps(sr + j);
+        if (ta) s = _mm256_add_ps(s, _mm256_loadu_ps(ta + j));
+        if (tb) s = _mm256_add_ps(s, _mm256_loadu_ps(tb + j));
+        _mm256_storeu_ps(sr + j, s);
+        vmax = _mm256_max_ps(vmax, s);
+      }
+      const float row_max = HorizontalMax(vmax);
+      const __m256 m = _mm256_set1_ps(row_max);
+      __m256 sum = _mm256_setzero_ps();
+      if constexpr (D % 8 == 0) {  // p kept for the tiled p v below
+        for (int64_t j = 0; j < N; j += kLanes) {
+          const __m256 p = ExpNonPositive(_mm256_sub_ps(_mm256_loadu_ps(sr + j), m));
+          _mm256_storeu_ps(sr + j, p);
+          sum = _mm256_add_ps(sum, p);
+        }
+      } else {  // narrow heads: p v in the same pass, D accumulators
+        __m256 acc[D];
+        for (int c = 0; c < D; ++c) acc[c] = _mm256_setzero_ps();
+        for (int64_t j = 0; j < N; j += kLanes) {
+          const __m256 p = ExpNonPositive(_mm256_sub_ps(_mm256_loadu_ps(sr + j), m));
+          sum = _mm256_add_ps(sum, p);
+          for (int c = 0; c < D; ++c) acc[c] = _mm256_fmadd_ps(p, _mm256_loadu_ps(vt + c * N + j), acc[c]);
+        }
+        for (int c = 0; c < D; ++c) out[(i0 + r) * D + c] = HorizontalSum(acc[c]);
+      }
+      const float total = HorizontalSum(sum);
+      inv[r] = 1.f / total;
+      if (lse) lse[i0 + r] = row_max + std::log(total);
+    }
+    float* o = out + i0 * D;
+    if constexpr (D % 8 == 0) WeightedRowsTile<D>(scores, 1, N, v, N, 1.f, o);  // a(l, r) = p[r, l]
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < D; ++c) o[r * D + c] *= inv[r];
   }
 }
 
@@ -182,7 +305,7 @@ void AttendAll(const torch::Tensor& q, const torch::Tensor& k, const torch::Tens
   float* op = out->data_ptr<float>();
   float* lp = lse ? lse->data_ptr<float>() : nullptr;
   at::parallel_for(0, B_ * h, 1, [&](int64_t begin, int64_t end) {
-    std::vector<float> kt(D * N), vt(D * N), scores(N);
+    std::vector<float> kt(D * N), vt(D * N), scores(4 * N);
     for (int64_t pair = begin; pair < end; ++pair) {
       const int64_t b = pair / h, head = pair % h;
       const int64_t at = pair * N * D;
@@ -211,15 +334,15 @@ void AttendAllBackward(const torch::Tensor& q, const torch::Tensor& k, const tor
   const float *op = out.data_ptr<float>(), *lp = lse.data_ptr<float>(), *gp = grad_out.data_ptr<float>();
   float *gq = grad_q->data_ptr<float>(), *gk = grad_k->data_ptr<float>(), *gv = grad_v->data_ptr<float>();
   ParallelForChunks(B_ * h, [&](int64_t t, int64_t begin, int64_t end) {
-    std::vector<float> kt(D * N), vt(D * N), gkt(D * N), gvt(D * N), ds(N);
+    std::vector<float> kt(D * N), vt(D * N), delta(N), p_buf(N * N), ds_buf(N * N);
     float* parts = bias_parts.defined() ? bias_parts.data_ptr<float>() + t * h * N * N : nullptr;
     for (int64_t pair = begin; pair < end; ++pair) {
       const int64_t b = pair / h, head = pair % h;
       const int64_t at = pair * N * D;
       AttendPairBackward<D>(qp + at, kp + at, vp + at, bp ? bp + head * N * N : nullptr,
-                            mp ? mp + (b % nW) * N * N : nullptr, op + at, lp + pair * N, gp + at, N, scale,
-                            kt.data(), vt.data(), gkt.data(), gvt.data(), ds.data(), gq + at, gk + at, gv + at,
-                            parts ? parts + head * N * N : nullptr);
+                                 mp ? mp + (b % nW) * N * N : nullptr, op + at, lp + pair * N, gp + at, N, scale,
+                                 kt.data(), vt.data(), delta.data(), p_buf.data(), ds_buf.data(), gq + at, gk + at,
+                                 gv + at, parts ? parts + head * N * N : nullptr);
     }
   });
   if (bias.defined()) *grad_bias = bias_parts.sum(0);

@@ -2,12 +2,13 @@
 // inference and in training (its own backward kernel). WET's heads have 4 channels (32 over 8 heads) and the Cost
 // Transformer's 16, where LibTorch's flash-attention kernel spends ~3.6 ns
 // a score on blocking around products of 4 multiply-adds; here each
-// (window, head) pair computes a query's scores for eight keys a vector
-// step (and their maximum), then in one more pass over them the softmax's
-// exp (a polynomial, ~2 ulp), its sum and the weighted sum of the values.
-// Under autograd it also keeps each query's log-sum-exp, and the backward
-// recomputes the softmax from it (flash attention's recomputation: no
-// [B_, h, N, N] tensor is kept for the backward pass).
+// (window, head) pair computes the scores of four queries at a time as a
+// register-tiled product (each loaded key vector serves the four), then each
+// row's softmax (exp by a polynomial, ~2 ulp) and the weighted sum of the
+// values. Under autograd it also keeps each query's log-sum-exp, and the
+// backward recomputes the softmax from it (flash attention's recomputation:
+// no [B_, h, N, N] tensor is kept for the backward pass; each thread holds
+// one pair's [N, N] softmax and its gradient while it works on that pair).
 #pragma once
 
 #include <torch/torch.h>

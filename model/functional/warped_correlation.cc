@@ -1,5 +1,6 @@
 #include "model/functional/warped_correlation.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <tuple>
@@ -9,6 +10,7 @@
 #include <ATen/Parallel.h>
 #include <ATen/record_function.h>
 
+#include "model/functional/avx2_reductions.h"
 #include "model/functional/cpu_features.h"
 #include "model/functional/parallel_chunks.h"
 #include "model/functional/warping.h"
@@ -558,6 +560,209 @@ class FusedWarpCorrelationFunction : public torch::autograd::Function<FusedWarpC
   }
 };
 
+// The taps of the reference pixel (x, y) at depth z where its sample is valid
+// (Pixel's valid flag: in front of the source, within half a pixel of its
+// image); false, the taps untouched, where it is not.
+inline __attribute__((always_inline)) bool ValidSampleTaps(const Projection& P, float x, float y, float z,
+                                                           int64_t Hs, int64_t Ws, BilinearTaps* taps) {
+  float u, v;
+  const float Z = ProjectToSource(P, x, y, z, &u, &v);
+  if (!(Z > 1e-6f && u >= -0.5f && u <= Ws - 0.5f && v >= -0.5f && v <= Hs - 0.5f)) return false;
+  return TapsAt(u, v, Hs, Ws, taps);
+}
+
+// The view-weighted mean's backward for one source (WarpedCorrelationMean),
+// rows (b, y) [begin, end) of B x H. With a = view weight (1 where none)
+// where the sample is valid, V the mean and n its denominator (sum of the
+// sources' a + eps), g = grad_mean [B, G, D, H, W] and c the source's
+// correlation (recomputed: the samples and taps of Pixel):
+//   grad_weight[b, y, x] += sum_{g, d} valid g (c - V) / n
+//   grad_ref[b, y, x, ch] += sum_d a g / n * inv * sample_ch
+//   grad_src[b, tap, ch]  += w_tap a g / n * inv * ref[b, y, x, ch]
+// over each group's channels ch. grad_ref [B, H, W, C] and grad_weight
+// [B, H, W] (null: no view weight): rows are disjoint between threads;
+// grad_src [B, Hs, Ws, C]: the calling thread's own buffer.
+template <int Kc>
+inline __attribute__((always_inline)) void MeanBackwardRow(const Projection& P, int64_t b, int64_t y,
+                                                           const float* ref, const float* src, const float* depth,
+                                                           const float* grad, const float* norm, const float* mean,
+                                                           const float* view_weight, int64_t D, int64_t H, int64_t W,
+                                                           int64_t Hs, int64_t Ws, int64_t C_runtime, int64_t groups,
+                                                           float* grad_ref, float* grad_src, float* grad_weight) {
+  const int64_t C = Kc > 0 ? Kc : C_runtime, Cg = C / groups, plane = D * H * W;
+  const float inv = static_cast<float>(groups) / static_cast<float>(C);
+  const float* s = src + b * Hs * Ws * C;
+  float* gs = grad_src + b * Hs * Ws * C;
+  float sample[Kc > 0 ? Kc : 64], g[Kc > 0 ? Kc : 64];  // C <= 64
+  for (int64_t d = 0; d < D; ++d) {
+    const int64_t at = (b * D + d) * H * W + y * W;                  // [B, D, H, W]
+    const int64_t go = (b * groups * D + d) * H * W + y * W;          // group 0 of [B, G, D, H, W]
+    for (int64_t x = 0; x < W; ++x) {
+      BilinearTaps taps;
+      if (!ValidSampleTaps(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], Hs, Ws, &taps)) continue;
+      for (int64_t c = 0; c < C; ++c) sample[c] = 0.f;
+      ForEachTapInside(taps, Hs, Ws, [&](float w, int64_t tap) {
+        const float* t = s + tap * C;
+        for (int64_t c = 0; c < C; ++c) sample[c] += w * t[c];
+      });
+      const float* r = ref + ((b * H + y) * W + x) * C;
+      const float inv_norm = 1.f / norm[at + x];
+      const float a = view_weight ? view_weight[(b * H + y) * W + x] : 1.f;
+      float gw = 0.f;
+      bool any = false;
+      for (int64_t k = 0; k < groups; ++k) {
+        float corr = 0.f;
+        for (int64_t c = k * Cg; c < (k + 1) * Cg; ++c) corr += r[c] * sample[c];
+        const float gn = grad[go + k * plane + x] * inv_norm;
+        gw += gn * (corr * inv - mean[go + k * plane + x]);
+        const float gk = gn * a * inv;
+        any |= gk != 0.f;
+        for (int64_t c = k * Cg; c < (k + 1) * Cg; ++c) g[c] = gk;
+      }
+      if (grad_weight) grad_weight[(b * H + y) * W + x] += gw;
+      if (!any) continue;
+      float* gr = grad_ref + ((b * H + y) * W + x) * C;
+      for (int64_t c = 0; c < C; ++c) gr[c] += g[c] * sample[c];
+      ForEachTapInside(taps, Hs, Ws, [&](float w, int64_t tap) {
+        float* gt = gs + tap * C;
+        for (int64_t c = 0; c < C; ++c) gt[c] += w * g[c] * r[c];
+      });
+    }
+  }
+}
+
+#if defined(__x86_64__) || defined(__i386__)
+// MeanBackwardRow on AVX2 for 8 groups of Kc = 8, 16 or 32 channels: each
+// voxel's channels as Kc / 8 vectors, its 8 group values as one, the
+// gradients of its 8 groups gathered from their planes and spread back over
+// the channels by a permutation. The correlation is recomputed bitwise as the
+// forward's AVX2 rows compute it (EightPixelsAvx2's products in its order
+// for the interior, Pixel at the border; no FMA contraction): with one valid
+// source the view weight's gradient is a sum of c - mean, which cancels to a
+// few ulps of c, so the c of the forward's mean must come back exactly.
+template <int Kc>
+__attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, int64_t b, int64_t y, const float* ref,
+                                                        const float* src, const float* depth, const float* grad,
+                                                        const float* norm, const float* mean,
+                                                        const float* view_weight, int64_t D, int64_t H, int64_t W,
+                                                        int64_t Hs, int64_t Ws, float* grad_ref, float* grad_src,
+                                                        float* grad_weight) {
+  constexpr int KV = Kc / 8;
+  const int64_t plane = D * H * W;
+  const float inv = static_cast<float>(kSimdGroups) / static_cast<float>(Kc);
+  const __m256 vinv = _mm256_set1_ps(inv);
+  const __m256i planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(plane)),
+                                            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  // Channel vector k's groups (each group Kc / 8 channels wide).
+  __m256i spread[KV];
+  for (int k = 0; k < KV; ++k) {
+    alignas(32) int32_t idx[8];
+    for (int l = 0; l < 8; ++l) idx[l] = (8 * k + l) / (Kc / 8);
+    spread[k] = _mm256_load_si256(reinterpret_cast<const __m256i*>(idx));
+  }
+  const float* s = src + b * Hs * Ws * Kc;
+  float* gs = grad_src + b * Hs * Ws * Kc;
+  for (int64_t d = 0; d < D; ++d) {
+    const int64_t at = (b * D + d) * H * W + y * W;
+    const int64_t go = (b * kSimdGroups * D + d) * H * W + y * W;
+    for (int64_t x = 0; x < W; ++x) {
+      BilinearTaps taps;
+      if (!ValidSampleTaps(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], Hs, Ws, &taps)) continue;
+      const float* r = ref + ((b * H + y) * W + x) * Kc;
+      float tap_w[4];
+      int64_t tap_at[4];
+      int num_taps = 0;
+      ForEachTapInside(taps, Hs, Ws, [&](float w, int64_t tap) {
+        tap_w[num_taps] = w;
+        tap_at[num_taps++] = tap * Kc;
+      });
+      __m256 sample[KV], rv[KV];
+      for (int k = 0; k < KV; ++k) rv[k] = _mm256_loadu_ps(r + 8 * k);
+      __m256 corr;
+      if (num_taps == 4) {  // interior: EightPixelsAvx2's sample and products
+        const __m256 v00 = _mm256_set1_ps(tap_w[0]), v01 = _mm256_set1_ps(tap_w[1]);
+        const __m256 v10 = _mm256_set1_ps(tap_w[2]), v11 = _mm256_set1_ps(tap_w[3]);
+        __m256 prod[KV];
+        for (int k = 0; k < KV; ++k) {
+          __m256 t = _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(s + tap_at[0] + 8 * k)),
+                                   _mm256_mul_ps(v01, _mm256_loadu_ps(s + tap_at[1] + 8 * k)));
+          t = _mm256_add_ps(t, _mm256_mul_ps(v10, _mm256_loadu_ps(s + tap_at[2] + 8 * k)));
+          sample[k] = _mm256_add_ps(t, _mm256_mul_ps(v11, _mm256_loadu_ps(s + tap_at[3] + 8 * k)));
+          prod[k] = _mm256_mul_ps(rv[k], sample[k]);
+        }
+        corr = GroupValues<Kc>(prod, vinv);
+      } else {  // a border tap: Pixel's own case
+        alignas(32) float values[kSimdGroups];
+        Pixel<Kc>(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], s, Hs, Ws, Kc, r, kSimdGroups, inv,
+                  values);
+        corr = _mm256_load_ps(values);
+        for (int k = 0; k < KV; ++k) sample[k] = _mm256_setzero_ps();
+        for (int t = 0; t < num_taps; ++t) {
+          const __m256 vw = _mm256_set1_ps(tap_w[t]);
+          for (int k = 0; k < KV; ++k) {
+            sample[k] = _mm256_add_ps(sample[k], _mm256_mul_ps(vw, _mm256_loadu_ps(s + tap_at[t] + 8 * k)));
+          }
+        }
+      }
+      const __m256 gn = _mm256_mul_ps(_mm256_i32gather_ps(grad + go + x, planes, 4), _mm256_set1_ps(1.f / norm[at + x]));
+      const __m256 mn = _mm256_i32gather_ps(mean + go + x, planes, 4);
+      if (grad_weight) grad_weight[(b * H + y) * W + x] += HorizontalSum(_mm256_mul_ps(gn, _mm256_sub_ps(corr, mn)));
+      const float a = view_weight ? view_weight[(b * H + y) * W + x] : 1.f;
+      const __m256 gk = _mm256_mul_ps(gn, _mm256_set1_ps(a * inv));
+      if (_mm256_movemask_ps(_mm256_cmp_ps(gk, _mm256_setzero_ps(), _CMP_NEQ_UQ)) == 0) continue;
+      __m256 g_ref[KV];
+      float* gr = grad_ref + ((b * H + y) * W + x) * Kc;
+      for (int k = 0; k < KV; ++k) {
+        const __m256 g = _mm256_permutevar8x32_ps(gk, spread[k]);
+        _mm256_storeu_ps(gr + 8 * k, _mm256_add_ps(_mm256_loadu_ps(gr + 8 * k), _mm256_mul_ps(g, sample[k])));
+        g_ref[k] = _mm256_mul_ps(g, rv[k]);
+      }
+      for (int t = 0; t < num_taps; ++t) {
+        const __m256 vw = _mm256_set1_ps(tap_w[t]);
+        float* gt = gs + tap_at[t];
+        for (int k = 0; k < KV; ++k) {
+          _mm256_storeu_ps(gt + 8 * k, _mm256_add_ps(_mm256_loadu_ps(gt + 8 * k), _mm256_mul_ps(vw, g_ref[k])));
+        }
+      }
+    }
+  }
+}
+#endif
+
+__attribute__((target_clones("avx2", "default"))) void MeanBackwardRows(
+    const Projection* proj, const float* ref, const float* src, const float* depth, const float* grad,
+    const float* norm, const float* mean, const float* view_weight, int64_t D, int64_t H, int64_t W, int64_t Hs,
+    int64_t Ws, int64_t C, int64_t groups, float* grad_ref, float* grad_src, float* grad_weight, int64_t begin,
+    int64_t end) {
+  for (int64_t row = begin; row < end; ++row) {
+    const int64_t b = row / H, y = row % H;
+#if defined(__x86_64__) || defined(__i386__)
+    if (UsesAvx2Rows(C, groups) && static_cast<double>(D) * H * W * kSimdGroups < 2e9) {  // gathers take int32 offsets
+#define WTMVS_MEAN_ROW_AVX2(K)                                                                                    \
+  MeanBackwardRowAvx2<K>(proj[b], b, y, ref, src, depth, grad, norm, mean, view_weight, D, H, W, Hs, Ws, grad_ref, \
+                         grad_src, grad_weight)
+      switch (C) {
+        case 8: WTMVS_MEAN_ROW_AVX2(8); break;
+        case 16: WTMVS_MEAN_ROW_AVX2(16); break;
+        default: WTMVS_MEAN_ROW_AVX2(32);
+      }
+#undef WTMVS_MEAN_ROW_AVX2
+      continue;
+    }
+#endif
+    switch (C) {  // the FPN's widths at compile time
+#define WTMVS_MEAN_ROW(K)                                                                                          \
+  MeanBackwardRow<K>(proj[b], b, y, ref, src, depth, grad, norm, mean, view_weight, D, H, W, Hs, Ws, C, groups, \
+                     grad_ref, grad_src, grad_weight)
+      case 8: WTMVS_MEAN_ROW(8); break;
+      case 16: WTMVS_MEAN_ROW(16); break;
+      case 32: WTMVS_MEAN_ROW(32); break;
+      default: WTMVS_MEAN_ROW(0);
+#undef WTMVS_MEAN_ROW
+    }
+  }
+}
+
 }  // namespace
 
 torch::Tensor GroupWiseCorrelation(const torch::Tensor& ref, const torch::Tensor& warped, int64_t groups) {
@@ -644,6 +849,138 @@ bool AccumulateWarpedGroupCorrelation(const torch::Tensor& ref, const torch::Ten
   sink.denominator = denominator->data_ptr<float>();
   RunKernel(ref, src, src_proj, ref_proj, depth.to(torch::kFloat32).contiguous(), groups, sink);
   return true;
+}
+
+namespace {
+
+// The view-weighted mean at inference: each source's weighted correlation
+// summed into one numerator and denominator, then their quotient in place.
+torch::Tensor MeanByAccumulation(const torch::Tensor& ref, at::TensorList srcs, at::TensorList src_projs,
+                                 const torch::Tensor& ref_proj, const torch::Tensor& depth, int64_t groups,
+                                 at::TensorList view_weights, double eps, torch::Tensor* norm) {
+  torch::Tensor numerator, denominator;
+  for (size_t i = 0; i < srcs.size(); ++i) {
+    const bool done = AccumulateWarpedGroupCorrelation(ref, srcs[i], src_projs[i], ref_proj, depth, groups,
+                                                       view_weights.empty() ? torch::Tensor() : view_weights[i],
+                                                       &numerator, &denominator);
+    TORCH_CHECK(done, "WarpedCorrelationMean: the accumulation declined source ", i);
+  }
+  *norm = denominator.add_(eps);
+  return numerator.div_(*norm);
+}
+
+// The mean under autograd: forward as at inference, keeping the mean and its
+// denominator; backward by MeanBackwardRows, one pass over each source (no
+// per-source volume is kept). inputs: ref, the n sources, the n view weights
+// (none: absent), the n source projections, the reference projection and the
+// depths, in that order.
+class WarpedCorrelationMeanFunction : public torch::autograd::Function<WarpedCorrelationMeanFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, at::TensorList inputs, int64_t num_sources,
+                               bool with_weights, int64_t groups, double eps) {
+    const int64_t n = num_sources;
+    const at::TensorList srcs = inputs.slice(1, n);
+    const at::TensorList weights = with_weights ? inputs.slice(1 + n, n) : at::TensorList();
+    const int64_t p0 = 1 + (with_weights ? 2 : 1) * n;
+    const at::TensorList src_projs = inputs.slice(p0, n);
+    const torch::Tensor& ref_proj = inputs[p0 + n];
+    const torch::Tensor& depth = inputs[p0 + n + 1];
+    torch::Tensor norm;
+    torch::Tensor mean;
+    {
+      torch::NoGradGuard no_grad;
+      mean = MeanByAccumulation(inputs[0], srcs, src_projs, ref_proj, depth, groups, weights, eps, &norm);
+    }
+    std::vector<torch::Tensor> saved(inputs.begin(), inputs.end());
+    saved.push_back(mean);
+    saved.push_back(norm);
+    ctx->save_for_backward(saved);
+    ctx->saved_data["num_sources"] = n;
+    ctx->saved_data["with_weights"] = with_weights;
+    ctx->saved_data["groups"] = groups;
+    return mean;
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::autograd::variable_list s = ctx->get_saved_variables();
+    const int64_t n = ctx->saved_data["num_sources"].toInt(), groups = ctx->saved_data["groups"].toInt();
+    const bool with_weights = ctx->saved_data["with_weights"].toBool();
+    const int64_t p0 = 1 + (with_weights ? 2 : 1) * n;
+    const int64_t num_inputs = p0 + n + 2;
+    const torch::Tensor& ref = s[0];
+    const torch::Tensor& ref_proj = s[p0 + n];
+    const torch::Tensor depth = s[p0 + n + 1].to(torch::kFloat32).contiguous();
+    const torch::Tensor mean = s[num_inputs].contiguous(), norm = s[num_inputs + 1].contiguous();
+    const torch::Tensor grad = grads[0].to(torch::kFloat32).contiguous();
+    const int64_t B = ref.size(0), C = ref.size(1), H = ref.size(2), W = ref.size(3), D = depth.size(1);
+    const torch::Tensor ref_last = ref.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, C]
+    torch::Tensor grad_ref = torch::zeros({B, H, W, C}, ref_last.options());
+    torch::autograd::variable_list out(num_inputs + 4);  // num_sources, with_weights, groups, eps: none
+    for (int64_t i = 0; i < n; ++i) {
+      const torch::Tensor& src = s[1 + i];
+      const int64_t Hs = src.size(2), Ws = src.size(3);
+      const std::vector<Projection> proj = Projections(s[p0 + i], ref_proj);
+      const torch::Tensor src_last = src.permute({0, 2, 3, 1}).contiguous();  // [B, Hs, Ws, C]
+      torch::Tensor weight, grad_weight;
+      if (with_weights) {
+        weight = s[1 + n + i].to(torch::kFloat32).contiguous();
+        grad_weight = torch::zeros({B, H, W}, ref_last.options());
+      }
+      torch::Tensor grad_src = torch::zeros({ParallelChunkThreads(), B, Hs, Ws, C}, src_last.options());
+      ParallelForChunks(B * H, [&](int64_t t, int64_t begin, int64_t end) {
+        MeanBackwardRows(proj.data(), ref_last.data_ptr<float>(), src_last.data_ptr<float>(), depth.data_ptr<float>(),
+                         grad.data_ptr<float>(), norm.data_ptr<float>(), mean.data_ptr<float>(),
+                         weight.defined() ? weight.data_ptr<float>() : nullptr, D, H, W, Hs, Ws, C, groups,
+                         grad_ref.data_ptr<float>(), grad_src.data_ptr<float>() + t * B * Hs * Ws * C,
+                         grad_weight.defined() ? grad_weight.data_ptr<float>() : nullptr, begin, end);
+      });
+      out[1 + i] = grad_src.sum(0).permute({0, 3, 1, 2}).contiguous();
+      if (with_weights) out[1 + n + i] = grad_weight.view(s[1 + n + i].sizes()).to(s[1 + n + i].scalar_type());
+    }
+    out[0] = grad_ref.permute({0, 3, 1, 2}).contiguous();
+    return out;
+  }
+};
+
+}  // namespace
+
+torch::Tensor WarpedCorrelationMean(const torch::Tensor& ref, const std::vector<torch::Tensor>& srcs,
+                                    const std::vector<torch::Tensor>& src_projs, const torch::Tensor& ref_proj,
+                                    const torch::Tensor& depth, int64_t groups,
+                                    const std::vector<torch::Tensor>& view_weights, double eps) {
+  TORCH_CHECK(!srcs.empty() && srcs.size() == src_projs.size() &&
+                  (view_weights.empty() || view_weights.size() == srcs.size()),
+              "WarpedCorrelationMean needs matching sources, cameras and view weights");
+  if (!g_fused_aggregation.load() || depth.requires_grad() || !depth.device().is_cpu()) return torch::Tensor();
+  for (const torch::Tensor& src : srcs) {
+    if (!KernelCovers(ref, src)) return torch::Tensor();
+  }
+  for (const torch::Tensor& w : view_weights) {
+    if (!w.device().is_cpu()) return torch::Tensor();
+  }
+  const bool grad = torch::GradMode::is_enabled() &&
+                    (ref.requires_grad() || std::any_of(srcs.begin(), srcs.end(), [](const torch::Tensor& t) {
+                       return t.requires_grad();
+                     }) || std::any_of(view_weights.begin(), view_weights.end(), [](const torch::Tensor& t) {
+                       return t.requires_grad();
+                     }));
+  if (!grad) {
+    torch::NoGradGuard no_grad;
+    torch::Tensor norm;
+    return MeanByAccumulation(ref, srcs, src_projs, ref_proj, depth, groups, view_weights, eps, &norm);
+  }
+  CheckInputs(ref, srcs[0], groups);
+  CheckDepth(ref, depth);
+  std::vector<torch::Tensor> inputs = {ref};
+  inputs.insert(inputs.end(), srcs.begin(), srcs.end());
+  inputs.insert(inputs.end(), view_weights.begin(), view_weights.end());
+  inputs.insert(inputs.end(), src_projs.begin(), src_projs.end());
+  inputs.push_back(ref_proj);
+  inputs.push_back(depth.to(torch::kFloat32));
+  RECORD_FUNCTION("wtmvs::warped_group_correlation", std::vector<c10::IValue>({ref, depth}));  // FlopCounter
+  return WarpedCorrelationMeanFunction::apply(at::TensorList(inputs), static_cast<int64_t>(srcs.size()),
+                                              !view_weights.empty(), groups, eps);
 }
 
 }  // namespace wtmvs::model

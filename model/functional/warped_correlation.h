@@ -52,8 +52,22 @@ bool AccumulateWarpedGroupCorrelation(const torch::Tensor& ref, const torch::Ten
                                       const torch::Tensor& depth, int64_t groups, const torch::Tensor& view_weight,
                                       torch::Tensor* numerator, torch::Tensor* denominator);
 
-// Process-wide switch (default on) for AccumulateWarpedGroupCorrelation, for
-// the same benchmarks and tests.
+// The cost volume's view-weighted mean over all sources in one call:
+//   sum_i w_i WarpedGroupCorrelation(ref, srcs[i], ...) / (sum_i w_i + eps)
+// -> [B, G, D, H, W], w_i = view_weights[i] [B, 1, H, W] (empty: 1) times
+// source i's valid flag, by AccumulateWarpedGroupCorrelation (no per-source
+// volume). Under autograd differentiable in ref, the sources and the view
+// weights: the backward recomputes each source's samples in one pass over it
+// instead of keeping its volume. Undefined (nothing computed) where the fused
+// kernel does not run or the depths need a gradient; the caller then takes
+// the separate path.
+torch::Tensor WarpedCorrelationMean(const torch::Tensor& ref, const std::vector<torch::Tensor>& srcs,
+                                    const std::vector<torch::Tensor>& src_projs, const torch::Tensor& ref_proj,
+                                    const torch::Tensor& depth, int64_t groups,
+                                    const std::vector<torch::Tensor>& view_weights, double eps);
+
+// Process-wide switch (default on) for AccumulateWarpedGroupCorrelation and
+// WarpedCorrelationMean, for the same benchmarks and tests.
 void SetFusedViewAggregation(bool enabled);
 
 // Process-wide switch (default on): the fused kernel takes eight pixels at a

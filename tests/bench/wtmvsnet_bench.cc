@@ -5,7 +5,7 @@
 //                  [--wet 1] [--ncc 0] [--backward 0]
 //                  [--fused both] [--precision fp32] [--blocks 1]
 //                  [--attention fused|sdpa|explicit] [--keep_freed_memory 1]
-//                  [--device cpu|cuda]
+//                  [--device cpu|cuda] [--trace FILE]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
 //  --fused 0|1|2|3|both|aggregation|vectorised: warp + correlation unfused
 //  (0), fused (1, model/functional/warped_correlation.h), fused and
@@ -21,7 +21,12 @@
 //  functional/small_head_attention.h for heads of 4, 8 or 16 channels);
 //  --device cuda: the full passes on the GPU, timed after a synchronisation,
 //  with the caching allocator's peak of GPU memory; blocks, FLOP rates and
-//  the matmul peak are CPU-only and skipped)
+//  the matmul peak are CPU-only and skipped; --trace FILE: one more full pass
+//  of the last variant under LibTorch's profiler, written as a Chrome trace
+//  with each operator's input shapes: the network's blocks are named scopes
+//  (wtmvs::fpn, wtmvs::stage2, wtmvs::regularizer, ...), and each backward
+//  node's sequence number leads to the forward operator, hence the block,
+//  that made it: tests/bench/trace_summary.py FILE sums the self time so)
 //
 // Blocks are timed inside one full forward pass (after a warm-up pass) with
 // the network's own inputs; peak RSS is VmHWM, reset before the timed pass;
@@ -45,6 +50,7 @@
 #include <optional>
 #include <string>
 
+#include <torch/csrc/autograd/profiler_kineto.h>
 #include <torch/torch.h>
 #ifdef WTMVS_TORCH_HAS_CUDA  // set by CMake where LibTorch ships libc10_cuda
 #include <c10/cuda/CUDACachingAllocator.h>
@@ -123,7 +129,7 @@ int main(int argc, char** argv) {
                                              {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"},
                                              {"ncc", "0"},        {"fused", "both"}, {"precision", "fp32"},
                                              {"blocks", "1"},     {"attention", "fused"},
-                                             {"keep_freed_memory", "1"}, {"device", "cpu"}};
+                                             {"keep_freed_memory", "1"}, {"device", "cpu"}, {"trace", ""}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = std::string(argv[i]).substr(2);
     if (!args.count(key)) {
@@ -285,6 +291,35 @@ int main(int argc, char** argv) {
                 medians[{modes.back(), MatmulPrecision::kBFloat16}] / medians[{modes.back(), MatmulPrecision::kFloat32}]);
   }
   set_mode(modes.back());
+
+  // One more full pass of the last variant under LibTorch's profiler: every
+  // operator and autograd node with its thread and time span, as a Chrome
+  // trace (read by tests/bench/trace_summary.py).
+  if (!args["trace"].empty()) {
+    namespace prof = torch::autograd::profiler;
+    const torch::profiler::impl::ProfilerConfig config(torch::profiler::impl::ProfilerState::KINETO,
+                                                       /*report_input_shapes=*/true);
+    const std::set<torch::profiler::impl::ActivityType> cpu = {torch::profiler::impl::ActivityType::CPU};
+    prof::prepareProfiler(config, cpu);
+    prof::enableProfiler(config, cpu);
+    if (backward) {
+      net->train();
+      const WtMvsNetOutput out = net->forward(images, K, E, dmin, dmax);
+      torch::Tensor gt = torch::full({1, V, H, W}, 5.f, images.options());
+      torch::Tensor loss;
+      {
+        RECORD_USER_SCOPE("wtmvs::loss");
+        loss = WtMvsNetLoss(out, gt, K, E, LossOptions()).total;
+      }
+      loss.backward();
+    } else {
+      net->eval();
+      torch::NoGradGuard no_grad;
+      net->forward(images, K, E, dmin, dmax);
+    }
+    prof::disableProfiler()->save(args["trace"]);
+    std::printf("trace of one full pass: %s\n", args["trace"].c_str());
+  }
 
   // Blocks, each timed alone with the shapes of the full pass (no grad).
   if (!backward && args["blocks"] != "0" && !on_cuda) {

@@ -68,5 +68,17 @@ TEST(Strings, TrimAndSplit) {
   EXPECT_EQ(JoinPaths("a", "b"), "a/b");
 }
 
+// The test helper the test main calls after a run that passed: it removes
+// the scratch folders (with what is in them) made in this process.
+TEST(TestDirs, RemovedAfterTheRun) {
+  const std::string a = testing::CreateTestDir(), b = testing::CreateTestDir();
+  std::ofstream(a + "/file.txt") << "x";
+  std::filesystem::create_directories(b + "/sub");
+  EXPECT_GE(testing::RemoveTestDirs(), 2);
+  EXPECT_FALSE(std::filesystem::exists(a));
+  EXPECT_FALSE(std::filesystem::exists(b));
+  EXPECT_EQ(testing::RemoveTestDirs(), 0);  // each folder once
+}
+
 }  // namespace
 }  // namespace wtmvs::bridge

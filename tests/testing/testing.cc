@@ -9,12 +9,28 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include "colmap_bridge/file_utils.h"
 
 namespace wtmvs::testing {
+
+namespace {
+
+std::mutex& TestDirsMutex() {
+  static std::mutex m;
+  return m;
+}
+
+std::vector<std::string>& TestDirs() {
+  static std::vector<std::string> dirs;
+  return dirs;
+}
+
+}  // namespace
 
 std::string CreateTestDir() {
   static std::atomic<int> counter{0};
@@ -24,7 +40,20 @@ std::string CreateTestDir() {
                           std::to_string(counter++);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  std::lock_guard<std::mutex> lock(TestDirsMutex());
+  TestDirs().push_back(dir);
   return dir;
+}
+
+int RemoveTestDirs() {
+  std::lock_guard<std::mutex> lock(TestDirsMutex());
+  int removed = 0;
+  for (const std::string& dir : TestDirs()) {
+    std::error_code error;
+    if (std::filesystem::remove_all(dir, error) > 0 && !error) ++removed;
+  }
+  TestDirs().clear();
+  return removed;
 }
 
 std::string ColmapBinary() {

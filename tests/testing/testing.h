@@ -14,6 +14,11 @@ namespace wtmvs::testing {
 
 // A new empty folder under $TMPDIR (or /tmp), unique per call.
 std::string CreateTestDir();
+// Removes every folder CreateTestDir made in this process and returns how
+// many (the test main calls it when all tests passed and WTMVS_KEEP_TEST_DIRS
+// is not 1, so a full run no longer leaves ~1 GB of scratch behind; a failed
+// run keeps its folders for inspection).
+int RemoveTestDirs();
 
 // Path of the `colmap` binary, or "" if absent.
 std::string ColmapBinary();

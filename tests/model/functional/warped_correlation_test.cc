@@ -204,6 +204,69 @@ TEST(AccumulateWarpedGroupCorrelation, DeclinesWhereTheFusedKernelDoesNot) {
   EXPECT_FALSE(denominator.defined());
 }
 
+// Under autograd the mean of two sources and its gradients (reference, both
+// sources, both view weights) equal the separate volumes' weighted mean's in
+// double (the view weights' gradient sums differences c - mean over the
+// depths: with one valid source they cancel to a few ulps of c), for each
+// channel width the kernel specialises and a runtime one, with the AVX2 rows
+// and with the portable ones.
+TEST(WarpedCorrelationMean, GradientsEqualTheSeparateVolumes) {
+  for (const bool vectorised : {true, false})
+  for (const auto& [C, G] : {std::pair<int64_t, int64_t>{8, 8}, {16, 8}, {32, 8}, {12, 4}}) {
+    VectorisedSwitch rows(vectorised);
+    const int64_t D = 6, H = 13, W = 17;
+    const Case a = MakeCase(C, D, H, W, 15, 19);
+    torch::manual_seed(11);
+    const torch::Tensor src_b = torch::randn({1, C, 11, 21});
+    const torch::Tensor weight_a = torch::rand({1, 1, H, W}), weight_b = torch::rand({1, 1, H, W});
+    const torch::Tensor grad_out = torch::randn({1, G, D, H, W});
+    for (const bool with_weights : {true, false}) {
+      auto run = [&](bool fused) {
+        const auto dtype = fused ? torch::kFloat32 : torch::kFloat64;
+        auto leaf = [&](const torch::Tensor& t) { return t.to(dtype).detach().requires_grad_(true); };
+        const torch::Tensor ref = leaf(a.ref);
+        const std::vector<torch::Tensor> srcs = {leaf(a.src), leaf(src_b)};
+        const std::vector<torch::Tensor> weights = {leaf(weight_a), leaf(weight_b)};
+        const std::vector<torch::Tensor> projs = {a.src_proj.to(dtype), a.src_proj.to(dtype)};
+        const torch::Tensor ref_proj = a.ref_proj.to(dtype), depth = a.depth.to(dtype);
+        torch::Tensor mean;
+        if (fused) {
+          mean = WarpedCorrelationMean(ref, srcs, projs, ref_proj, depth, G,
+                                       with_weights ? weights : std::vector<torch::Tensor>(), 1e-5);
+        } else {  // what CostVolume computes without the kernel's sums (double: the unfused path)
+          EXPECT_FALSE(WarpedCorrelationMean(ref, srcs, projs, ref_proj, depth, G, weights, 1e-5).defined());
+          torch::Tensor numerator, denominator;
+          for (size_t i = 0; i < srcs.size(); ++i) {
+            torch::Tensor valid;
+            const torch::Tensor corr = WarpedGroupCorrelation(ref, srcs[i], projs[i], ref_proj, depth, G, &valid);
+            const torch::Tensor w = (with_weights ? weights[i].unsqueeze(2) : torch::ones({1, 1, 1, 1, 1}, dtype)) *
+                                    valid.unsqueeze(1);
+            numerator = numerator.defined() ? numerator + corr * w : corr * w;
+            denominator = denominator.defined() ? denominator + w : w;
+          }
+          mean = numerator / (denominator + 1e-5);
+        }
+        EXPECT_TRUE(mean.defined());
+        (mean * grad_out.to(dtype)).sum().backward();
+        std::vector<torch::Tensor> got = {mean.detach(), ref.grad(), srcs[0].grad(), srcs[1].grad()};
+        if (with_weights) got.insert(got.end(), {weights[0].grad(), weights[1].grad()});
+        for (torch::Tensor& t : got) t = t.to(torch::kFloat64);
+        return got;
+      };
+      const std::vector<torch::Tensor> fused = run(true), reference = run(false);
+      ASSERT_EQ(fused.size(), reference.size());
+      for (size_t k = 0; k < fused.size(); ++k) {
+        ASSERT_TRUE(fused[k].defined()) << C << " " << with_weights << " " << k;
+        ASSERT_EQ(fused[k].sizes(), reference[k].sizes()) << C << " " << k;
+        const double scale = reference[k].abs().max().item<double>();
+        EXPECT_GT(scale, 0) << C << " " << with_weights << " " << k;
+        EXPECT_LT((fused[k] - reference[k]).abs().max().item<double>(), 1e-5 * scale)
+            << "C " << C << " weights " << with_weights << " output " << k << " vectorised " << vectorised;
+      }
+    }
+  }
+}
+
 // The network's depth with the fused kernel equals the unfused path's.
 TEST(WarpedGroupCorrelation, NetworkDepthUnchanged) {
   const WtMvsNetOutput fused = testing::TinyNetworkOutput();

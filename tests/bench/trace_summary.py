@@ -1,0 +1,78 @@
+#!/usr/bin/env python3
+"""Self time by block of one pass traced by `wtmvs_wtmvsnet_bench --trace FILE`.
+
+    tests/bench/trace_summary.py FILE [ROWS]
+
+Prints, for the forward (F) and backward (B) parts of the pass, the self
+time (an operator's span less its children's) charged to each of the
+network's named scopes (wtmvs::fpn, wtmvs::stage2/wtmvs::regularizer, ...),
+then the ROWS (default 40) largest (part, block, operator) entries. A
+backward operator runs under autograd's "evaluate_function: <Node>"; the
+node's sequence number is that of the forward operator that made it, whose
+scope is the block charged. Custom autograd functions' nodes carry none and
+are listed under "(backward, no sequence number)".
+"""
+import collections
+import json
+import sys
+
+SKIP_SCOPES = ('wtmvs::small_head_attention', 'wtmvs::warped_group_correlation',
+               'wtmvs::group_wise_correlation')  # kernels' own names, not blocks
+EVALUATE = 'autograd::engine::evaluate_function'
+
+
+def main():
+    trace = json.load(open(sys.argv[1]))
+    rows = int(sys.argv[2]) if len(sys.argv) > 2 else 40
+    events = [e for e in trace['traceEvents']
+              if e.get('ph') == 'X' and e.get('cat') in ('cpu_op', 'user_annotation')]
+    by_thread = collections.defaultdict(list)
+    for e in events:
+        by_thread[e['tid']].append(e)
+    block_of_sequence = {}
+    for thread_events in by_thread.values():
+        thread_events.sort(key=lambda e: (e['ts'], -e['dur']))
+        stack = []
+        for e in thread_events:
+            while stack and stack[-1]['ts'] + stack[-1]['dur'] <= e['ts'] + 1e-3:
+                stack.pop()
+            e['_children'] = 0.0
+            if stack:
+                stack[-1]['_children'] += e['dur']
+            names = [s['name'] for s in stack] + [e['name']]
+            nodes = [s for s in stack + [e] if s['name'].startswith(EVALUATE)]
+            if nodes:
+                e['_part'] = 'B'
+                e['_sequence'] = nodes[0]['args'].get('Sequence number')
+                e['_node'] = nodes[0]['name'].split(': ')[-1]
+            else:
+                e['_part'] = 'F'
+            scopes = [n.replace('wtmvs::', '') for n in names if n.startswith('wtmvs::') and n not in SKIP_SCOPES]
+            e['_scope'] = '/'.join(scopes) or '(none)'
+            sequence = e['args'].get('Sequence number')
+            if e['_part'] == 'F' and sequence is not None and sequence not in block_of_sequence:
+                block_of_sequence[sequence] = e['_scope']
+            stack.append(e)
+    blocks = collections.Counter()
+    operators = collections.Counter()
+    for e in events:
+        self_us = e['dur'] - e['_children']
+        if e['_part'] == 'B':
+            block = block_of_sequence.get(e['_sequence'], '(backward, no sequence number)')
+            name = e['_node'] + ': ' + e['name']
+        else:
+            block, name = e['_scope'], e['name']
+        blocks[(e['_part'], block)] += self_us
+        operators[(e['_part'], block, name)] += self_us
+    total = sum(blocks.values())
+    print('self time of the pass: %.0f ms' % (total / 1e3))
+    for (part, block), us in blocks.most_common():
+        if us > 0.002 * total:
+            print('%s %-40s %8.1f ms %5.1f %%' % (part, block, us / 1e3, 100 * us / total))
+    print()
+    for (part, block, name), us in operators.most_common(rows):
+        print('%s %-32s %-72s %8.1f ms' % (part, block, name[:72], us / 1e3))
+
+
+if __name__ == '__main__':
+    main()
