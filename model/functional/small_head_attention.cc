@@ -50,8 +50,9 @@ __attribute__((target("avx2,fma"), always_inline)) inline __m256 ExpNonPositive(
 }
 
 // Register-tiled pieces of the attention's products for one (window, head)
-// pair, each loaded vector serving four rows: rows [., D] of q (or grad_out),
-// channel-major keys or values [D, N], [N, N] buffers row-major.
+// pair, each loaded vector serving several rows (four; two in RowDotsTile):
+// rows [., D] of q (or grad_out), channel-major keys or values [D, N], [N, N]
+// buffers row-major.
 //
 // out[r, j0 + j] = sum_c a[r, c] bt[c, j0 + j] for rows r < 4 and 8 NV
 // columns j (out: row stride N).
@@ -106,7 +107,8 @@ __attribute__((target("avx2,fma"), always_inline)) inline void WeightedRowsTile(
 }
 
 // out[r, c] = scale * sum_l m[r, l] bt[c, l] for 2 rows r of out [., D]
-// (any D), m rows [., N], bt [D, N]: dot products over l, eight at a time.
+// (narrow heads: 2 D accumulators), m rows [., N], bt [D, N]: dot products
+// over l, eight at a time.
 template <int D>
 __attribute__((target("avx2,fma"), always_inline)) inline void RowDotsTile(const float* m, const float* bt, int64_t N,
                                                                           float scale, float* out) {
