@@ -1,5 +1,7 @@
 #include "model/losses.h"
 
+#include <ATen/record_function.h>
+
 #include "model/functional/warping.h"
 
 namespace wtmvs::model {
@@ -50,6 +52,7 @@ torch::Tensor GeoLoss(const torch::Tensor& depth, const torch::Tensor& ref_proj,
 
 LossTerms WtMvsNetLoss(const WtMvsNetOutput& output, const torch::Tensor& gt_depth, const torch::Tensor& K,
                        const torch::Tensor& E, const LossOptions& options) {
+  RECORD_USER_SCOPE("wtmvs::loss");  // a block of its own in LibTorch's profiler (the bench's --trace)
   const int num_stages = static_cast<int>(output.stages.size());
   options.Check(num_stages);
   const int64_t B = gt_depth.size(0), V = gt_depth.size(1), H = gt_depth.size(2), W = gt_depth.size(3);

@@ -106,12 +106,12 @@ __attribute__((target("avx2,fma"), always_inline)) inline void WeightedRowsTile(
     for (int w = 0; w < DV; ++w) _mm256_storeu_ps(out + r * D + 8 * w, _mm256_mul_ps(acc[r][w], vs));
 }
 
-// out[r, c] = scale * sum_l m[r, l] bt[c, l] for 2 rows r of out [., D]
+// out[r, c] = sum_l m[r, l] bt[c, l] for 2 rows r of out [., D]
 // (narrow heads: 2 D accumulators), m rows [., N], bt [D, N]: dot products
 // over l, eight at a time.
 template <int D>
 __attribute__((target("avx2,fma"), always_inline)) inline void RowDotsTile(const float* m, const float* bt, int64_t N,
-                                                                          float scale, float* out) {
+                                                                          float* out) {
   __m256 acc[2][D];
   for (int r = 0; r < 2; ++r)
     for (int c = 0; c < D; ++c) acc[r][c] = _mm256_setzero_ps();
@@ -124,7 +124,7 @@ __attribute__((target("avx2,fma"), always_inline)) inline void RowDotsTile(const
     }
   }
   for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < D; ++c) out[r * D + c] = HorizontalSum(acc[r][c]) * scale;
+    for (int c = 0; c < D; ++c) out[r * D + c] = HorizontalSum(acc[r][c]);
 }
 
 // outt[c, j0 + j] = scale * sum_i m[i, j0 + j] a[i, c] for all c < D and 8
@@ -160,6 +160,18 @@ __attribute__((target("avx2,fma"), always_inline)) inline void ColumnsByRows(con
   for (; j0 < N; j0 += 8) ColumnsByRowsTile<D, 1>(m, a, N, j0, scale, outt);
 }
 
+// kt = scale k^T and, where vt is given, vt = v^T: the pair's keys and
+// values channel-major [D, N] from their rows [N, D].
+template <int D>
+inline void ChannelMajor(const float* k, const float* v, int64_t N, float scale, float* kt, float* vt) {
+  for (int64_t j = 0; j < N; ++j) {
+    for (int c = 0; c < D; ++c) {
+      kt[c * N + j] = k[j * D + c] * scale;
+      if (vt) vt[c * N + j] = v[j * D + c];
+    }
+  }
+}
+
 // The backward of one (window, head) pair, from its forward's q, k, v [N, D],
 // terms, out [N, D] and log-sum-exp [N], and grad_out [N, D]: with p the
 // softmax (recomputed as exp(s - lse)), dp = grad_out v^T, ds = p (dp -
@@ -175,12 +187,7 @@ __attribute__((target("avx2,fma"))) void AttendPairBackward(
     const float* q, const float* k, const float* v, const float* term_a, const float* term_b, const float* out,
     const float* lse, const float* grad_out, int64_t N, float scale, float* kt, float* vt, float* delta,
     float* p_buf, float* ds_buf, float* grad_q, float* grad_k, float* grad_v, float* grad_term) {
-  for (int64_t j = 0; j < N; ++j) {
-    for (int c = 0; c < D; ++c) {
-      kt[c * N + j] = k[j * D + c] * scale;
-      vt[c * N + j] = v[j * D + c];
-    }
-  }
+  ChannelMajor<D>(k, v, N, scale, kt, vt);
   for (int64_t i = 0; i < N; ++i) {
     float d = 0.f;
     for (int c = 0; c < D; ++c) d += grad_out[i * D + c] * out[i * D + c];
@@ -215,7 +222,7 @@ __attribute__((target("avx2,fma"))) void AttendPairBackward(
       WeightedRowsTile<D>(p_buf + r0, N, 1, grad_out, N, 1.f, grad_v + r0 * D);  // a(l, r) = p[l, r0 + r]
     }
   } else {  // narrow heads: grad_q as dot products; grad_k^T, grad_v^T [D, N] as row sums
-    for (int64_t r0 = 0; r0 < N; r0 += 2) RowDotsTile<D>(ds_buf + r0 * N, kt, N, 1.f, grad_q + r0 * D);
+    for (int64_t r0 = 0; r0 < N; r0 += 2) RowDotsTile<D>(ds_buf + r0 * N, kt, N, grad_q + r0 * D);  // kt holds scale k
     float* gkt = kt;  // kt and vt are no longer needed: they take grad_k^T and grad_v^T
     float* gvt = vt;
     ColumnsByRows<D>(ds_buf, q, N, scale, gkt);
@@ -235,19 +242,14 @@ __attribute__((target("avx2,fma"))) void AttendPairBackward(
 // `scores` [4, N]), each row's maximum, exp and sum, then out = p v divided
 // by the sums: WeightedRowsTile over the four rows' p for heads of 8 or 16
 // channels; for narrower ones in the exp's own pass over the row (D
-// accumulators, as fast as it gets with the exp the larger part). kt, vt:
-// [D, N] buffers.
+// accumulators: there the exp is most of the work, and a separate tiled p v
+// was slower, docs/benchmarks.md). kt, vt: [D, N] buffers (vt filled and
+// read for narrow heads only).
 template <int D>
 __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float* k, const float* v,
-                                                       const float* term_a, const float* term_b, int64_t N,
-                                                       float scale, float* kt, float* vt, float* scores, float* out,
-                                                       float* lse) {
-  for (int64_t j = 0; j < N; ++j) {
-    for (int c = 0; c < D; ++c) {
-      kt[c * N + j] = k[j * D + c] * scale;
-      vt[c * N + j] = v[j * D + c];
-    }
-  }
+                                                  const float* term_a, const float* term_b, int64_t N, float scale,
+                                                  float* kt, float* vt, float* scores, float* out, float* lse) {
+  ChannelMajor<D>(k, v, N, scale, kt, D % 8 == 0 ? nullptr : vt);  // heads of 8 or 16 read v by rows
   for (int64_t i0 = 0; i0 < N; i0 += 4) {
     RowsByColumns<D>(q + i0 * D, kt, N, scores);
     float inv[4];
@@ -342,9 +344,9 @@ void AttendAllBackward(const torch::Tensor& q, const torch::Tensor& k, const tor
       const int64_t b = pair / h, head = pair % h;
       const int64_t at = pair * N * D;
       AttendPairBackward<D>(qp + at, kp + at, vp + at, bp ? bp + head * N * N : nullptr,
-                                 mp ? mp + (b % nW) * N * N : nullptr, op + at, lp + pair * N, gp + at, N, scale,
-                                 kt.data(), vt.data(), delta.data(), p_buf.data(), ds_buf.data(), gq + at, gk + at,
-                                 gv + at, parts ? parts + head * N * N : nullptr);
+                            mp ? mp + (b % nW) * N * N : nullptr, op + at, lp + pair * N, gp + at, N, scale, kt.data(),
+                            vt.data(), delta.data(), p_buf.data(), ds_buf.data(), gq + at, gk + at, gv + at,
+                            parts ? parts + head * N * N : nullptr);
     }
   });
   if (bias.defined()) *grad_bias = bias_parts.sum(0);

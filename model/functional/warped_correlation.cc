@@ -734,10 +734,12 @@ __attribute__((target_clones("avx2", "default"))) void MeanBackwardRows(
     const float* norm, const float* mean, const float* view_weight, int64_t D, int64_t H, int64_t W, int64_t Hs,
     int64_t Ws, int64_t C, int64_t groups, float* grad_ref, float* grad_src, float* grad_weight, int64_t begin,
     int64_t end) {
+  // The AVX2 rows where they cover C and groups and the gathers' int32 offsets reach every plane.
+  const bool avx2 = UsesAvx2Rows(C, groups) && static_cast<double>(D) * H * W * kSimdGroups < 2e9;
   for (int64_t row = begin; row < end; ++row) {
     const int64_t b = row / H, y = row % H;
 #if defined(__x86_64__) || defined(__i386__)
-    if (UsesAvx2Rows(C, groups) && static_cast<double>(D) * H * W * kSimdGroups < 2e9) {  // gathers take int32 offsets
+    if (avx2) {
 #define WTMVS_MEAN_ROW_AVX2(K)                                                                                    \
   MeanBackwardRowAvx2<K>(proj[b], b, y, ref, src, depth, grad, norm, mean, view_weight, D, H, W, Hs, Ws, grad_ref, \
                          grad_src, grad_weight)

@@ -6,7 +6,10 @@
 Prints, for the forward (F) and backward (B) parts of the pass, the self
 time (an operator's span less its children's) charged to each of the
 network's named scopes (wtmvs::fpn, wtmvs::stage2/wtmvs::regularizer, ...),
-then the ROWS (default 40) largest (part, block, operator) entries. A
+then the shares of kinds of operator (MKL's matrix products, convolutions,
+the project's attention and warp / mean kernels, norms, the rest of ATen's
+element-wise ops, copies and reductions), then the ROWS (default 40)
+largest (part, block, operator) entries. A
 backward operator runs under autograd's "evaluate_function: <Node>"; the
 node's sequence number is that of the forward operator that made it, whose
 scope is the block charged. Custom autograd functions' nodes carry none and
@@ -19,6 +22,23 @@ import sys
 SKIP_SCOPES = ('wtmvs::small_head_attention', 'wtmvs::warped_group_correlation',
                'wtmvs::group_wise_correlation')  # kernels' own names, not blocks
 EVALUATE = 'autograd::engine::evaluate_function'
+
+
+def kind(name):
+    """The kind of operator an event's self time is counted under."""
+    if name in ('aten::mm', 'aten::bmm', 'aten::addmm'):
+        return 'matrix products (MKL)'
+    if 'convolution' in name or 'mkldnn' in name or 'conv_transpose' in name or 'slow_conv' in name:
+        return 'convolutions (oneDNN, ATen)'
+    if 'SmallHead' in name or name == 'wtmvs::small_head_attention':
+        return "the project's attention"
+    if 'WarpedCorrelation' in name or 'FusedWarp' in name or name == 'wtmvs::warped_group_correlation':
+        return "the project's warp / mean kernels"
+    if 'batch_norm' in name or 'layer_norm' in name:
+        return 'norms'
+    if name.startswith('wtmvs::') or name.startswith(EVALUATE):
+        return 'scopes, autograd engine'
+    return 'other ATen (element-wise, copies, reductions)'
 
 
 def main():
@@ -55,6 +75,7 @@ def main():
             stack.append(e)
     blocks = collections.Counter()
     operators = collections.Counter()
+    kinds = collections.Counter()
     for e in events:
         self_us = e['dur'] - e['_children']
         if e['_part'] == 'B':
@@ -63,12 +84,16 @@ def main():
         else:
             block, name = e['_scope'], e['name']
         blocks[(e['_part'], block)] += self_us
+        kinds[kind(e['name'])] += self_us
         operators[(e['_part'], block, name)] += self_us
     total = sum(blocks.values())
     print('self time of the pass: %.0f ms' % (total / 1e3))
     for (part, block), us in blocks.most_common():
         if us > 0.002 * total:
             print('%s %-40s %8.1f ms %5.1f %%' % (part, block, us / 1e3, 100 * us / total))
+    print()
+    for name, us in kinds.most_common():
+        print('%-46s %8.1f ms %5.1f %%' % (name, us / 1e3, 100 * us / total))
     print()
     for (part, block, name), us in operators.most_common(rows):
         print('%s %-32s %-72s %8.1f ms' % (part, block, name[:72], us / 1e3))

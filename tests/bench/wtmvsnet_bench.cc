@@ -48,6 +48,7 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 
 #include <torch/csrc/autograd/profiler_kineto.h>
@@ -241,6 +242,20 @@ int main(int argc, char** argv) {
   for (const MatmulPrecision precision : precisions) {
     for (int mode : modes) variants.emplace_back(mode, precision);
   }
+  // One full pass: forward and the training loss's backward with --backward
+  // 1, the forward without autograd otherwise.
+  const auto full_pass = [&] {
+    if (backward) {
+      net->train();
+      const WtMvsNetOutput out = net->forward(images, K, E, dmin, dmax);
+      torch::Tensor gt = torch::full({1, V, H, W}, 5.f, images.options());
+      WtMvsNetLoss(out, gt, K, E, LossOptions()).total.backward();
+    } else {
+      net->eval();
+      torch::NoGradGuard no_grad;
+      net->forward(images, K, E, dmin, dmax);
+    }
+  };
   for (const auto& [mode, precision] : variants) {
     set_mode(mode);
     SetMatmulPrecision(precision);
@@ -253,19 +268,7 @@ int main(int argc, char** argv) {
       std::optional<FlopCounter> counter;
       std::optional<LiveMemoryTracker> memory;
       if (r == 0) counter.emplace(), memory.emplace();
-      double t = 0;
-      if (backward) {
-        net->train();
-        t = timed([&] {
-          const WtMvsNetOutput out = net->forward(images, K, E, dmin, dmax);
-          torch::Tensor gt = torch::full({1, V, H, W}, 5.f, images.options());
-          WtMvsNetLoss(out, gt, K, E, LossOptions()).total.backward();
-        });
-      } else {
-        net->eval();
-        torch::NoGradGuard no_grad;
-        t = timed([&] { net->forward(images, K, E, dmin, dmax); });
-      }
+      const double t = timed(full_pass);
       if (r == 0) pass_flops = counter->flops(), pass_live = memory->peak_bytes();
       if (r > 0) {
         totals.push_back(t);
@@ -302,21 +305,7 @@ int main(int argc, char** argv) {
     const std::set<torch::profiler::impl::ActivityType> cpu = {torch::profiler::impl::ActivityType::CPU};
     prof::prepareProfiler(config, cpu);
     prof::enableProfiler(config, cpu);
-    if (backward) {
-      net->train();
-      const WtMvsNetOutput out = net->forward(images, K, E, dmin, dmax);
-      torch::Tensor gt = torch::full({1, V, H, W}, 5.f, images.options());
-      torch::Tensor loss;
-      {
-        RECORD_USER_SCOPE("wtmvs::loss");
-        loss = WtMvsNetLoss(out, gt, K, E, LossOptions()).total;
-      }
-      loss.backward();
-    } else {
-      net->eval();
-      torch::NoGradGuard no_grad;
-      net->forward(images, K, E, dmin, dmax);
-    }
+    full_pass();
     prof::disableProfiler()->save(args["trace"]);
     std::printf("trace of one full pass: %s\n", args["trace"].c_str());
   }
