@@ -1,6 +1,7 @@
 #include "model/cost_transformer.h"
 
 #include "model/functional/matmul_precision.h"
+#include "model/functional/patch_embedding.h"
 
 namespace wtmvs::model {
 
@@ -49,8 +50,11 @@ torch::Tensor CostTransformerImpl::forward(const torch::Tensor& volume) {
                 pw = (kPatch[2] - W % kPatch[2]) % kPatch[2];
   const torch::Tensor padded =
       pd + ph + pw == 0 ? volume : F::pad(volume, F::PadFuncOptions({0, pw, 0, ph, 0, pd}));
-  // [B, C', D', H', W'] -> [B, D', H', W', C']
-  torch::Tensor x = embed_norm(patch_embed(padded).permute({0, 2, 3, 4, 1}));
+  // [B, C', D', H', W'] -> [B, D', H', W', C']: in training the patches'
+  // own product and backward (model/functional/patch_embedding.h).
+  torch::Tensor tokens = PatchEmbedding3d(padded, patch_embed->weight, patch_embed->bias);
+  if (!tokens.defined()) tokens = patch_embed(padded).permute({0, 2, 3, 4, 1});
+  torch::Tensor x = embed_norm(tokens);
   std::vector<torch::Tensor> skips;
   for (int64_t l = 0; l < options.num_blocks(); ++l) {
     x = blocks[2 * l]->as<SwinBlock>()->forward(x);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include <ATen/Parallel.h>
@@ -33,6 +34,28 @@ torch::Tensor WindowReverse(const torch::Tensor& windows, const Window3& win, in
   return windows.view({B, D / win[0], H / win[1], W / win[2], win[0], win[1], win[2], C})
       .permute({0, 1, 4, 2, 5, 3, 6, 7})
       .reshape({B, D, H, W, C});
+}
+
+torch::Tensor WindowTokens(int64_t B, int64_t D, int64_t H, int64_t W, const Window3& win, const Window3& shift) {
+  TORCH_CHECK(D % win[0] == 0 && H % win[1] == 0 && W % win[2] == 0, "WindowTokens: ", D, "x", H, "x", W,
+              " is not a multiple of the window");
+  TORCH_CHECK(B * D * H * W <= std::numeric_limits<int32_t>::max(), "WindowTokens: too many tokens for int32");
+  torch::Tensor tokens = torch::empty({B * D * H * W}, torch::kInt32);
+  int32_t* t = tokens.data_ptr<int32_t>();
+  // Window (wd, wh, ww) of batch element b, token (i, j, l): rolled position
+  // (wd win0 + i, ...), i.e. grid position (wd win0 + i + shift0) mod D, ...
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t wd = 0; wd < D / win[0]; ++wd)
+      for (int64_t wh = 0; wh < H / win[1]; ++wh)
+        for (int64_t ww = 0; ww < W / win[2]; ++ww)
+          for (int64_t i = 0; i < win[0]; ++i)
+            for (int64_t j = 0; j < win[1]; ++j)
+              for (int64_t l = 0; l < win[2]; ++l) {
+                const int64_t d = (wd * win[0] + i + shift[0]) % D, y = (wh * win[1] + j + shift[1]) % H,
+                              x = (ww * win[2] + l + shift[2]) % W;
+                *t++ = static_cast<int32_t>(((b * D + d) * H + y) * W + x);
+              }
+  return tokens;
 }
 
 torch::Tensor RelativePositionIndex(const Window3& win, const Window3& table) {
@@ -211,14 +234,41 @@ void WindowAttentionImpl::reset() {
 
 void WindowAttentionImpl::reset_parameters() { TruncNormal(relative_position_bias_table, 0.02); }
 
+bool WindowAttentionImpl::Covers(const Window3& window, const torch::TensorOptions& options) const {
+  return g_fused_attention.load(std::memory_order_relaxed) && !MultipliesInBFloat16(torch::empty({0}, options)) &&
+         SmallHeadAttentionCovers(this->options.num_heads(), this->options.dim(), window[0] * window[1] * window[2],
+                                  options);
+}
+
 torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3& window, const torch::Tensor& mask,
-                                           const torch::Tensor& context) {
-  const int64_t B_ = x.size(0), N = x.size(1), C = x.size(2), h = options.num_heads();
-  TORCH_CHECK(N == window[0] * window[1] * window[2], "WindowAttention: ", N, " tokens for the window");
+                                           const torch::Tensor& context, const torch::Tensor& tokens) {
+  const int64_t N = window[0] * window[1] * window[2], C = options.dim(), h = options.num_heads();
+  TORCH_CHECK(tokens.defined() || (x.dim() == 3 && x.size(1) == N), "WindowAttention: ", x.sizes(),
+              " is not windows of ", N, " tokens");
+  // [h, N, N] bias gathered for the (possibly clipped) window.
+  const torch::Tensor index = RelativePositionIndex(window, options.window()).to(x.device());
+  const torch::Tensor bias =
+      relative_position_bias_table.index_select(0, index.view(-1)).view({N, N, h}).permute({2, 0, 1});
+  const torch::Tensor& Wt = qkv->weight;
+  const torch::Tensor& b = qkv->bias;
+  if (Covers(window, x.options())) {
+    // The small-head kernel on the projections' packed rows: no per-head,
+    // per-window or per-slice copies either way.
+    const torch::Tensor rows = x.reshape({-1, C});
+    torch::Tensor out;
+    if (context.defined()) {
+      out = SmallHeadAttentionRows(PrecisionLinear(rows, Wt.slice(0, 0, C), b.slice(0, 0, C)),
+                                   PrecisionLinear(context.reshape({-1, C}), Wt.slice(0, C, 3 * C), b.slice(0, C, 3 * C)),
+                                   h, N, tokens, bias, mask);
+    } else {
+      out = SmallHeadAttentionRows(PrecisionLinear(rows, qkv), {}, h, N, tokens, bias, mask);  // [T, C]
+    }
+    if (out.defined()) return PrecisionLinear(out, proj).view(x.sizes());
+  }
+  TORCH_CHECK(!tokens.defined(), "WindowAttention: a token table needs the small-head kernel (Covers)");
+  const int64_t B_ = x.size(0);
   torch::Tensor q, k, v;
   if (context.defined()) {
-    const torch::Tensor& Wt = qkv->weight;
-    const torch::Tensor& b = qkv->bias;
     q = PrecisionLinear(x, Wt.slice(0, 0, C), b.slice(0, 0, C));
     const torch::Tensor kv = PrecisionLinear(context, Wt.slice(0, C, 3 * C), b.slice(0, C, 3 * C));
     k = kv.slice(-1, 0, C);
@@ -230,10 +280,6 @@ torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3
     v = all.slice(-1, 2 * C, 3 * C);
   }
   auto heads = [&](const torch::Tensor& t) { return t.reshape({B_, N, h, C / h}).permute({0, 2, 1, 3}); };
-  // [h, N, N] bias gathered for the (possibly clipped) window.
-  const torch::Tensor index = RelativePositionIndex(window, options.window()).to(x.device());
-  const torch::Tensor bias =
-      relative_position_bias_table.index_select(0, index.view(-1)).view({N, N, h}).permute({2, 0, 1});
   const torch::Tensor out =
       WindowAttentionCore(heads(q), heads(k), heads(v), bias, mask, options.chunk());  // [B_, h, N, d]
   return PrecisionLinear(out.permute({0, 2, 1, 3}).reshape({B_, N, C}), proj);
@@ -279,9 +325,16 @@ torch::Tensor SwinBlockImpl::forward(const torch::Tensor& x) {
   torch::Tensor y = norm1(x);
   const int64_t pd = (win[0] - D % win[0]) % win[0], ph = (win[1] - H % win[1]) % win[1],
                 pw = (win[2] - W % win[2]) % win[2];
+  const bool shifted = sh[0] || sh[1] || sh[2];
+  if (pd + ph + pw == 0 && attn->Covers(win, y.options())) {
+    // The kernel gathers the (shifted) windows from the grid's rows and
+    // writes its output back to them: no roll, partition or reverse copies.
+    const torch::Tensor mask = shifted ? ShiftedWindowMask(D, H, W, win, sh, y.options()) : torch::Tensor();
+    y = attn->forward(y.reshape({-1, y.size(4)}), win, mask, {}, WindowTokens(B, D, H, W, win, sh));
+    return AddMlp(x + y.view(x.sizes()), norm2, fc1, fc2);
+  }
   if (pd || ph || pw) y = F::pad(y, F::PadFuncOptions({0, 0, 0, pw, 0, ph, 0, pd}));
   const int64_t Dp = D + pd, Hp = H + ph, Wp = W + pw;
-  const bool shifted = sh[0] || sh[1] || sh[2];
   torch::Tensor mask;
   if (shifted) {
     y = torch::roll(y, {-sh[0], -sh[1], -sh[2]}, {1, 2, 3});

@@ -62,17 +62,29 @@ struct WindowAttentionOptions {
   TORCH_ARG(int64_t, chunk) = 4;
 };
 
+// [B * nW * N] int32 rows of a [B, D, H, W] grid (D, H, W multiples of the
+// window) for its windows after the cyclic shift by -shift:
+// WindowPartition(roll(x, -shift)) row by row, as SmallHeadAttentionRows'
+// token table (the same table scatters the outputs back, reversing both).
+torch::Tensor WindowTokens(int64_t B, int64_t D, int64_t H, int64_t W, const Window3& window, const Window3& shift);
+
 // Multi-head attention inside windows with a learned relative position bias.
 // Self-attention, or cross-attention when `context` is given (queries from x,
 // keys and values from context; same projections).
 //   x, context: [B_, N, C] -> [B_, N, C]
+// With `tokens` (WindowTokens; only where Covers): x is a grid's rows
+// [T, C], each window's tokens gathered through the table by the small-head
+// kernel, and the output the grid's rows [T, C].
 class WindowAttentionImpl : public torch::nn::Module {
  public:
   explicit WindowAttentionImpl(const WindowAttentionOptions& options);
   void reset();
   void reset_parameters();
   torch::Tensor forward(const torch::Tensor& x, const Window3& window, const torch::Tensor& mask = {},
-                        const torch::Tensor& context = {});
+                        const torch::Tensor& context = {}, const torch::Tensor& tokens = {});
+  // Whether the small-head kernel takes windows of `window` for tensors of
+  // these options (then `tokens` may be given).
+  bool Covers(const Window3& window, const torch::TensorOptions& options) const;
 
   WindowAttentionOptions options;
 

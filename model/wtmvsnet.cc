@@ -261,9 +261,13 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
       InitialHypotheses(depth_min, depth_max, options.num_depths[0], Hp / 4, Wp / 4, options.stage1_sampling);
   if (options.use_wet) {
     // Pass A: stage 1 without WET; its depth places the epipolar windows.
+    // Its output is detached, so it runs without autograd: no graph, no
+    // saved activations (batch norm still normalises by, and updates, the
+    // batch statistics in training mode).
     std::vector<torch::Tensor> weights_a;
     {
       RECORD_USER_SCOPE("wtmvs::pass_a");
+      torch::NoGradGuard no_grad;
       const StageOutput a = RunStage(0, per_view(fpn[0]), projs[0], hyp1, &weights_a, greys[0]);
       out.pass_a_depth = a.readout.depth.detach();
     }

@@ -295,61 +295,123 @@ __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float*
   }
 }
 
+// Where a window's rows live in the packed [T, S] tensors of
+// SmallHeadAttentionRows: window b's row n is row Row(b, n) (a table entry, or
+// b N + n), and head `head`'s D channels start at column head D of the
+// block's first channel.
+struct WindowRows {
+  const int32_t* tokens;  // [B_ N], or null for the identity
+  int64_t N;
+  int64_t Row(int64_t b, int64_t n) const { return tokens ? tokens[b * N + n] : b * N + n; }
+};
+
+// One packed block of channels: row t's channels at data + t * stride.
+template <typename T>
+struct Block {
+  T* data;
+  int64_t stride;
+};
+
+// A window's rows of one block into buf [h, N, D] (each head's rows
+// contiguous, as the pair kernels read them), and back: one pass over the
+// window's rows, each read or written whole.
 template <int D>
-void AttendAll(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v, const torch::Tensor& bias,
-               const torch::Tensor& mask, torch::Tensor* out, torch::Tensor* lse = nullptr) {
-  const int64_t B_ = q.size(0), h = q.size(1), N = q.size(2);
-  const int64_t nW = mask.defined() ? mask.size(0) : 1;
+void GatherWindow(const Block<const float>& in, const WindowRows& rows, int64_t b, int64_t heads, float* buf) {
+  const int64_t N = rows.N;
+  for (int64_t n = 0; n < N; ++n) {
+    const float* src = in.data + rows.Row(b, n) * in.stride;
+    for (int64_t head = 0; head < heads; ++head) {
+      for (int c = 0; c < D; ++c) buf[(head * N + n) * D + c] = src[head * D + c];
+    }
+  }
+}
+
+template <int D>
+void ScatterWindow(const float* buf, const WindowRows& rows, int64_t b, int64_t heads, const Block<float>& out) {
+  const int64_t N = rows.N;
+  for (int64_t n = 0; n < N; ++n) {
+    float* dst = out.data + rows.Row(b, n) * out.stride;
+    for (int64_t head = 0; head < heads; ++head) {
+      for (int c = 0; c < D; ++c) dst[head * D + c] = buf[(head * N + n) * D + c];
+    }
+  }
+}
+
+// The pairs' inputs: q, k, v blocks, the windows' rows, the terms.
+struct AttentionInputs {
+  Block<const float> q, k, v;
+  WindowRows rows;
+  int64_t windows, heads;  // B_, h
+  const float* bias;       // [h, N, N] or null
+  const float* mask;       // [nW, N, N] or null
+  int64_t mask_windows;    // nW
+};
+
+// A thread's [h, N, D] buffers for a window, and the pair kernels' own.
+struct WindowBuffers {
+  WindowBuffers(int64_t heads, int64_t N, int64_t D, int count) : size(heads * N * D), data(count * size) {}
+  float* operator[](int i) { return data.data() + i * size; }
+  int64_t size;
+  std::vector<float> data;
+};
+
+template <int D>
+void AttendAll(const AttentionInputs& in, const Block<float>& out, float* lse) {
+  const int64_t N = in.rows.N, h = in.heads;
   const float scale = 1.f / std::sqrt(static_cast<float>(D));
-  const float* qp = q.data_ptr<float>();
-  const float* kp = k.data_ptr<float>();
-  const float* vp = v.data_ptr<float>();
-  const float* bp = bias.defined() ? bias.data_ptr<float>() : nullptr;
-  const float* mp = mask.defined() ? mask.data_ptr<float>() : nullptr;
-  float* op = out->data_ptr<float>();
-  float* lp = lse ? lse->data_ptr<float>() : nullptr;
-  at::parallel_for(0, B_ * h, 1, [&](int64_t begin, int64_t end) {
+  ParallelForChunks(in.windows, [&](int64_t, int64_t begin, int64_t end) {
+    WindowBuffers w(h, N, D, 4);  // q, k, v, out
     std::vector<float> kt(D * N), vt(D * N), scores(4 * N);
-    for (int64_t pair = begin; pair < end; ++pair) {
-      const int64_t b = pair / h, head = pair % h;
-      const int64_t at = pair * N * D;
-      AttendPair<D>(qp + at, kp + at, vp + at, bp ? bp + head * N * N : nullptr,
-                    mp ? mp + (b % nW) * N * N : nullptr, N, scale, kt.data(), vt.data(), scores.data(), op + at,
-                    lp ? lp + pair * N : nullptr);
+    for (int64_t b = begin; b < end; ++b) {
+      GatherWindow<D>(in.q, in.rows, b, h, w[0]);
+      GatherWindow<D>(in.k, in.rows, b, h, w[1]);
+      GatherWindow<D>(in.v, in.rows, b, h, w[2]);
+      for (int64_t head = 0; head < h; ++head) {
+        const int64_t at = head * N * D;
+        AttendPair<D>(w[0] + at, w[1] + at, w[2] + at, in.bias ? in.bias + head * N * N : nullptr,
+                      in.mask ? in.mask + (b % in.mask_windows) * N * N : nullptr, N, scale, kt.data(), vt.data(),
+                      scores.data(), w[3] + at, lse ? lse + (b * h + head) * N : nullptr);
+      }
+      ScatterWindow<D>(w[3], in.rows, b, h, out);
     }
   });
 }
 
-// The gradients of q, k, v (as q) and of the bias ([h, N, N], if defined:
-// summed over the windows, one buffer per thread) from the saved forward.
+// The gradients of q, k, v (blocks laid out as the inputs') and of the bias
+// ([h, N, N], if given: summed over the windows, one buffer per thread) from
+// the forward's output and log-sum-exp ([B_, h, N]).
 template <int D>
-void AttendAllBackward(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
-                       const torch::Tensor& bias, const torch::Tensor& mask, const torch::Tensor& out,
-                       const torch::Tensor& lse, const torch::Tensor& grad_out, torch::Tensor* grad_q,
-                       torch::Tensor* grad_k, torch::Tensor* grad_v, torch::Tensor* grad_bias) {
-  const int64_t B_ = q.size(0), h = q.size(1), N = q.size(2);
-  const int64_t nW = mask.defined() ? mask.size(0) : 1;
+void AttendAllBackward(const AttentionInputs& in, const Block<const float>& out, const float* lse,
+                       const Block<const float>& grad_out, const Block<float>& grad_q, const Block<float>& grad_k,
+                       const Block<float>& grad_v, torch::Tensor* grad_bias) {
+  const int64_t N = in.rows.N, h = in.heads;
   const float scale = 1.f / std::sqrt(static_cast<float>(D));
   torch::Tensor bias_parts;
-  if (bias.defined()) bias_parts = torch::zeros({ParallelChunkThreads(), h, N, N}, q.options());
-  const float* bp = bias.defined() ? bias.data_ptr<float>() : nullptr;
-  const float* mp = mask.defined() ? mask.data_ptr<float>() : nullptr;
-  const float *qp = q.data_ptr<float>(), *kp = k.data_ptr<float>(), *vp = v.data_ptr<float>();
-  const float *op = out.data_ptr<float>(), *lp = lse.data_ptr<float>(), *gp = grad_out.data_ptr<float>();
-  float *gq = grad_q->data_ptr<float>(), *gk = grad_k->data_ptr<float>(), *gv = grad_v->data_ptr<float>();
-  ParallelForChunks(B_ * h, [&](int64_t t, int64_t begin, int64_t end) {
+  if (in.bias) bias_parts = torch::zeros({ParallelChunkThreads(), h, N, N}, torch::kFloat32);
+  ParallelForChunks(in.windows, [&](int64_t t, int64_t begin, int64_t end) {
+    WindowBuffers w(h, N, D, 8);  // q, k, v, out, grad_out, grad_q, grad_k, grad_v
     std::vector<float> kt(D * N), vt(D * N), delta(N), p_buf(N * N), ds_buf(N * N);
     float* parts = bias_parts.defined() ? bias_parts.data_ptr<float>() + t * h * N * N : nullptr;
-    for (int64_t pair = begin; pair < end; ++pair) {
-      const int64_t b = pair / h, head = pair % h;
-      const int64_t at = pair * N * D;
-      AttendPairBackward<D>(qp + at, kp + at, vp + at, bp ? bp + head * N * N : nullptr,
-                            mp ? mp + (b % nW) * N * N : nullptr, op + at, lp + pair * N, gp + at, N, scale, kt.data(),
-                            vt.data(), delta.data(), p_buf.data(), ds_buf.data(), gq + at, gk + at, gv + at,
-                            parts ? parts + head * N * N : nullptr);
+    for (int64_t b = begin; b < end; ++b) {
+      GatherWindow<D>(in.q, in.rows, b, h, w[0]);
+      GatherWindow<D>(in.k, in.rows, b, h, w[1]);
+      GatherWindow<D>(in.v, in.rows, b, h, w[2]);
+      GatherWindow<D>(out, in.rows, b, h, w[3]);
+      GatherWindow<D>(grad_out, in.rows, b, h, w[4]);
+      for (int64_t head = 0; head < h; ++head) {
+        const int64_t at = head * N * D;
+        AttendPairBackward<D>(w[0] + at, w[1] + at, w[2] + at, in.bias ? in.bias + head * N * N : nullptr,
+                              in.mask ? in.mask + (b % in.mask_windows) * N * N : nullptr, w[3] + at,
+                              lse + (b * h + head) * N, w[4] + at, N, scale, kt.data(), vt.data(), delta.data(),
+                              p_buf.data(), ds_buf.data(), w[5] + at, w[6] + at, w[7] + at,
+                              parts ? parts + head * N * N : nullptr);
+      }
+      ScatterWindow<D>(w[5], in.rows, b, h, grad_q);
+      ScatterWindow<D>(w[6], in.rows, b, h, grad_k);
+      ScatterWindow<D>(w[7], in.rows, b, h, grad_v);
     }
   });
-  if (bias.defined()) *grad_bias = bias_parts.sum(0);
+  if (in.bias) *grad_bias = bias_parts.sum(0);
 }
 
 // Calls f(std::integral_constant<int, D>()) for the head width d (4, 8 or 16).
@@ -365,74 +427,152 @@ void ByHeadWidth(int64_t d, F&& f) {
 // An empty tensor (a custom function's stand-in for "none") as undefined.
 torch::Tensor OrUndefined(const torch::Tensor& t) { return t.numel() > 0 ? t : torch::Tensor(); }
 
+const float* DataOrNull(const torch::Tensor& t) { return t.defined() ? t.data_ptr<float>() : nullptr; }
+
+// The kernels' view of SmallHeadAttentionRows' arguments (checked there):
+// q, k, v blocks in `first` ([T, 3C]) or in `first` ([T, C]) and `kv`
+// ([T, 2C]).
+AttentionInputs InputsOf(const torch::Tensor& first, const torch::Tensor& kv, int64_t heads, int64_t N,
+                         const torch::Tensor& tokens, const torch::Tensor& bias, const torch::Tensor& mask) {
+  const int64_t C = kv.defined() ? first.size(1) : first.size(1) / 3;
+  const float* a = first.data_ptr<float>();
+  AttentionInputs in;
+  in.q = {a, first.stride(0)};
+  if (kv.defined()) {
+    in.k = {kv.data_ptr<float>(), kv.stride(0)};
+    in.v = {kv.data_ptr<float>() + C, kv.stride(0)};
+  } else {
+    in.k = {a + C, first.stride(0)};
+    in.v = {a + 2 * C, first.stride(0)};
+  }
+  in.rows = {tokens.defined() ? tokens.data_ptr<int32_t>() : nullptr, N};
+  in.windows = (tokens.defined() ? tokens.numel() : first.size(0)) / N;
+  in.heads = heads;
+  in.bias = DataOrNull(bias);
+  in.mask = DataOrNull(mask);
+  in.mask_windows = mask.defined() ? mask.size(0) : 1;
+  return in;
+}
+
 // The kernel under autograd (training): forward as at inference, keeping each
-// row's log-sum-exp; backward by AttendAllBackward. Inputs contiguous; bias
-// and mask empty where there are none; the mask constant (no gradient).
+// row's log-sum-exp; backward by AttendAllBackward, the gradients written
+// straight into tensors shaped as the packed inputs (no per-head or per-slice
+// pieces for autograd to assemble). Empty tensors stand for an absent kv,
+// table, bias or mask; the table and the mask take no gradient.
 class SmallHeadAttentionFunction : public torch::autograd::Function<SmallHeadAttentionFunction> {
  public:
-  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& q, const torch::Tensor& k,
-                               const torch::Tensor& v, const torch::Tensor& bias_or_empty,
-                               const torch::Tensor& mask_or_empty) {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& first,
+                               const torch::Tensor& kv_or_empty, const torch::Tensor& tokens_or_empty,
+                               const torch::Tensor& bias_or_empty, const torch::Tensor& mask_or_empty, int64_t heads,
+                               int64_t N) {
+    const torch::Tensor kv = OrUndefined(kv_or_empty), tokens = OrUndefined(tokens_or_empty);
     const torch::Tensor bias = OrUndefined(bias_or_empty), mask = OrUndefined(mask_or_empty);
-    torch::Tensor out = torch::empty(q.sizes(), q.options());
-    torch::Tensor lse = torch::empty({q.size(0), q.size(1), q.size(2)}, q.options());
-    ByHeadWidth(q.size(3), [&](auto d) { AttendAll<d>(q, k, v, bias, mask, &out, &lse); });
-    ctx->save_for_backward({q, k, v, bias, mask, out, lse});
+    const AttentionInputs in = InputsOf(first, kv, heads, N, tokens, bias, mask);
+    const int64_t C = kv.defined() ? first.size(1) : first.size(1) / 3;
+    torch::Tensor out = torch::empty({first.size(0), C}, first.options());
+    torch::Tensor lse = torch::empty({in.windows, heads, N}, first.options());
+    ByHeadWidth(C / heads, [&](auto d) { AttendAll<d>(in, {out.data_ptr<float>(), C}, lse.data_ptr<float>()); });
+    ctx->save_for_backward({first, kv_or_empty, tokens_or_empty, bias_or_empty, mask_or_empty, out, lse});
+    ctx->saved_data["heads"] = heads;
+    ctx->saved_data["N"] = N;
     return out;
   }
 
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
                                                  torch::autograd::variable_list grads) {
-    const torch::autograd::variable_list s = ctx->get_saved_variables();  // bias, mask: undefined where none
-    const torch::Tensor& q = s[0];
-    torch::Tensor grad_q = torch::empty_like(q), grad_k = torch::empty_like(q), grad_v = torch::empty_like(q),
-                  grad_bias;
-    const torch::Tensor grad_out = grads[0].to(torch::kFloat32).contiguous();
-    ByHeadWidth(q.size(3), [&](auto d) {
-      AttendAllBackward<d>(q, s[1], s[2], s[3], s[4], s[5], s[6], grad_out, &grad_q, &grad_k, &grad_v, &grad_bias);
+    const torch::autograd::variable_list s = ctx->get_saved_variables();
+    const torch::Tensor &first = s[0], kv = OrUndefined(s[1]), &out = s[5], &lse = s[6];
+    const int64_t heads = ctx->saved_data["heads"].toInt(), N = ctx->saved_data["N"].toInt();
+    const AttentionInputs in = InputsOf(first, kv, heads, N, OrUndefined(s[2]), OrUndefined(s[3]), OrUndefined(s[4]));
+    const int64_t C = out.size(1);
+    const torch::Tensor grad_out = grads[0].to(torch::kFloat32).contiguous();  // [T, C]
+    torch::Tensor grad_first = torch::empty(first.sizes(), first.options());
+    torch::Tensor grad_kv = kv.defined() ? torch::empty(kv.sizes(), kv.options()) : torch::Tensor();
+    float* gf = grad_first.data_ptr<float>();
+    const int64_t sf = grad_first.stride(0);
+    const Block<float> grad_q{gf, sf};
+    const Block<float> grad_k = kv.defined() ? Block<float>{grad_kv.data_ptr<float>(), 2 * C} : Block<float>{gf + C, sf};
+    const Block<float> grad_v =
+        kv.defined() ? Block<float>{grad_kv.data_ptr<float>() + C, 2 * C} : Block<float>{gf + 2 * C, sf};
+    torch::Tensor grad_bias;
+    ByHeadWidth(C / heads, [&](auto d) {
+      AttendAllBackward<d>(in, {out.data_ptr<float>(), C}, lse.data_ptr<float>(), {grad_out.data_ptr<float>(), C},
+                           grad_q, grad_k, grad_v, &grad_bias);
     });
-    return {grad_q, grad_k, grad_v, grad_bias, torch::Tensor()};
+    return {grad_first, kv.defined() ? grad_kv : torch::Tensor(), torch::Tensor(), grad_bias, torch::Tensor(),
+            torch::Tensor(), torch::Tensor()};
   }
 };
 #endif
+
+bool Fits(const torch::Tensor& t) { return !t.defined() || (t.device().is_cpu() && t.scalar_type() == torch::kFloat32); }
 
 }  // namespace
 
 void SetSmallHeadAttention(bool enabled) { g_enabled.store(enabled); }
 
-torch::Tensor SmallHeadAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
-                                 const torch::Tensor& bias, const torch::Tensor& mask) {
+bool SmallHeadAttentionCovers(int64_t heads, int64_t dim, int64_t N, const torch::TensorOptions& options) {
 #if defined(__x86_64__) || defined(__i386__)
-  if (!g_enabled.load() || !CpuHasAvx2Fma()) return torch::Tensor();
-  const auto fits = [](const torch::Tensor& t) {
-    return !t.defined() || (t.device().is_cpu() && t.scalar_type() == torch::kFloat32);
-  };
-  if (q.dim() != 4 || !fits(q) || !fits(k) || !fits(v) || !fits(bias) || !fits(mask)) return torch::Tensor();
-  const int64_t N = q.size(2), d = q.size(3);
-  if (N % kLanes != 0 || !(d == 4 || d == 8 || d == 16) || k.sizes() != q.sizes() || v.sizes() != q.sizes()) {
-    return torch::Tensor();
-  }
-  TORCH_CHECK(!bias.defined() || bias.sizes() == torch::IntArrayRef({q.size(1), N, N}),
-              "SmallHeadAttention: bias ", bias.sizes(), " for ", q.sizes());
+  const int64_t d = heads > 0 && dim % heads == 0 ? dim / heads : 0;
+  return g_enabled.load() && CpuHasAvx2Fma() && options.device().is_cpu() &&
+         options.dtype() == caffe2::TypeMeta::Make<float>() && N % kLanes == 0 && (d == 4 || d == 8 || d == 16);
+#else
+  (void)heads, (void)dim, (void)N, (void)options;
+  return false;
+#endif
+}
+
+torch::Tensor SmallHeadAttentionRows(const torch::Tensor& qkv_or_q, const torch::Tensor& kv, int64_t heads, int64_t N,
+                                     const torch::Tensor& tokens, const torch::Tensor& bias, const torch::Tensor& mask) {
+#if defined(__x86_64__) || defined(__i386__)
+  if (qkv_or_q.dim() != 2 || !Fits(qkv_or_q) || !Fits(kv) || !Fits(bias) || !Fits(mask)) return torch::Tensor();
+  const int64_t T = qkv_or_q.size(0), C = kv.defined() ? qkv_or_q.size(1) : qkv_or_q.size(1) / 3;
+  if (!SmallHeadAttentionCovers(heads, C, N, qkv_or_q.options())) return torch::Tensor();
+  TORCH_CHECK(kv.defined() ? kv.dim() == 2 && kv.size(0) == T && kv.size(1) == 2 * C : qkv_or_q.size(1) == 3 * C,
+              "SmallHeadAttentionRows: q ", qkv_or_q.sizes(), " and kv ", kv.defined() ? kv.sizes() : at::IntArrayRef());
+  TORCH_CHECK(tokens.defined() ? tokens.scalar_type() == torch::kInt32 && tokens.numel() == T : T % N == 0,
+              "SmallHeadAttentionRows: ", T, " rows are not whole windows of ", N, " (or the int32 table's size)");
+  const int64_t windows = T / N;
+  TORCH_CHECK(!bias.defined() || bias.sizes() == torch::IntArrayRef({heads, N, N}), "SmallHeadAttentionRows: bias ",
+              bias.sizes(), " for ", heads, " heads of ", N, " tokens");
   TORCH_CHECK(!mask.defined() || (mask.dim() == 3 && mask.size(1) == N && mask.size(2) == N &&
-                                  q.size(0) % mask.size(0) == 0),
-              "SmallHeadAttention: mask ", mask.sizes(), " for ", q.sizes());
-  RECORD_FUNCTION("wtmvs::small_head_attention", std::vector<c10::IValue>({q, k, v}));  // FlopCounter
-  const torch::Tensor qc = q.contiguous(), kc = k.contiguous(), vc = v.contiguous();
+                                  windows % mask.size(0) == 0),
+              "SmallHeadAttentionRows: mask ", mask.sizes(), " for ", windows, " windows of ", N);
+  // The FlopCounter reads the [B_, h, N, d] shapes of q, k, v.
+  const torch::Tensor shape = qkv_or_q.narrow(1, 0, C).view({windows, N, heads, C / heads}).permute({0, 2, 1, 3});
+  RECORD_FUNCTION("wtmvs::small_head_attention", std::vector<c10::IValue>({shape, shape, shape}));
+  const auto rows = [](const torch::Tensor& t) { return t.defined() && t.stride(1) != 1 ? t.contiguous() : t; };
+  const torch::Tensor first = rows(qkv_or_q), kv_rows = rows(kv);
+  const torch::Tensor tc = tokens.defined() ? tokens.contiguous() : tokens;
   const torch::Tensor bc = bias.defined() ? bias.contiguous() : bias, mc = mask.defined() ? mask.contiguous() : mask;
   if (torch::GradMode::is_enabled()) {
-    TORCH_CHECK(!mc.defined() || !mc.requires_grad(), "SmallHeadAttention: the mask takes no gradient");
-    // A custom function's inputs must be defined: an empty tensor stands for none.
-    const torch::Tensor none = torch::empty({0}, q.options());
-    return SmallHeadAttentionFunction::apply(qc, kc, vc, bc.defined() ? bc : none, mc.defined() ? mc : none);
+    TORCH_CHECK(!mc.defined() || !mc.requires_grad(), "SmallHeadAttentionRows: the mask takes no gradient");
+    const torch::Tensor none = torch::empty({0}, qkv_or_q.options());  // a custom function's "none"
+    return SmallHeadAttentionFunction::apply(first, kv_rows.defined() ? kv_rows : none, tc.defined() ? tc : none,
+                                             bc.defined() ? bc : none, mc.defined() ? mc : none, heads, N);
   }
-  torch::Tensor out = torch::empty(q.sizes(), q.options());
-  ByHeadWidth(d, [&](auto width) { AttendAll<width>(qc, kc, vc, bc, mc, &out); });
+  torch::Tensor out = torch::empty({T, C}, qkv_or_q.options());
+  const AttentionInputs in = InputsOf(first, kv_rows, heads, N, tc, bc, mc);
+  ByHeadWidth(C / heads, [&](auto d) { AttendAll<d>(in, {out.data_ptr<float>(), C}, nullptr); });
   return out;
 #else
-  (void)q, (void)k, (void)v, (void)bias, (void)mask;
+  (void)qkv_or_q, (void)kv, (void)heads, (void)N, (void)tokens, (void)bias, (void)mask;
   return torch::Tensor();
 #endif
+}
+
+torch::Tensor SmallHeadAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                                 const torch::Tensor& bias, const torch::Tensor& mask) {
+  if (q.dim() != 4 || !Fits(q) || !Fits(k) || !Fits(v) || k.sizes() != q.sizes() || v.sizes() != q.sizes()) {
+    return torch::Tensor();
+  }
+  const int64_t B_ = q.size(0), h = q.size(1), N = q.size(2), d = q.size(3);
+  if (!SmallHeadAttentionCovers(h, h * d, N, q.options())) return torch::Tensor();
+  // [B_, h, N, d] -> rows [B_ N, h d] (free for heads split off packed rows),
+  // side by side as one packed [B_ N, 3 h d].
+  const auto rows = [&](const torch::Tensor& t) { return t.permute({0, 2, 1, 3}).reshape({B_ * N, h * d}); };
+  const torch::Tensor out = SmallHeadAttentionRows(torch::cat({rows(q), rows(k), rows(v)}, 1), {}, h, N, {}, bias, mask);
+  return out.view({B_, N, h, d}).permute({0, 2, 1, 3});
 }
 
 }  // namespace wtmvs::model

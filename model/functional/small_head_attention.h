@@ -15,13 +15,34 @@
 
 namespace wtmvs::model {
 
-// softmax(q k^T / sqrt(d) + bias + mask) v for q, k, v [B_, h, N, d]
-// (float32, CPU), bias [h, N, N] (may be undefined), mask [nW, N, N] added
-// to window b as mask[b % nW] (may be undefined) -> [B_, h, N, d].
-// Undefined (nothing computed) unless the CPU has AVX2 and FMA, d is 4, 8 or
-// 16 and N is a multiple of 8; the caller then takes its own path. Under
-// autograd differentiable in q, k, v and bias (the mask must not need a
-// gradient).
+// Window attention on packed rows, as WindowAttention's projections give
+// them: softmax(q k^T / sqrt(d) + bias + mask) v in each window of N tokens,
+// the windows' tokens being rows of
+//   qkv_or_q: [T, 3 C] (q, k, v side by side, each of `heads` heads of
+//             d = C / heads channels side by side), kv undefined; or
+//             [T, C] queries with kv [T, 2 C] (cross-attention);
+//   tokens:   int32 [T], window b's token n being row tokens[b N + n] (a
+//             permutation of the rows: windows gathered from a grid, shifted
+//             or not, with no copy), or undefined for row b N + n;
+//   bias [h, N, N] (may be undefined), mask [nW, N, N] added to window b as
+//   mask[b % nW] (may be undefined)
+// -> [T, C], row t the output of the query in row t, heads side by side.
+// Undefined (nothing computed) unless SmallHeadAttentionCovers; the caller
+// then takes its own path. Under autograd differentiable in qkv_or_q, kv and
+// bias, the gradients written straight into tensors shaped as the inputs
+// (the mask and the table take none).
+torch::Tensor SmallHeadAttentionRows(const torch::Tensor& qkv_or_q, const torch::Tensor& kv, int64_t heads, int64_t N,
+                                     const torch::Tensor& tokens, const torch::Tensor& bias, const torch::Tensor& mask);
+
+// Whether SmallHeadAttentionRows computes attention of `heads` heads over
+// `dim` channels in windows of N tokens for tensors of these options: the
+// CPU has AVX2 and FMA, float32 on the CPU, d = dim / heads is 4, 8 or 16
+// and N a multiple of 8 (and the switch below is on).
+bool SmallHeadAttentionCovers(int64_t heads, int64_t dim, int64_t N, const torch::TensorOptions& options);
+
+// The same for q, k, v [B_, h, N, d] (float32, CPU; any strides) -> [B_, h,
+// N, d]: the three as one packed [B_ N, 3 h d] (a copy) through
+// SmallHeadAttentionRows; undefined where that declines.
 torch::Tensor SmallHeadAttention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
                                  const torch::Tensor& bias, const torch::Tensor& mask);
 

@@ -571,11 +571,20 @@ inline __attribute__((always_inline)) bool ValidSampleTaps(const Projection& P, 
   return TapsAt(u, v, Hs, Ws, taps);
 }
 
+// Strides of grad_mean [B, G, D, H, W] as autograd hands it over: contiguous,
+// or channels-last (the Cost Transformer's patch embedding's backward gives
+// each voxel's G values side by side) read as it is, with no copy.
+struct VolumeStrides {
+  int64_t b, g, d, y, x;
+  int64_t Row(int64_t bb, int64_t dd, int64_t yy) const { return bb * b + dd * d + yy * y; }
+};
+
 // The view-weighted mean's backward for one source (WarpedCorrelationMean),
 // rows (b, y) [begin, end) of B x H. With a = view weight (1 where none)
 // where the sample is valid, V the mean and n its denominator (sum of the
 // sources' a + eps), g = grad_mean [B, G, D, H, W] and c the source's
-// correlation (recomputed: the samples and taps of Pixel):
+// correlation (recomputed: the samples and taps of Pixel), g laid out by
+// `gs`:
 //   grad_weight[b, y, x] += sum_{g, d} valid g (c - V) / n
 //   grad_ref[b, y, x, ch] += sum_d a g / n * inv * sample_ch
 //   grad_src[b, tap, ch]  += w_tap a g / n * inv * ref[b, y, x, ch]
@@ -585,7 +594,8 @@ inline __attribute__((always_inline)) bool ValidSampleTaps(const Projection& P, 
 template <int Kc>
 inline __attribute__((always_inline)) void MeanBackwardRow(const Projection& P, int64_t b, int64_t y,
                                                            const float* ref, const float* src, const float* depth,
-                                                           const float* grad, const float* norm, const float* mean,
+                                                           const float* grad, const VolumeStrides& grad_strides,
+                                                           const float* norm, const float* mean,
                                                            const float* view_weight, int64_t D, int64_t H, int64_t W,
                                                            int64_t Hs, int64_t Ws, int64_t C_runtime, int64_t groups,
                                                            float* grad_ref, float* grad_src, float* grad_weight) {
@@ -597,6 +607,7 @@ inline __attribute__((always_inline)) void MeanBackwardRow(const Projection& P, 
   for (int64_t d = 0; d < D; ++d) {
     const int64_t at = (b * D + d) * H * W + y * W;                  // [B, D, H, W]
     const int64_t go = (b * groups * D + d) * H * W + y * W;          // group 0 of [B, G, D, H, W]
+    const float* grad_row = grad + grad_strides.Row(b, d, y);
     for (int64_t x = 0; x < W; ++x) {
       BilinearTaps taps;
       if (!ValidSampleTaps(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], Hs, Ws, &taps)) continue;
@@ -613,7 +624,7 @@ inline __attribute__((always_inline)) void MeanBackwardRow(const Projection& P, 
       for (int64_t k = 0; k < groups; ++k) {
         float corr = 0.f;
         for (int64_t c = k * Cg; c < (k + 1) * Cg; ++c) corr += r[c] * sample[c];
-        const float gn = grad[go + k * plane + x] * inv_norm;
+        const float gn = grad_row[k * grad_strides.g + x * grad_strides.x] * inv_norm;
         gw += gn * (corr * inv - mean[go + k * plane + x]);
         const float gk = gn * a * inv;
         any |= gk != 0.f;
@@ -635,7 +646,8 @@ inline __attribute__((always_inline)) void MeanBackwardRow(const Projection& P, 
 // MeanBackwardRow on AVX2 for 8 groups of Kc = 8, 16 or 32 channels: each
 // voxel's channels as Kc / 8 vectors, its 8 group values as one, the
 // gradients of its 8 groups gathered from their planes and spread back over
-// the channels by a permutation. The correlation is recomputed bitwise as the
+// the channels by a permutation (read as one vector where grad_mean is
+// channels-last). The correlation is recomputed bitwise as the
 // forward's AVX2 rows compute it (EightPixelsAvx2's products in its order
 // for the interior, Pixel at the border; no FMA contraction): with one valid
 // source the view weight's gradient is a sum of c - mean, which cancels to a
@@ -643,7 +655,7 @@ inline __attribute__((always_inline)) void MeanBackwardRow(const Projection& P, 
 template <int Kc>
 __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, int64_t b, int64_t y, const float* ref,
                                                         const float* src, const float* depth, const float* grad,
-                                                        const float* norm, const float* mean,
+                                                        const VolumeStrides& grad_strides, const float* norm, const float* mean,
                                                         const float* view_weight, int64_t D, int64_t H, int64_t W,
                                                         int64_t Hs, int64_t Ws, float* grad_ref, float* grad_src,
                                                         float* grad_weight) {
@@ -651,8 +663,9 @@ __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, in
   const int64_t plane = D * H * W;
   const float inv = static_cast<float>(kSimdGroups) / static_cast<float>(Kc);
   const __m256 vinv = _mm256_set1_ps(inv);
-  const __m256i planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(plane)),
-                                            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(plane)), lanes);
+  const __m256i grad_groups = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(grad_strides.g)), lanes);
   // Channel vector k's groups (each group Kc / 8 channels wide).
   __m256i spread[KV];
   for (int k = 0; k < KV; ++k) {
@@ -665,6 +678,7 @@ __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, in
   for (int64_t d = 0; d < D; ++d) {
     const int64_t at = (b * D + d) * H * W + y * W;
     const int64_t go = (b * kSimdGroups * D + d) * H * W + y * W;
+    const float* grad_row = grad + grad_strides.Row(b, d, y);
     for (int64_t x = 0; x < W; ++x) {
       BilinearTaps taps;
       if (!ValidSampleTaps(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], Hs, Ws, &taps)) continue;
@@ -704,7 +718,9 @@ __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, in
           }
         }
       }
-      const __m256 gn = _mm256_mul_ps(_mm256_i32gather_ps(grad + go + x, planes, 4), _mm256_set1_ps(1.f / norm[at + x]));
+      const float* gx = grad_row + x * grad_strides.x;
+      const __m256 g8 = grad_strides.g == 1 ? _mm256_loadu_ps(gx) : _mm256_i32gather_ps(gx, grad_groups, 4);
+      const __m256 gn = _mm256_mul_ps(g8, _mm256_set1_ps(1.f / norm[at + x]));
       const __m256 mn = _mm256_i32gather_ps(mean + go + x, planes, 4);
       if (grad_weight) grad_weight[(b * H + y) * W + x] += HorizontalSum(_mm256_mul_ps(gn, _mm256_sub_ps(corr, mn)));
       const float a = view_weight ? view_weight[(b * H + y) * W + x] : 1.f;
@@ -731,18 +747,20 @@ __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, in
 
 __attribute__((target_clones("avx2", "default"))) void MeanBackwardRows(
     const Projection* proj, const float* ref, const float* src, const float* depth, const float* grad,
-    const float* norm, const float* mean, const float* view_weight, int64_t D, int64_t H, int64_t W, int64_t Hs,
+    const VolumeStrides& grad_strides, const float* norm, const float* mean, const float* view_weight, int64_t D, int64_t H,
+    int64_t W, int64_t Hs,
     int64_t Ws, int64_t C, int64_t groups, float* grad_ref, float* grad_src, float* grad_weight, int64_t begin,
     int64_t end) {
   // The AVX2 rows where they cover C and groups and the gathers' int32 offsets reach every plane.
-  const bool avx2 = UsesAvx2Rows(C, groups) && static_cast<double>(D) * H * W * kSimdGroups < 2e9;
+  const bool avx2 = UsesAvx2Rows(C, groups) && static_cast<double>(D) * H * W * kSimdGroups < 2e9 &&
+                    static_cast<double>(grad_strides.g) * kSimdGroups < 2e9;
   for (int64_t row = begin; row < end; ++row) {
     const int64_t b = row / H, y = row % H;
 #if defined(__x86_64__) || defined(__i386__)
     if (avx2) {
 #define WTMVS_MEAN_ROW_AVX2(K)                                                                                    \
-  MeanBackwardRowAvx2<K>(proj[b], b, y, ref, src, depth, grad, norm, mean, view_weight, D, H, W, Hs, Ws, grad_ref, \
-                         grad_src, grad_weight)
+  MeanBackwardRowAvx2<K>(proj[b], b, y, ref, src, depth, grad, grad_strides, norm, mean, view_weight, D, H, W, Hs, \
+                         Ws, grad_ref, grad_src, grad_weight)
       switch (C) {
         case 8: WTMVS_MEAN_ROW_AVX2(8); break;
         case 16: WTMVS_MEAN_ROW_AVX2(16); break;
@@ -754,8 +772,8 @@ __attribute__((target_clones("avx2", "default"))) void MeanBackwardRows(
 #endif
     switch (C) {  // the FPN's widths at compile time
 #define WTMVS_MEAN_ROW(K)                                                                                          \
-  MeanBackwardRow<K>(proj[b], b, y, ref, src, depth, grad, norm, mean, view_weight, D, H, W, Hs, Ws, C, groups, \
-                     grad_ref, grad_src, grad_weight)
+  MeanBackwardRow<K>(proj[b], b, y, ref, src, depth, grad, grad_strides, norm, mean, view_weight, D, H, W, Hs, Ws, C, \
+                     groups, grad_ref, grad_src, grad_weight)
       case 8: WTMVS_MEAN_ROW(8); break;
       case 16: WTMVS_MEAN_ROW(16); break;
       case 32: WTMVS_MEAN_ROW(32); break;
@@ -914,7 +932,9 @@ class WarpedCorrelationMeanFunction : public torch::autograd::Function<WarpedCor
     const torch::Tensor& ref_proj = s[p0 + n];
     const torch::Tensor depth = s[p0 + n + 1].to(torch::kFloat32).contiguous();
     const torch::Tensor mean = s[num_inputs].contiguous(), norm = s[num_inputs + 1].contiguous();
-    const torch::Tensor grad = grads[0].to(torch::kFloat32).contiguous();
+    torch::Tensor grad = grads[0].to(torch::kFloat32);
+    if (!grad.is_contiguous() && !grad.is_contiguous(at::MemoryFormat::ChannelsLast3d)) grad = grad.contiguous();
+    const VolumeStrides grad_strides{grad.stride(0), grad.stride(1), grad.stride(2), grad.stride(3), grad.stride(4)};
     const int64_t B = ref.size(0), C = ref.size(1), H = ref.size(2), W = ref.size(3), D = depth.size(1);
     const torch::Tensor ref_last = ref.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, C]
     torch::Tensor grad_ref = torch::zeros({B, H, W, C}, ref_last.options());
@@ -932,7 +952,7 @@ class WarpedCorrelationMeanFunction : public torch::autograd::Function<WarpedCor
       torch::Tensor grad_src = torch::zeros({ParallelChunkThreads(), B, Hs, Ws, C}, src_last.options());
       ParallelForChunks(B * H, [&](int64_t t, int64_t begin, int64_t end) {
         MeanBackwardRows(proj.data(), ref_last.data_ptr<float>(), src_last.data_ptr<float>(), depth.data_ptr<float>(),
-                         grad.data_ptr<float>(), norm.data_ptr<float>(), mean.data_ptr<float>(),
+                         grad.data_ptr<float>(), grad_strides, norm.data_ptr<float>(), mean.data_ptr<float>(),
                          weight.defined() ? weight.data_ptr<float>() : nullptr, D, H, W, Hs, Ws, C, groups,
                          grad_ref.data_ptr<float>(), grad_src.data_ptr<float>() + t * B * Hs * Ws * C,
                          grad_weight.defined() ? grad_weight.data_ptr<float>() : nullptr, begin, end);

@@ -301,7 +301,7 @@ int main(int argc, char** argv) {
   if (!args["trace"].empty()) {
     namespace prof = torch::autograd::profiler;
     const torch::profiler::impl::ProfilerConfig config(torch::profiler::impl::ProfilerState::KINETO,
-                                                       /*report_input_shapes=*/true);
+                                                       /*report_input_shapes=*/true, /*profile_memory=*/true);
     const std::set<torch::profiler::impl::ActivityType> cpu = {torch::profiler::impl::ActivityType::CPU};
     prof::prepareProfiler(config, cpu);
     prof::enableProfiler(config, cpu);

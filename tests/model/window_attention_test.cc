@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 #include <torch/version.h>
 
+#include "model/functional/cpu_features.h"
+#include "model/functional/small_head_attention.h"
+
 namespace wtmvs::model {
 namespace {
 
@@ -21,6 +24,20 @@ TEST(WindowPartition, ReverseIsTheIdentity2DAnd3D) {
   EXPECT_TRUE(torch::equal(w3[0][1], x3[0][0][0][1]));
   EXPECT_TRUE(torch::equal(w3[0][5], x3[0][0][1][0]));
   EXPECT_TRUE(torch::equal(w3[0][20], x3[0][1][0][0]));
+}
+
+// The table's rows are WindowPartition(roll(x, -shift)) of the grid's rows,
+// a permutation of them.
+TEST(WindowTokens, GathersThePartitionOfTheRolledGrid) {
+  const torch::Tensor x = torch::randn({2, 4, 8, 10, 3});
+  for (const Window3 shift : {Window3{0, 0, 0}, Window3{1, 2, 5}}) {
+    const torch::Tensor tokens = WindowTokens(2, 4, 8, 10, {2, 4, 5}, shift);
+    ASSERT_EQ(tokens.scalar_type(), torch::kInt32);
+    const torch::Tensor gathered = x.reshape({-1, 3}).index_select(0, tokens.to(torch::kInt64));
+    const torch::Tensor rolled = torch::roll(x, {-shift[0], -shift[1], -shift[2]}, {1, 2, 3});
+    EXPECT_TRUE(torch::equal(gathered, WindowPartition(rolled, {2, 4, 5}).reshape({-1, 3})));
+    EXPECT_TRUE(torch::equal(std::get<0>(tokens.sort()), torch::arange(tokens.numel(), torch::kInt32)));
+  }
 }
 
 TEST(RelativePositionIndex, MatchesABruteForceFormulation) {
@@ -99,6 +116,36 @@ TEST(SwinBlock, AnySizeKeepsTheShape) {
       const torch::Tensor y = block->forward(x);
       EXPECT_EQ(y.sizes(), x.sizes());
       EXPECT_TRUE(torch::isfinite(y).all().item<bool>());
+    }
+  }
+}
+
+// Where the small-head kernel takes the block, it gathers the shifted
+// windows through WindowTokens: output and gradients equal the roll /
+// partition path's (the kernel switched off: explicit attention).
+TEST(SwinBlock, TokenTableEqualsThePartitionPath) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 and FMA: one path only";
+  torch::manual_seed(3);
+  for (const bool shifted : {false, true}) {
+    SwinBlock block(SwinBlockOptions(16, 2, {2, 4, 5}).shifted(shifted));
+    const torch::Tensor x0 = torch::randn({1, 4, 8, 10, 16}), grad = torch::randn({1, 4, 8, 10, 16});
+    auto run = [&](bool kernel) {
+      SetSmallHeadAttention(kernel);
+      block->zero_grad();
+      const torch::Tensor x = x0.clone().requires_grad_(true);
+      const torch::Tensor y = block->forward(x);
+      (y * grad).sum().backward();
+      SetSmallHeadAttention(true);
+      std::vector<torch::Tensor> out{y.detach(), x.grad()};
+      for (const auto& p : block->parameters()) out.push_back(p.grad().clone());
+      return out;
+    };
+    const std::vector<torch::Tensor> got = run(true), expected = run(false);
+    ASSERT_EQ(got.size(), expected.size());
+    for (size_t i = 0; i < got.size(); ++i) {
+      const double scale = expected[i].abs().max().item<double>();
+      EXPECT_LT((got[i] - expected[i]).abs().max().item<double>(), 1e-4 * scale + 1e-7)
+          << "shifted " << shifted << " tensor " << i;
     }
   }
 }

@@ -90,6 +90,56 @@ TEST(SmallHeadAttention, GradientsEqualTheDefinition) {
   }
 }
 
+// Packed rows as WindowAttention passes them: self-attention on [T, 3C]
+// rows gathered through a token table (a permutation, as shifted windows
+// of a grid), and cross-attention on q [T, C] with kv [T, 2C]; the output
+// and the gradients of the packed inputs and the bias equal the definition's
+// on the gathered windows, scattered back (in double).
+TEST(SmallHeadAttentionRows, GradientsEqualTheDefinition) {
+  if (!CpuHasAvx2Fma()) GTEST_SKIP() << "this CPU has no AVX2 and FMA: the kernel declines";
+  torch::manual_seed(8);
+  for (const int64_t d : {4, 8, 16}) {
+    const int64_t nW = 3, B_ = 2 * nW, h = 2, N = 40, C = h * d, T = B_ * N;
+    const torch::Tensor bias0 = torch::randn({h, N, N});
+    const torch::Tensor mask = torch::zeros({nW, N, N}).masked_fill_(torch::rand({nW, N, N}) < 0.3, -100.f);
+    const torch::Tensor grad_out = torch::randn({T, C});
+    const torch::Tensor tokens = torch::randperm(T, torch::kInt32);
+    for (const bool cross : {false, true}) {
+      const torch::Tensor a0 = 3 * torch::randn({T, cross ? C : 3 * C}), kv0 = 3 * torch::randn({T, 2 * C});
+      auto run = [&](bool kernel) {
+        const torch::Tensor a = a0.clone().requires_grad_(true), kv = kv0.clone().requires_grad_(true);
+        const torch::Tensor bias = bias0.clone().requires_grad_(true);
+        torch::Tensor out;
+        if (kernel) {
+          out = SmallHeadAttentionRows(a, cross ? kv : torch::Tensor(), h, N, cross ? torch::Tensor() : tokens, bias,
+                                       mask);
+          EXPECT_TRUE(out.defined());
+        } else {
+          const torch::Tensor index = tokens.to(torch::kInt64);
+          const torch::Tensor q_src = cross ? a : a.index_select(0, index);  // window-ordered rows
+          const torch::Tensor kv_src = cross ? kv : q_src.slice(1, C, 3 * C);
+          auto heads = [&](const torch::Tensor& t) { return t.reshape({B_, N, h, d}).permute({0, 2, 1, 3}); };
+          const torch::Tensor o = Reference(heads(q_src.slice(1, 0, C)), heads(kv_src.slice(1, 0, C)),
+                                            heads(kv_src.slice(1, C, 2 * C)), bias, mask)
+                                      .permute({0, 2, 1, 3})
+                                      .reshape({T, C});
+          out = cross ? o : torch::zeros({T, C}).index_copy(0, index, o);
+        }
+        (out * grad_out).sum().backward();
+        return std::vector<torch::Tensor>{out.detach(), a.grad(), cross ? kv.grad() : torch::zeros({1}), bias.grad()};
+      };
+      const std::vector<torch::Tensor> got = run(true), expected = run(false);
+      for (size_t i = 0; i < got.size(); ++i) {
+        ASSERT_TRUE(got[i].defined()) << d << " " << i;
+        const double scale = expected[i].abs().max().item<double>();
+        if (cross || i != 2) EXPECT_GT(scale, 0) << d << " " << i;  // (kv's gradient: cross-attention only)
+        EXPECT_LE((got[i] - expected[i]).abs().max().item<double>(), 2e-5 * scale)
+            << "d " << d << " cross " << cross << " output " << i;
+      }
+    }
+  }
+}
+
 // The network's depth with the kernel equals the flash kernel's (the tiny
 // preset's heads: 8 channels in WET and in the Cost Transformer).
 TEST(SmallHeadAttention, NetworkDepthUnchanged) {
@@ -111,7 +161,11 @@ TEST(SmallHeadAttention, DeclinesWhatItDoesNotCover) {
   EXPECT_FALSE(SmallHeadAttention(odd, odd, odd, {}, {}).defined());
   const torch::Tensor wide = torch::randn({2, 2, 40, 4}, torch::kFloat64);
   EXPECT_FALSE(SmallHeadAttention(wide, wide, wide, {}, {}).defined());
+  EXPECT_FALSE(SmallHeadAttentionCovers(2, 12, 40, torch::kFloat32));  // 6 channels a head
+  EXPECT_FALSE(SmallHeadAttentionCovers(2, 8, 40, torch::kFloat64));
+  EXPECT_EQ(SmallHeadAttentionCovers(2, 8, 40, torch::kFloat32), CpuHasAvx2Fma());
   SetSmallHeadAttention(false);
+  EXPECT_FALSE(SmallHeadAttentionCovers(2, 8, 40, torch::kFloat32));
   const torch::Tensor fits = torch::randn({2, 2, 40, 4});
   EXPECT_FALSE(SmallHeadAttention(fits, fits, fits, {}, {}).defined());
   SetSmallHeadAttention(true);

@@ -212,6 +212,7 @@ TEST(AccumulateWarpedGroupCorrelation, DeclinesWhereTheFusedKernelDoesNot) {
 // and with the portable ones.
 TEST(WarpedCorrelationMean, GradientsEqualTheSeparateVolumes) {
   for (const bool vectorised : {true, false})
+  for (const bool channels_last : {false, true})  // the mean's gradient as the patch embedding's backward gives it
   for (const auto& [C, G] : {std::pair<int64_t, int64_t>{8, 8}, {16, 8}, {32, 8}, {12, 4}}) {
     VectorisedSwitch rows(vectorised);
     const int64_t D = 6, H = 13, W = 17;
@@ -247,7 +248,8 @@ TEST(WarpedCorrelationMean, GradientsEqualTheSeparateVolumes) {
           mean = numerator / (denominator + 1e-5);
         }
         EXPECT_TRUE(mean.defined());
-        (mean * grad_out.to(dtype)).sum().backward();
+        const torch::Tensor g = grad_out.to(dtype);
+        mean.backward(channels_last ? g.contiguous(at::MemoryFormat::ChannelsLast3d) : g);
         std::vector<torch::Tensor> got = {mean.detach(), ref.grad(), srcs[0].grad(), srcs[1].grad()};
         if (with_weights) got.insert(got.end(), {weights[0].grad(), weights[1].grad()});
         for (torch::Tensor& t : got) t = t.to(torch::kFloat64);
@@ -261,7 +263,8 @@ TEST(WarpedCorrelationMean, GradientsEqualTheSeparateVolumes) {
         const double scale = reference[k].abs().max().item<double>();
         EXPECT_GT(scale, 0) << C << " " << with_weights << " " << k;
         EXPECT_LT((fused[k] - reference[k]).abs().max().item<double>(), 1e-5 * scale)
-            << "C " << C << " weights " << with_weights << " output " << k << " vectorised " << vectorised;
+            << "C " << C << " weights " << with_weights << " output " << k << " vectorised " << vectorised
+            << " channels-last " << channels_last;
       }
     }
   }

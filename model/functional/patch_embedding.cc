@@ -1,0 +1,136 @@
+#include "model/functional/patch_embedding.h"
+
+#include <atomic>
+
+#include <ATen/Parallel.h>
+
+#include "model/functional/parallel_chunks.h"
+
+namespace wtmvs::model {
+
+namespace {
+
+std::atomic<bool> g_enabled{true};
+
+// Patch geometry: x [B, C, D, H, W] in patches of kd x kh x kw, P = C kd kh kw
+// values a patch, ordered (c, i, j, l) as the weight's [E, C, kd, kh, kw].
+struct Patches {
+  Patches(const torch::Tensor& x, const torch::Tensor& weight)
+      : B(x.size(0)), C(x.size(1)), D(x.size(2)), H(x.size(3)), W(x.size(4)), kd(weight.size(2)),
+        kh(weight.size(3)), kw(weight.size(4)) {}
+  int64_t B, C, D, H, W, kd, kh, kw;
+  int64_t Dp() const { return D / kd; }
+  int64_t Hp() const { return H / kh; }
+  int64_t Wp() const { return W / kw; }
+  int64_t P() const { return C * kd * kh * kw; }
+  int64_t Tokens() const { return B * Dp() * Hp() * Wp(); }
+};
+
+// One row of patches (b, d', h'), r in [0, B D' H'): its W' patches [W', P]
+// from the volume (unfold) or back into it (fold), kw values at a time.
+template <bool kToPatches, int KW>
+void CopyPatchRow(const Patches& g, int64_t r, const float* from, float* to) {
+  const int64_t Dp = g.Dp(), Hp = g.Hp(), Wp = g.Wp(), P = g.P(), kw = KW > 0 ? KW : g.kw;
+  const int64_t b = r / (Dp * Hp), dp = (r / Hp) % Dp, hp = r % Hp;
+  for (int64_t c = 0; c < g.C; ++c)
+    for (int64_t i = 0; i < g.kd; ++i)
+      for (int64_t j = 0; j < g.kh; ++j) {
+        const int64_t row = (((b * g.C + c) * g.D + dp * g.kd + i) * g.H + hp * g.kh + j) * g.W;
+        const int64_t column = ((c * g.kd + i) * g.kh + j) * kw;
+        for (int64_t wp = 0; wp < Wp; ++wp) {
+          const float* src = kToPatches ? from + row + wp * kw : from + wp * P + column;
+          float* dst = kToPatches ? to + wp * P + column : to + row + wp * kw;
+          for (int64_t l = 0; l < kw; ++l) dst[l] = src[l];
+        }
+      }
+}
+
+template <bool kToPatches>
+void CopyPatchRow(const Patches& g, int64_t r, const float* from, float* to) {
+  if (g.kw == 4) return CopyPatchRow<kToPatches, 4>(g, r, from, to);  // the Cost Transformer's patches
+  CopyPatchRow<kToPatches, 0>(g, r, from, to);
+}
+
+// A thread's row of patches [W', P] as a tensor (for the products).
+torch::Tensor RowBuffer(const Patches& g) { return torch::empty({g.Wp(), g.P()}, torch::kFloat32); }
+
+// tokens [T, E] = patches weight^T + bias, a row of patches at a time (the
+// unfolded patches of one row in L2; no [T, P] tensor).
+torch::Tensor EmbedRows(const torch::Tensor& x, const torch::Tensor& w2, const torch::Tensor& bias,
+                        const Patches& g) {
+  torch::Tensor tokens = torch::empty({g.Tokens(), w2.size(0)}, x.options());
+  const torch::Tensor wt = w2.t();
+  const float* in = x.data_ptr<float>();
+  ParallelForChunks(g.B * g.Dp() * g.Hp(), [&](int64_t, int64_t begin, int64_t end) {
+    torch::NoGradGuard no_grad;  // the products' out= forms (autograd's own thread state aside)
+    torch::Tensor patches = RowBuffer(g);
+    for (int64_t r = begin; r < end; ++r) {
+      CopyPatchRow<true>(g, r, in, patches.data_ptr<float>());
+      torch::Tensor out = tokens.narrow(0, r * g.Wp(), g.Wp());
+      torch::addmm_out(out, bias, patches, wt);
+    }
+  });
+  return tokens;
+}
+
+class PatchEmbeddingFunction : public torch::autograd::Function<PatchEmbeddingFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const torch::Tensor& weight, const torch::Tensor& bias) {
+    const Patches g(x, weight);
+    const torch::Tensor w2 = weight.detach().reshape({weight.size(0), g.P()}).contiguous();  // [E, P]
+    ctx->save_for_backward({x, weight});
+    return EmbedRows(x, w2, bias.detach(), g).view({g.B, g.Dp(), g.Hp(), g.Wp(), weight.size(0)});
+  }
+
+  // Per row of patches: grad_patches = grad w2, folded into grad_x; and
+  // grad_w2 += grad^T patches (the patches unfolded again), one sum a thread.
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::autograd::variable_list s = ctx->get_saved_variables();
+    const torch::Tensor &x = s[0], &weight = s[1];
+    const Patches g(x, weight);
+    const int64_t E = weight.size(0);
+    const torch::Tensor w2 = weight.detach().reshape({E, g.P()}).contiguous();
+    const torch::Tensor grad = grads[0].to(torch::kFloat32).reshape({g.Tokens(), E}).contiguous();  // [T, E]
+    const bool want_x = ctx->needs_input_grad(0), want_w = ctx->needs_input_grad(1);
+    torch::Tensor grad_x = want_x ? torch::empty(x.sizes(), x.options()) : torch::Tensor();
+    torch::Tensor parts = want_w ? torch::zeros({ParallelChunkThreads(), E, g.P()}, x.options()) : torch::Tensor();
+    const float* in = x.data_ptr<float>();
+    ParallelForChunks(g.B * g.Dp() * g.Hp(), [&](int64_t t, int64_t begin, int64_t end) {
+      torch::NoGradGuard no_grad;
+      torch::Tensor patches = RowBuffer(g);
+      for (int64_t r = begin; r < end; ++r) {
+        const torch::Tensor rows = grad.narrow(0, r * g.Wp(), g.Wp());  // [W', E]
+        if (want_x) {
+          torch::mm_out(patches, rows, w2);
+          CopyPatchRow<false>(g, r, patches.data_ptr<float>(), grad_x.data_ptr<float>());
+        }
+        if (want_w) {
+          CopyPatchRow<true>(g, r, in, patches.data_ptr<float>());
+          parts[t].addmm_(rows.t(), patches);
+        }
+      }
+    });
+    return {grad_x, want_w ? parts.sum(0).view(weight.sizes()) : torch::Tensor(),
+            ctx->needs_input_grad(2) ? grad.sum(0) : torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+void SetPatchEmbedding3d(bool enabled) { g_enabled.store(enabled); }
+
+torch::Tensor PatchEmbedding3d(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
+  if (!g_enabled.load() || !torch::GradMode::is_enabled() || x.dim() != 5 || weight.dim() != 5 ||
+      !x.device().is_cpu() || x.scalar_type() != torch::kFloat32 || weight.scalar_type() != torch::kFloat32 ||
+      !bias.defined() || weight.size(1) != x.size(1)) {
+    return torch::Tensor();
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (x.size(2 + i) % weight.size(2 + i) != 0) return torch::Tensor();
+  }
+  return PatchEmbeddingFunction::apply(x.contiguous(), weight, bias);
+}
+
+}  // namespace wtmvs::model
