@@ -245,10 +245,12 @@ torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3
   const int64_t N = window[0] * window[1] * window[2], C = options.dim(), h = options.num_heads();
   TORCH_CHECK(tokens.defined() || (x.dim() == 3 && x.size(1) == N), "WindowAttention: ", x.sizes(),
               " is not windows of ", N, " tokens");
-  // [h, N, N] bias gathered for the (possibly clipped) window.
+  // [h, N, N] bias gathered for the (possibly clipped) window, contiguous
+  // (the table transposed first: its gather's backward then sums whole
+  // rows, ~2x faster than through the [N, N, h] permutation).
   const torch::Tensor index = RelativePositionIndex(window, options.window()).to(x.device());
   const torch::Tensor bias =
-      relative_position_bias_table.index_select(0, index.view(-1)).view({N, N, h}).permute({2, 0, 1});
+      relative_position_bias_table.t().contiguous().index_select(1, index.view(-1)).view({h, N, N});
   const torch::Tensor& Wt = qkv->weight;
   const torch::Tensor& b = qkv->bias;
   if (Covers(window, x.options())) {

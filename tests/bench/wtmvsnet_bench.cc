@@ -23,7 +23,9 @@
 //  with the caching allocator's peak of GPU memory; blocks, FLOP rates and
 //  the matmul peak are CPU-only and skipped; --trace FILE: one more full pass
 //  of the last variant under LibTorch's profiler, written as a Chrome trace
-//  with each operator's input shapes: the network's blocks are named scopes
+//  with each operator's input shapes and the allocator's events ([memory],
+//  with the running total: what is live at the peak, and which operator
+//  allocated it, can be read from it): the network's blocks are named scopes
 //  (wtmvs::fpn, wtmvs::stage2, wtmvs::regularizer, ...), and each backward
 //  node's sequence number leads to the forward operator, hence the block,
 //  that made it: tests/bench/trace_summary.py FILE sums the self time so)
