@@ -289,9 +289,43 @@ torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3
 
 // ---- SwinBlock ---------------------------------------------------------------
 
+namespace {
+
+// fc2(GELU(h)) under autograd keeping only h: the backward recomputes
+// GELU(h) for fc2's weight gradient, so the [tokens, 4C] activation is not
+// held from the forward pass to the backward (float32; bfloat16 products
+// take PrecisionLinear's path).
+class GeluLinearFunction : public torch::autograd::Function<GeluLinearFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& h,
+                               const torch::Tensor& weight, const torch::Tensor& bias) {
+    ctx->save_for_backward({h, weight});
+    return torch::addmm(bias, torch::gelu(h).view({-1, h.size(-1)}), weight.t())
+        .view([&] {
+          std::vector<int64_t> sizes = h.sizes().vec();
+          sizes.back() = weight.size(0);
+          return sizes;
+        }());
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::autograd::variable_list s = ctx->get_saved_variables();
+    const torch::Tensor h = s[0].view({-1, s[0].size(-1)}), &weight = s[1];
+    const torch::Tensor grad = grads[0].reshape({-1, weight.size(0)});  // [T, C]
+    const torch::Tensor grad_h = torch::gelu_backward(torch::mm(grad, weight), h);
+    return {grad_h.view(s[0].sizes()), torch::mm(grad.t(), torch::gelu(h)), grad.sum(0)};
+  }
+};
+
+}  // namespace
+
 torch::Tensor AddMlp(torch::Tensor x, torch::nn::LayerNorm& norm, torch::nn::Linear& fc1, torch::nn::Linear& fc2) {
   auto mlp = [&](const torch::Tensor& t) { return PrecisionLinear(F::gelu(PrecisionLinear(norm(t), fc1)), fc2); };
-  if (torch::GradMode::is_enabled()) return x + mlp(x);
+  if (torch::GradMode::is_enabled()) {
+    if (MultipliesInBFloat16(x) || !x.device().is_cpu()) return x + mlp(x);
+    return x + GeluLinearFunction::apply(PrecisionLinear(norm(x), fc1).contiguous(), fc2->weight, fc2->bias);
+  }
   const int64_t C = x.size(-1);
   if (!x.is_contiguous()) x = x.contiguous();
   const torch::Tensor tokens = x.view({-1, C});

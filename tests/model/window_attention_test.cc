@@ -183,8 +183,27 @@ TEST(AddMlp, ChunkedInPlaceAtInferenceEqualsTheResidualSum) {
   // With autograd: out of place, and gradients reach the MLP.
   const torch::Tensor y = AddMlp(x, norm, fc1, fc2);
   EXPECT_NE(y.data_ptr(), x.data_ptr());
-  y.sum().backward();
+  const torch::Tensor grad = torch::randn(x.sizes());
+  (y * grad).sum().backward();
   EXPECT_TRUE(fc1->weight.grad().defined());
+  // The gradients (GELU recomputed in the backward) equal the plain
+  // expression's, for the input and every parameter.
+  const torch::Tensor xs = x.slice(1, 0, 300).clone().requires_grad_(true);
+  auto grads_of = [&](bool add_mlp) {
+    for (auto& p : {norm->weight, norm->bias, fc1->weight, fc1->bias, fc2->weight, fc2->bias}) {
+      p.mutable_grad() = torch::Tensor();
+    }
+    xs.mutable_grad() = torch::Tensor();
+    const torch::Tensor out = add_mlp ? AddMlp(xs, norm, fc1, fc2) : xs + fc2(torch::gelu(fc1(norm(xs))));
+    (out * grad.slice(1, 0, 300)).sum().backward();
+    std::vector<torch::Tensor> g{out.detach(), xs.grad().clone()};
+    for (auto& p : {norm->weight, norm->bias, fc1->weight, fc1->bias, fc2->weight, fc2->bias}) g.push_back(p.grad().clone());
+    return g;
+  };
+  const std::vector<torch::Tensor> got = grads_of(true), plain = grads_of(false);
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_TRUE(torch::allclose(got[i], plain[i], 1e-4, 1e-5)) << "tensor " << i;
+  }
 }
 
 TEST(PatchMerging, HalvesSpaceAndDoublesChannels) {
