@@ -235,7 +235,8 @@ void WindowAttentionImpl::reset() {
 void WindowAttentionImpl::reset_parameters() { TruncNormal(relative_position_bias_table, 0.02); }
 
 bool WindowAttentionImpl::Covers(const Window3& window, const torch::TensorOptions& options) const {
-  return g_fused_attention.load(std::memory_order_relaxed) && !MultipliesInBFloat16(torch::empty({0}, options)) &&
+  // The kernel is float32: bfloat16 products keep the partition path.
+  return g_fused_attention.load(std::memory_order_relaxed) && GetMatmulPrecision() != MatmulPrecision::kBFloat16 &&
          SmallHeadAttentionCovers(this->options.num_heads(), this->options.dim(), window[0] * window[1] * window[2],
                                   options);
 }
@@ -300,12 +301,9 @@ class GeluLinearFunction : public torch::autograd::Function<GeluLinearFunction> 
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& h,
                                const torch::Tensor& weight, const torch::Tensor& bias) {
     ctx->save_for_backward({h, weight});
-    return torch::addmm(bias, torch::gelu(h).view({-1, h.size(-1)}), weight.t())
-        .view([&] {
-          std::vector<int64_t> sizes = h.sizes().vec();
-          sizes.back() = weight.size(0);
-          return sizes;
-        }());
+    std::vector<int64_t> sizes = h.sizes().vec();  // [..., 4C] -> [..., C]
+    sizes.back() = weight.size(0);
+    return torch::addmm(bias, torch::gelu(h).view({-1, h.size(-1)}), weight.t()).view(sizes);
   }
 
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
@@ -323,7 +321,7 @@ class GeluLinearFunction : public torch::autograd::Function<GeluLinearFunction> 
 torch::Tensor AddMlp(torch::Tensor x, torch::nn::LayerNorm& norm, torch::nn::Linear& fc1, torch::nn::Linear& fc2) {
   auto mlp = [&](const torch::Tensor& t) { return PrecisionLinear(F::gelu(PrecisionLinear(norm(t), fc1)), fc2); };
   if (torch::GradMode::is_enabled()) {
-    if (MultipliesInBFloat16(x) || !x.device().is_cpu()) return x + mlp(x);
+    if (MultipliesInBFloat16(x) || !x.device().is_cpu() || !fc2->bias.defined()) return x + mlp(x);
     return x + GeluLinearFunction::apply(PrecisionLinear(norm(x), fc1).contiguous(), fc2->weight, fc2->bias);
   }
   const int64_t C = x.size(-1);

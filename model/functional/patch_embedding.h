@@ -1,6 +1,7 @@
 // The Cost Transformer's patch embedding in training: a Conv3d whose kernel
-// equals its stride (non-overlapping patches) as one matrix product over the
-// unfolded patches, straight to channels-last tokens, with its own backward.
+// equals its stride (non-overlapping patches) as matrix products over the
+// unfolded patches, one row of patches (b, d', h') at a time in a thread's
+// buffer, straight to channels-last tokens, with its own backward.
 // oneDNN's backward of this convolution ran at ~18 GFLOP/s and handed the
 // cost volume's gradient over channels-last; here both gradients are two
 // matrix products and a fold (a permutation copy: every voxel belongs to one
