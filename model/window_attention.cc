@@ -260,9 +260,9 @@ torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3
     const torch::Tensor rows = x.reshape({-1, C});
     torch::Tensor out;
     if (context.defined()) {
-      out = SmallHeadAttentionRows(PrecisionLinear(rows, Wt.slice(0, 0, C), b.slice(0, 0, C)),
-                                   PrecisionLinear(context.reshape({-1, C}), Wt.slice(0, C, 3 * C), b.slice(0, C, 3 * C)),
-                                   h, N, tokens, bias, mask);
+      const torch::Tensor q = PrecisionLinear(rows, Wt.slice(0, 0, C), b.slice(0, 0, C));
+      const torch::Tensor kv = PrecisionLinear(context.reshape({-1, C}), Wt.slice(0, C, 3 * C), b.slice(0, C, 3 * C));
+      out = SmallHeadAttentionRows(q, kv, h, N, tokens, bias, mask);
     } else {
       out = SmallHeadAttentionRows(PrecisionLinear(rows, qkv), {}, h, N, tokens, bias, mask);  // [T, C]
     }

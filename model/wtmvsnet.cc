@@ -264,12 +264,11 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
     // Its output is detached, so it runs without autograd: no graph, no
     // saved activations (batch norm still normalises by, and updates, the
     // batch statistics in training mode).
-    std::vector<torch::Tensor> weights_a;
     {
       RECORD_USER_SCOPE("wtmvs::pass_a");
       torch::NoGradGuard no_grad;
-      const StageOutput a = RunStage(0, per_view(fpn[0]), projs[0], hyp1, &weights_a, greys[0]);
-      out.pass_a_depth = a.readout.depth.detach();
+      std::vector<torch::Tensor> weights_a;  // its own view weights, not used after
+      out.pass_a_depth = RunStage(0, per_view(fpn[0]), projs[0], hyp1, &weights_a, greys[0]).readout.depth;
     }
     RECORD_USER_SCOPE("wtmvs::wet");
     const int64_t C = fpn[0].size(1);

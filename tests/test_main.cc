@@ -2,7 +2,6 @@
 // random seeds before each test, as COLMAP's util/gtest_main.cc does, and
 // removes the run's scratch folders when every test passed.
 #include <cstdlib>
-
 #include <cstring>
 
 #include <glog/logging.h>

@@ -429,22 +429,33 @@ torch::Tensor OrUndefined(const torch::Tensor& t) { return t.numel() > 0 ? t : t
 
 const float* DataOrNull(const torch::Tensor& t) { return t.defined() ? t.data_ptr<float>() : nullptr; }
 
-// The kernels' view of SmallHeadAttentionRows' arguments (checked there):
-// q, k, v blocks in `first` ([T, 3C]) or in `first` ([T, C]) and `kv`
-// ([T, 2C]).
+// The attention's channels C: `first` holds q, k, v ([T, 3C]) or, with kv
+// ([T, 2C]), q alone ([T, C]).
+int64_t AttentionChannels(const torch::Tensor& first, const torch::Tensor& kv) {
+  return kv.defined() ? first.size(1) : first.size(1) / 3;
+}
+
+// The q, k and v blocks of `first` (and `kv`, if defined) laid out as above:
+// the inputs' (T = const float) or their gradients' (T = float).
+template <typename T>
+void QkvBlocks(const torch::Tensor& first, const torch::Tensor& kv, Block<T>* q, Block<T>* k, Block<T>* v) {
+  const int64_t C = AttentionChannels(first, kv);
+  T* a = first.data_ptr<float>();
+  *q = {a, first.stride(0)};
+  if (kv.defined()) {
+    *k = {kv.data_ptr<float>(), kv.stride(0)};
+    *v = {kv.data_ptr<float>() + C, kv.stride(0)};
+  } else {
+    *k = {a + C, first.stride(0)};
+    *v = {a + 2 * C, first.stride(0)};
+  }
+}
+
+// The kernels' view of SmallHeadAttentionRows' arguments (checked there).
 AttentionInputs InputsOf(const torch::Tensor& first, const torch::Tensor& kv, int64_t heads, int64_t N,
                          const torch::Tensor& tokens, const torch::Tensor& bias, const torch::Tensor& mask) {
-  const int64_t C = kv.defined() ? first.size(1) : first.size(1) / 3;
-  const float* a = first.data_ptr<float>();
   AttentionInputs in;
-  in.q = {a, first.stride(0)};
-  if (kv.defined()) {
-    in.k = {kv.data_ptr<float>(), kv.stride(0)};
-    in.v = {kv.data_ptr<float>() + C, kv.stride(0)};
-  } else {
-    in.k = {a + C, first.stride(0)};
-    in.v = {a + 2 * C, first.stride(0)};
-  }
+  QkvBlocks(first, kv, &in.q, &in.k, &in.v);
   in.rows = {tokens.defined() ? tokens.data_ptr<int32_t>() : nullptr, N};
   in.windows = (tokens.defined() ? tokens.numel() : first.size(0)) / N;
   in.heads = heads;
@@ -468,7 +479,7 @@ class SmallHeadAttentionFunction : public torch::autograd::Function<SmallHeadAtt
     const torch::Tensor kv = OrUndefined(kv_or_empty), tokens = OrUndefined(tokens_or_empty);
     const torch::Tensor bias = OrUndefined(bias_or_empty), mask = OrUndefined(mask_or_empty);
     const AttentionInputs in = InputsOf(first, kv, heads, N, tokens, bias, mask);
-    const int64_t C = kv.defined() ? first.size(1) : first.size(1) / 3;
+    const int64_t C = AttentionChannels(first, kv);
     torch::Tensor out = torch::empty({first.size(0), C}, first.options());
     torch::Tensor lse = torch::empty({in.windows, heads, N}, first.options());
     ByHeadWidth(C / heads, [&](auto d) { AttendAll<d>(in, {out.data_ptr<float>(), C}, lse.data_ptr<float>()); });
@@ -488,12 +499,8 @@ class SmallHeadAttentionFunction : public torch::autograd::Function<SmallHeadAtt
     const torch::Tensor grad_out = grads[0].to(torch::kFloat32).contiguous();  // [T, C]
     torch::Tensor grad_first = torch::empty(first.sizes(), first.options());
     torch::Tensor grad_kv = kv.defined() ? torch::empty(kv.sizes(), kv.options()) : torch::Tensor();
-    float* gf = grad_first.data_ptr<float>();
-    const int64_t sf = grad_first.stride(0);
-    const Block<float> grad_q{gf, sf};
-    const Block<float> grad_k = kv.defined() ? Block<float>{grad_kv.data_ptr<float>(), 2 * C} : Block<float>{gf + C, sf};
-    const Block<float> grad_v =
-        kv.defined() ? Block<float>{grad_kv.data_ptr<float>() + C, 2 * C} : Block<float>{gf + 2 * C, sf};
+    Block<float> grad_q, grad_k, grad_v;
+    QkvBlocks(grad_first, grad_kv, &grad_q, &grad_k, &grad_v);
     torch::Tensor grad_bias;
     ByHeadWidth(C / heads, [&](auto d) {
       AttendAllBackward<d>(in, {out.data_ptr<float>(), C}, lse.data_ptr<float>(), {grad_out.data_ptr<float>(), C},
@@ -505,7 +512,9 @@ class SmallHeadAttentionFunction : public torch::autograd::Function<SmallHeadAtt
 };
 #endif
 
-bool Fits(const torch::Tensor& t) { return !t.defined() || (t.device().is_cpu() && t.scalar_type() == torch::kFloat32); }
+bool Fits(const torch::Tensor& t) {
+  return !t.defined() || (t.device().is_cpu() && t.scalar_type() == torch::kFloat32);
+}
 
 }  // namespace
 
@@ -526,7 +535,7 @@ torch::Tensor SmallHeadAttentionRows(const torch::Tensor& qkv_or_q, const torch:
                                      const torch::Tensor& tokens, const torch::Tensor& bias, const torch::Tensor& mask) {
 #if defined(__x86_64__) || defined(__i386__)
   if (qkv_or_q.dim() != 2 || !Fits(qkv_or_q) || !Fits(kv) || !Fits(bias) || !Fits(mask)) return torch::Tensor();
-  const int64_t T = qkv_or_q.size(0), C = kv.defined() ? qkv_or_q.size(1) : qkv_or_q.size(1) / 3;
+  const int64_t T = qkv_or_q.size(0), C = AttentionChannels(qkv_or_q, kv);
   if (!SmallHeadAttentionCovers(heads, C, N, qkv_or_q.options())) return torch::Tensor();
   TORCH_CHECK(kv.defined() ? kv.dim() == 2 && kv.size(0) == T && kv.size(1) == 2 * C : qkv_or_q.size(1) == 3 * C,
               "SmallHeadAttentionRows: q ", qkv_or_q.sizes(), " and kv ", kv.defined() ? kv.sizes() : at::IntArrayRef());

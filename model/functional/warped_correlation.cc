@@ -572,8 +572,9 @@ inline __attribute__((always_inline)) bool ValidSampleTaps(const Projection& P, 
 }
 
 // Strides of grad_mean [B, G, D, H, W] as autograd hands it over: contiguous,
-// or channels-last (the Cost Transformer's patch embedding's backward gives
-// each voxel's G values side by side) read as it is, with no copy.
+// or channels-last (oneDNN's backward of the Cost Transformer's patch
+// embedding, where PatchEmbedding3d declines, gives each voxel's G values
+// side by side) read as it is, with no copy.
 struct VolumeStrides {
   int64_t b, g, d, y, x;
   int64_t Row(int64_t bb, int64_t dd, int64_t yy) const { return bb * b + dd * d + yy * y; }
@@ -584,7 +585,7 @@ struct VolumeStrides {
 // where the sample is valid, V the mean and n its denominator (sum of the
 // sources' a + eps), g = grad_mean [B, G, D, H, W] and c the source's
 // correlation (recomputed: the samples and taps of Pixel), g laid out by
-// `gs`:
+// `grad_strides`:
 //   grad_weight[b, y, x] += sum_{g, d} valid g (c - V) / n
 //   grad_ref[b, y, x, ch] += sum_d a g / n * inv * sample_ch
 //   grad_src[b, tap, ch]  += w_tap a g / n * inv * ref[b, y, x, ch]
@@ -655,10 +656,10 @@ inline __attribute__((always_inline)) void MeanBackwardRow(const Projection& P, 
 template <int Kc>
 __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, int64_t b, int64_t y, const float* ref,
                                                         const float* src, const float* depth, const float* grad,
-                                                        const VolumeStrides& grad_strides, const float* norm, const float* mean,
-                                                        const float* view_weight, int64_t D, int64_t H, int64_t W,
-                                                        int64_t Hs, int64_t Ws, float* grad_ref, float* grad_src,
-                                                        float* grad_weight) {
+                                                        const VolumeStrides& grad_strides, const float* norm,
+                                                        const float* mean, const float* view_weight, int64_t D,
+                                                        int64_t H, int64_t W, int64_t Hs, int64_t Ws, float* grad_ref,
+                                                        float* grad_src, float* grad_weight) {
   constexpr int KV = Kc / 8;
   const int64_t plane = D * H * W;
   const float inv = static_cast<float>(kSimdGroups) / static_cast<float>(Kc);
@@ -747,10 +748,9 @@ __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, in
 
 __attribute__((target_clones("avx2", "default"))) void MeanBackwardRows(
     const Projection* proj, const float* ref, const float* src, const float* depth, const float* grad,
-    const VolumeStrides& grad_strides, const float* norm, const float* mean, const float* view_weight, int64_t D, int64_t H,
-    int64_t W, int64_t Hs,
-    int64_t Ws, int64_t C, int64_t groups, float* grad_ref, float* grad_src, float* grad_weight, int64_t begin,
-    int64_t end) {
+    const VolumeStrides& grad_strides, const float* norm, const float* mean, const float* view_weight, int64_t D,
+    int64_t H, int64_t W, int64_t Hs, int64_t Ws, int64_t C, int64_t groups, float* grad_ref, float* grad_src,
+    float* grad_weight, int64_t begin, int64_t end) {
   // The AVX2 rows where they cover C and groups and the gathers' int32 offsets reach every plane.
   const bool avx2 = UsesAvx2Rows(C, groups) && static_cast<double>(D) * H * W * kSimdGroups < 2e9 &&
                     static_cast<double>(grad_strides.g) * kSimdGroups < 2e9;

@@ -9,12 +9,15 @@ network's named scopes (wtmvs::fpn, wtmvs::stage2/wtmvs::regularizer, ...),
 then the shares of kinds of operator (MKL's matrix products, convolutions,
 the project's attention and warp / mean kernels, norms, the rest of ATen's
 element-wise ops, copies and reductions), then the ROWS (default 40)
-largest (part, block, operator) entries. A
+largest (part, block, operator) entries, then what is live when the
+allocator's running total peaks (the trace's [memory] events), by the
+(part, block, operator) that allocated it. A
 backward operator runs under autograd's "evaluate_function: <Node>"; the
 node's sequence number is that of the forward operator that made it, whose
 scope is the block charged. Custom autograd functions' nodes carry none and
 are listed under "(backward, no sequence number)".
 """
+import bisect
 import collections
 import json
 import sys
@@ -97,6 +100,52 @@ def main():
     print()
     for (part, block, name), us in operators.most_common(rows):
         print('%s %-32s %-72s %8.1f ms' % (part, block, name[:72], us / 1e3))
+    print_memory_peak(trace, events, block_of_sequence, rows)
+
+
+def print_memory_peak(trace, events, block_of_sequence, rows):
+    """Live allocations at the peak of the allocator's total, by allocator."""
+    memory = sorted((e for e in trace['traceEvents'] if e.get('name') == '[memory]'), key=lambda e: e['ts'])
+    if not memory:
+        return
+    live, peak_total, peak_live, peak = {}, -1, {}, None
+    for m in memory:
+        args = m['args']
+        if args['Bytes'] > 0:
+            live[args['Addr']] = m
+        else:
+            live.pop(args['Addr'], None)
+        if args.get('Total Allocated', 0) > peak_total:
+            peak_total, peak_live, peak = args['Total Allocated'], dict(live), m
+    by_start = sorted(events, key=lambda e: e['ts'])
+    starts = [e['ts'] for e in by_start]
+
+    def allocator(ts, tid):
+        """The innermost operator of thread tid running at ts."""
+        best = None
+        for e in reversed(by_start[:bisect.bisect_right(starts, ts)]):
+            if e['tid'] == tid and e['ts'] + e['dur'] >= ts and (best is None or e['dur'] < best['dur']):
+                best = e
+            if ts - e['ts'] > 60e6:
+                break
+        return best
+
+    owners = collections.Counter()
+    for m in peak_live.values():
+        e = allocator(m['ts'], m['tid'])
+        if e is None:
+            key = ('-', '(before the pass)', '')
+        elif e['_part'] == 'B':
+            key = ('B', block_of_sequence.get(e['_sequence'], '(backward, no sequence number)'), e['name'])
+        else:
+            key = ('F', e['_scope'], e['name'])
+        owners[key] += m['args']['Bytes']
+    at = allocator(peak['ts'], peak['tid'])
+    print()
+    print('live at the peak of the allocator: %.0f MB (during %s %s)' %
+          (peak_total / 1e6, at['_part'] if at else '-', at['_scope'] if at else '(before the pass)'))
+    for (part, block, name), size in owners.most_common(rows):
+        print('%s %-32s %-40s %8.1f MB' % (part, block, name[:40], size / 1e6))
 
 
 if __name__ == '__main__':

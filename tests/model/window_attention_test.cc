@@ -197,7 +197,9 @@ TEST(AddMlp, ChunkedInPlaceAtInferenceEqualsTheResidualSum) {
     const torch::Tensor out = add_mlp ? AddMlp(xs, norm, fc1, fc2) : xs + fc2(torch::gelu(fc1(norm(xs))));
     (out * grad.slice(1, 0, 300)).sum().backward();
     std::vector<torch::Tensor> g{out.detach(), xs.grad().clone()};
-    for (auto& p : {norm->weight, norm->bias, fc1->weight, fc1->bias, fc2->weight, fc2->bias}) g.push_back(p.grad().clone());
+    for (auto& p : {norm->weight, norm->bias, fc1->weight, fc1->bias, fc2->weight, fc2->bias}) {
+      g.push_back(p.grad().clone());
+    }
     return g;
   };
   const std::vector<torch::Tensor> got = grads_of(true), plain = grads_of(false);
