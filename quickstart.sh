@@ -29,7 +29,7 @@ APT_PACKAGES=(
   colmap
   libopencv-dev libeigen3-dev libboost-program-options-dev libgoogle-glog-dev libgflags-dev
   libgtest-dev libgmock-dev libnanoflann-dev
-  libtorch-dev libopenblas0-openmp
+  libtorch-dev libopenblas0-openmp libtcmalloc-minimal4
   python3-venv python3-torch python3-skimage clang libclang-rt-14-dev
 )
 # Only for `test`: the texture pool's photographs (training recipe v1, the

@@ -19,9 +19,57 @@ endif()
 
 # One interface target that every LibTorch user links.
 add_library(wtmvs_torch INTERFACE)
-target_link_libraries(wtmvs_torch INTERFACE ${TORCH_LIBRARIES})
 target_include_directories(wtmvs_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
 target_link_options(wtmvs_torch INTERFACE ${WTMVS_TORCH_LINK_OPTIONS})
+
+# A CUDA build of LibTorch (the PyPI wheel is one) links its CPU libraries only: libtorch_cuda.so and
+# the CUDA libraries it pulls in (cuBLAS, cuDNN, NCCL, ...) are ~370 MB of resident memory in every
+# process, GPU or not, and 0.3 s of start-up. model/runtime.cc loads them when a CUDA device is asked
+# for (model::CudaAvailable). -DWTMVS_LINK_CUDA=ON links them at start instead, as LibTorch's own
+# TORCH_LIBRARIES does.
+set(WTMVS_TORCH_CUDA_DEFINITION "")
+option(WTMVS_LINK_CUDA "Link LibTorch's CUDA libraries at start instead of loading them on demand" OFF)
+if(TARGET torch_cuda AND TARGET torch_cpu_library AND NOT WTMVS_LINK_CUDA)
+  target_link_libraries(wtmvs_torch INTERFACE torch_cpu_library c10)
+  target_compile_features(wtmvs_torch INTERFACE cxx_std_20)
+  if(TORCH_CXX_FLAGS)
+    separate_arguments(_wtmvs_torch_cxx_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")
+    target_compile_options(wtmvs_torch INTERFACE $<$<COMPILE_LANGUAGE:CXX>:${_wtmvs_torch_cxx_flags}>)
+  endif()
+  # For model/runtime.cc alone (model/CMakeLists.txt): tried by file name first (the RUNPATH,
+  # LD_LIBRARY_PATH: a bundle run on another machine), then at this LibTorch's own path.
+  set(WTMVS_TORCH_CUDA_DEFINITION "WTMVS_TORCH_CUDA_LIBRARY=\"$<TARGET_FILE:torch_cuda>\"")
+  target_link_libraries(wtmvs_torch INTERFACE ${CMAKE_DL_LIBS})
+  message(STATUS "LibTorch's CUDA libraries: loaded on demand (--WTMVS.device cuda)")
+else()
+  target_link_libraries(wtmvs_torch INTERFACE ${TORCH_LIBRARIES})
+  set(WTMVS_TORCH_CUDA_DEFINITION "")
+endif()
+
+# The heap of every program that runs LibTorch: TCMalloc (Debian's libtcmalloc-minimal4, linked by
+# its soname, no -dev package needed) where found, else glibc's malloc. A 256x320 training step's
+# peak RSS 1233-1264 -> 988-990 MB with the same live tensors (791 MB), in the same time: glibc's
+# one heap (model/runtime.cc keeps it untrimmed, for speed) fragments by ~250 MB over a step's
+# allocations of every size (docs/benchmarks.md). -DWTMVS_ALLOCATOR=glibc keeps glibc's.
+set(WTMVS_ALLOCATOR "tcmalloc" CACHE STRING "Memory allocator of the programs: tcmalloc (where found) or glibc")
+set_property(CACHE WTMVS_ALLOCATOR PROPERTY STRINGS tcmalloc glibc)
+if(NOT WTMVS_ALLOCATOR MATCHES "^(tcmalloc|glibc)$")
+  message(FATAL_ERROR "WTMVS_ALLOCATOR must be tcmalloc or glibc, got '${WTMVS_ALLOCATOR}'")
+endif()
+if(WTMVS_ALLOCATOR STREQUAL "tcmalloc")
+  find_library(WTMVS_TCMALLOC_LIBRARY NAMES tcmalloc_minimal libtcmalloc_minimal.so.4)
+  if(WTMVS_TCMALLOC_LIBRARY)
+    # Kept even where nothing names it (--as-needed is on after LibTorch's own libraries): its
+    # malloc replaces glibc's for the whole process.
+    target_link_libraries(wtmvs_torch INTERFACE
+      "-Wl,--push-state,--no-as-needed" "${WTMVS_TCMALLOC_LIBRARY}" "-Wl,--pop-state")
+    message(STATUS "Memory allocator: TCMalloc (${WTMVS_TCMALLOC_LIBRARY})")
+  else()
+    message(STATUS "Memory allocator: glibc (libtcmalloc-minimal4 not found)")
+  endif()
+else()
+  message(STATUS "Memory allocator: glibc (WTMVS_ALLOCATOR=glibc)")
+endif()
 
 # ATen's at::parallel_for is a header template: in an OpenMP build of LibTorch (the wheel's and
 # Debian's) it opens `#pragma omp parallel` inside the caller's translation unit, so code that

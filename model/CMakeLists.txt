@@ -29,6 +29,9 @@ wtmvs_add_library(
        patch_ncc.cc cost_volume.cc cost_transformer.cc regnet3d.cc wtmvsnet.cc feature_cache.cc losses.cc checkpoint.cc
        state_dict_import.cc adapt/photometric_loss.cc adapt/scene_adaptation.cc
   PUBLIC_LINK wtmvs_colmap_bridge wtmvs_model_options wtmvs_torch)
+if(WTMVS_TORCH_CUDA_DEFINITION)  # LibTorch's CUDA backend loaded on demand (cmake/WtmvsTorch.cmake)
+  set_source_files_properties(runtime.cc PROPERTIES COMPILE_DEFINITIONS "${WTMVS_TORCH_CUDA_DEFINITION}")
+endif()
 
 wtmvs_add_library(
   NAME wtmvs_train

@@ -1,7 +1,11 @@
 #include "model/runtime.h"
 
+#include <dlfcn.h>
+#include <link.h>
 #include <malloc.h>
 
+#include <atomic>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -13,6 +17,56 @@
 #include "colmap_bridge/errors.h"
 
 namespace wtmvs::model {
+
+namespace {
+
+std::once_flag g_cuda_once;
+std::atomic<bool> g_cuda_tried{false};
+bool g_cuda_loaded = false;
+std::string g_cuda_source;
+
+// dlopen of libtorch_cuda.so: by file name (the program's RUNPATH and
+// LD_LIBRARY_PATH, so a bundle copied to a GPU machine finds that machine's
+// LibTorch), then at the path of the LibTorch this was built against. Its
+// own RPATH finds the CUDA libraries.
+void LoadCudaBackend() {
+#ifdef WTMVS_TORCH_CUDA_LIBRARY
+  std::string errors;
+  for (const char* name : {"libtorch_cuda.so", WTMVS_TORCH_CUDA_LIBRARY}) {
+    if (void* handle = dlopen(name, RTLD_NOW | RTLD_GLOBAL)) {
+      link_map* map = nullptr;
+      g_cuda_loaded = true;
+      g_cuda_source = dlinfo(handle, RTLD_DI_LINKMAP, &map) == 0 && map ? map->l_name : name;
+      return;
+    }
+    const char* error = dlerror();
+    errors += std::string(errors.empty() ? "" : "; ") + (error ? error : name);
+  }
+  g_cuda_source = "could not load LibTorch's CUDA backend: " + errors;
+#else
+  g_cuda_loaded = true;  // linked at start, or a LibTorch without CUDA
+#endif
+}
+
+}  // namespace
+
+bool LoadsCudaOnDemand() {
+#ifdef WTMVS_TORCH_CUDA_LIBRARY
+  return true;
+#else
+  return false;
+#endif
+}
+
+bool CudaAvailable() {
+  std::call_once(g_cuda_once, [] {
+    LoadCudaBackend();
+    g_cuda_tried = true;
+  });
+  return g_cuda_loaded && torch::cuda::is_available();
+}
+
+std::string CudaBackendSource() { return g_cuda_source; }
 
 void RuntimeOptions::Check() const {
   bridge::CheckOption(device == "cpu" || device.rfind("cuda", 0) == 0,
@@ -41,9 +95,11 @@ torch::Device ConfigureRuntime(const RuntimeOptions& options) {
     mallopt(M_ARENA_MAX, 1);
   }
   const torch::Device device(options.device);
-  if (device.is_cuda() && !torch::cuda::is_available()) {
+  if (device.is_cuda() && !CudaAvailable()) {
+    const std::string source = CudaBackendSource();
     throw std::invalid_argument("device '" + options.device +
-                                "' requested but this LibTorch has no usable CUDA device");
+                                "' requested but this LibTorch has no usable CUDA device" +
+                                (g_cuda_loaded ? "" : " (" + source + ")"));
   }
   if (device.is_cuda() && device.has_index() &&
       device.index() >= static_cast<int>(torch::cuda::device_count())) {
@@ -58,8 +114,14 @@ std::string DescribeRuntime() {
   s << "LibTorch " << TORCH_VERSION_MAJOR << "." << TORCH_VERSION_MINOR << "."
     << TORCH_VERSION_PATCH << ", " << at::get_num_threads() << " threads, "
     << MatmulPrecisionName(GetMatmulPrecision()) << " transformer matmuls"
-    << (CpuHasNativeBFloat16() ? " (CPU has bf16)" : "") << ", CUDA "
-    << (torch::cuda::is_available() ? "available" : "not available");
+    << (CpuHasNativeBFloat16() ? " (CPU has bf16)" : "") << ", CUDA ";
+  // Asking an on-demand build before the backend is loaded would make ATen
+  // answer "no CUDA" for the rest of the process.
+  if (LoadsCudaOnDemand() && !g_cuda_tried) {
+    s << "not loaded";
+  } else {
+    s << (CudaAvailable() ? "available" : "not available");
+  }
   return s.str();
 }
 

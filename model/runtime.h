@@ -18,7 +18,11 @@ struct RuntimeOptions {
   // M_TRIM_THRESHOLD = -1: the heap is never trimmed, so no pass re-faults
   // what the previous one freed; M_ARENA_MAX = 1: worker threads reuse the
   // same heap): 1.5-2x faster CPU inference for ~2x the live tensor memory
-  // in peak RSS; the process holds its peak until it exits.
+  // in peak RSS; the process holds its peak until it exits. These are
+  // glibc's settings: a build linked with TCMalloc (the default where
+  // libtcmalloc-minimal4 is found, cmake/WtmvsTorch.cmake) keeps freed
+  // memory in TCMalloc's own page heap, with ~250 MB less fragmentation at
+  // a training step's peak, and ignores them.
   bool keep_freed_memory = true;
   // "cpu", "cuda" or "cuda:N".
   std::string device = "cpu";
@@ -31,14 +35,30 @@ struct RuntimeOptions {
 };
 
 // Applies the options (threads, allocator, matmul precision); returns the
-// device to run on. Throws
-// std::invalid_argument if a CUDA device is asked for but unavailable.
+// device to run on (a CUDA device loads the CUDA backend: CudaAvailable).
+// Throws std::invalid_argument if a CUDA device is asked for but unavailable.
 torch::Device ConfigureRuntime(const RuntimeOptions& options);
 
 // The precision `precision` ("auto", "fp32", "bf16") means on `device`.
 MatmulPrecision ResolveMatmulPrecision(const std::string& precision, const torch::Device& device);
 
-// One line: LibTorch version, threads, matmul precision, CUDA availability.
+// One line: LibTorch version, threads, matmul precision, CUDA availability
+// ("not loaded" in a CPU run of an on-demand build: asking would load it).
 std::string DescribeRuntime();
+
+// Whether a CUDA device is usable. A build against a CUDA LibTorch links its
+// CPU libraries only (cmake/WtmvsTorch.cmake: ~370 MB less resident memory
+// a process); the first call loads libtorch_cuda.so, which registers the
+// CUDA kernels and hooks. ATen caches its first answer about CUDA (a seed,
+// a device count), so this must come before any such question in a process
+// that may use the GPU: ConfigureRuntime calls it for a CUDA device.
+bool CudaAvailable();
+
+// Where CudaAvailable loaded the CUDA backend from, or why it could not
+// (empty before the first call, and in builds that link it at start).
+std::string CudaBackendSource();
+
+// Whether this build loads LibTorch's CUDA backend on demand.
+bool LoadsCudaOnDemand();
 
 }  // namespace wtmvs::model

@@ -14,7 +14,7 @@ foreach(name scene renderer synth_workspace)
 endforeach()
 add_library(wtmvs_model_testing STATIC model/model_testing.cc)
 target_link_libraries(wtmvs_model_testing PUBLIC wtmvs_train wtmvs_dense wtmvs_synth)
-foreach(name runtime image_tensor fpn window_attention epipolar_attention cost_volume cost_transformer
+foreach(name runtime cuda_backend image_tensor fpn window_attention epipolar_attention cost_volume cost_transformer
              wtmvsnet feature_cache losses checkpoint overfit state_dict_import dense_controller patch_ncc)
   wtmvs_add_test(FOLDER model NAME ${name} SRCS model/${name}_test.cc LINK wtmvs_model_testing)
 endforeach()

@@ -31,7 +31,8 @@ CACHE="$BUILD/CMakeCache.txt"
 stage=$(mktemp -d)
 trap 'rm -rf "$stage"' EXIT
 mkdir -p "$stage/bin" "$stage/lib" "$stage/textures"
-for program in plugin/colmap-wtmvs tests/bench/wtmvs_wtmvsnet_bench tests/wtmvs_e2e_cuda_device tests/wtmvs_model_runtime; do
+for program in plugin/colmap-wtmvs tests/bench/wtmvs_wtmvsnet_bench tests/wtmvs_e2e_cuda_device tests/wtmvs_model_runtime \
+    tests/wtmvs_model_cuda_backend; do
   [ -x "$BUILD/$program" ] || { echo "make_bundle: $BUILD/$program not built" >&2; exit 1; }
   strip --strip-unneeded -o "$stage/bin/$(basename "$program")" "$BUILD/$program"
 done

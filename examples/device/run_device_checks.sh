@@ -55,6 +55,7 @@ failed=0
 
 if [ "$MODE" = checks ] || [ "$MODE" = all ]; then
   step "$B/bin/wtmvs_model_runtime" || failed=1
+  step "$B/bin/wtmvs_model_cuda_backend" || failed=1
   WTMVS_REQUIRE_CUDA=1 step "$B/bin/wtmvs_e2e_cuda_device" || failed=1
   step "$B/bin/wtmvs_wtmvsnet_bench" --device cuda --height 864 --width 1152 --views 5 --reps 5 --blocks 0 --fused 2 || failed=1
   step "$B/bin/wtmvs_wtmvsnet_bench" --device cuda --height 256 --width 320 --views 3 --reps 5 --backward 1 --fused 2 || failed=1

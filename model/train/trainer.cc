@@ -11,6 +11,7 @@
 #include "colmap_bridge/file_utils.h"
 #include "model/checkpoint.h"
 #include "model/losses.h"
+#include "model/runtime.h"
 #include "model/train/dataset.h"
 #include "model/state_dict_import.h"
 #include "model/wtmvsnet.h"
@@ -135,6 +136,11 @@ double LearningRate(const TrainOptions& options, int64_t epoch) {
 TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
   options.Check();
   g_stop = false;
+  const torch::Device device(options.device);
+  // Before the seed, which asks ATen about CUDA: its first answer stays.
+  if (device.is_cuda() && !model::CudaAvailable()) {
+    throw std::invalid_argument("device '" + options.device + "': LibTorch has no usable CUDA device");
+  }
   torch::manual_seed(options.seed);
   std::mt19937 rng(static_cast<uint32_t>(options.seed));
   const auto dataset = OpenDataset(options.dataset_type, options.dataset_path, options.data);
@@ -166,7 +172,6 @@ TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
               << report.missing.size() << " missing, " << report.unexpected.size() << " unexpected, "
               << report.mismatched.size() << " mis-shaped)";
   }
-  const torch::Device device(options.device);
   net->to(device);
   torch::optim::Adam adam(net->parameters(),
                           torch::optim::AdamOptions(options.learning_rate).weight_decay(options.weight_decay));

@@ -46,6 +46,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <stdexcept>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -147,7 +148,13 @@ int main(int argc, char** argv) {
   RuntimeOptions runtime;
   runtime.num_threads = std::stoi(args["threads"]);
   runtime.keep_freed_memory = args["keep_freed_memory"] != "0";
-  ConfigureRuntime(runtime);
+  runtime.device = args["device"];  // before any seed: it loads the CUDA backend
+  try {
+    ConfigureRuntime(runtime);
+  } catch (const std::invalid_argument& error) {
+    std::fprintf(stderr, "--device %s: %s\n", args["device"].c_str(), error.what());
+    return 2;
+  }
   WtMvsNetOptions options = args["preset"] == "tiny" ? WtMvsNetOptions::Tiny() : WtMvsNetOptions::Paper();
   options.regularizer = ParseRegularizer(args["regularizer"]);
   options.use_wet = args["wet"] != "0";
@@ -176,10 +183,6 @@ int main(int argc, char** argv) {
   const torch::Device device(args["device"]);
   const bool on_cuda = device.is_cuda();
   if (on_cuda) {
-    if (!torch::cuda::is_available()) {
-      std::fprintf(stderr, "--device %s: CUDA is not available to this LibTorch\n", args["device"].c_str());
-      return 2;
-    }
     net->to(device);
     images = images.to(device), K = K.to(device), E = E.to(device), dmin = dmin.to(device), dmax = dmax.to(device);
   }

@@ -11,11 +11,11 @@
 #include <vector>
 
 #include <gtest/gtest.h>
-#include <torch/cuda.h>
 
 #include "colmap_bridge/mat_io.h"
 #include "colmap_bridge/workspace.h"
 #include "model/dense_controller.h"
+#include "model/runtime.h"
 #include "model/synth/synth_workspace.h"
 #include "tests/testing/testing.h"
 
@@ -46,7 +46,7 @@ void RunOn(const std::string& ws, const std::string& device) {
 }
 
 TEST(CudaDevice, PhotometricMapsAgreeWithTheCpu) {
-  if (!torch::cuda::is_available()) {
+  if (!model::CudaAvailable()) {
     if (testing::CudaRequired()) FAIL() << "WTMVS_REQUIRE_CUDA=1 but LibTorch sees no CUDA device";
     GTEST_SKIP() << "no CUDA device";
   }

@@ -2,7 +2,6 @@
 
 #include <ATen/Parallel.h>
 #include <gtest/gtest.h>
-#include <torch/cuda.h>
 
 namespace wtmvs::model {
 namespace {
@@ -22,7 +21,7 @@ TEST(Runtime, RejectsUnknownOrMissingDevices) {
   RuntimeOptions options;
   options.device = "tpu";
   EXPECT_THROW(ConfigureRuntime(options), std::invalid_argument);
-  if (!torch::cuda::is_available()) {
+  if (!CudaAvailable()) {
     options.device = "cuda";
     EXPECT_THROW(ConfigureRuntime(options), std::invalid_argument);
   }
