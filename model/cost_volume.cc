@@ -1,5 +1,6 @@
 #include "model/cost_volume.h"
 
+#include "model/functional/pointwise_conv.h"
 #include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
 #include "model/patch_ncc.h"
@@ -34,7 +35,7 @@ torch::Tensor PixelwiseNetImpl::forward(const torch::Tensor& correlation) {
   torch::Tensor best;  // [B, H, W]
   for (int64_t d = 0; d < D; d += step) {
     const torch::Tensor x = conv1(conv0(correlation.slice(2, d, std::min(D, d + step))));
-    const torch::Tensor m = std::get<0>(torch::sigmoid(conv2(x)).squeeze(1).max(1));
+    const torch::Tensor m = std::get<0>(torch::sigmoid(PointwiseConv3d(x, *conv2)).squeeze(1).max(1));
     best = best.defined() ? torch::maximum(best, m) : m;
   }
   return best.unsqueeze(1);  // [B, 1, H, W]

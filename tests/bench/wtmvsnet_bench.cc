@@ -5,7 +5,7 @@
 //                  [--wet 1] [--ncc 0] [--backward 0]
 //                  [--fused both] [--precision fp32] [--blocks 1]
 //                  [--attention fused|sdpa|explicit] [--keep_freed_memory 1]
-//                  [--device cpu|cuda] [--trace FILE]
+//                  [--device cpu|cuda] [--trace FILE] [--pointwise 1]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
 //  --fused 0|1|2|3|both|aggregation|vectorised: warp + correlation unfused
 //  (0), fused (1, model/functional/warped_correlation.h), fused and
@@ -28,7 +28,9 @@
 //  allocated it, can be read from it): the network's blocks are named scopes
 //  (wtmvs::fpn, wtmvs::stage2, wtmvs::regularizer, ...), and each backward
 //  node's sequence number leads to the forward operator, hence the block,
-//  that made it: tests/bench/trace_summary.py FILE sums the self time so)
+//  that made it: tests/bench/trace_summary.py FILE sums the self time so;
+//  --pointwise 0: training's kernel-1 convolutions on oneDNN instead of as
+//  products, model/functional/pointwise_conv.h)
 //
 // Blocks are timed inside one full forward pass (after a warm-up pass) with
 // the network's own inputs; peak RSS is VmHWM, reset before the timed pass;
@@ -63,6 +65,7 @@
 #include "model/functional/flop_counter.h"
 #include "model/functional/matmul_precision.h"
 #include "model/functional/memory_tracker.h"
+#include "model/functional/pointwise_conv.h"
 #include "model/functional/small_head_attention.h"
 #include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
@@ -133,7 +136,8 @@ int main(int argc, char** argv) {
                                              {"regularizer", "ct"}, {"wet", "1"},    {"backward", "0"},
                                              {"ncc", "0"},        {"fused", "both"}, {"precision", "fp32"},
                                              {"blocks", "1"},     {"attention", "fused"},
-                                             {"keep_freed_memory", "1"}, {"device", "cpu"}, {"trace", ""}};
+                                             {"keep_freed_memory", "1"}, {"device", "cpu"}, {"trace", ""},
+                                             {"pointwise", "1"}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = std::string(argv[i]).substr(2);
     if (!args.count(key)) {
@@ -145,6 +149,7 @@ int main(int argc, char** argv) {
   using namespace wtmvs::model;
   SetFusedAttention(args["attention"] != "explicit");
   SetSmallHeadAttention(args["attention"] == "fused");
+  SetPointwiseConv3dAsProduct(args["pointwise"] != "0");
   RuntimeOptions runtime;
   runtime.num_threads = std::stoi(args["threads"]);
   runtime.keep_freed_memory = args["keep_freed_memory"] != "0";

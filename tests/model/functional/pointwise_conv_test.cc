@@ -1,0 +1,62 @@
+#include "model/functional/pointwise_conv.h"
+
+#include <gtest/gtest.h>
+
+namespace wtmvs::model {
+namespace {
+
+// Output and the gradients of the volume, weight and bias equal the
+// convolution's (in double), with and without bias, one and two batch items.
+TEST(PointwiseConv3d, EqualsTheConvolution) {
+  torch::manual_seed(3);
+  for (const bool bias : {true, false}) {
+    for (const int64_t B : {1, 2}) {
+      torch::nn::Conv3d conv(torch::nn::Conv3dOptions(8, 5, 1).bias(bias));
+      const torch::Tensor x0 = torch::randn({B, 8, 3, 6, 7}), grad = torch::randn({B, 5, 3, 6, 7});
+      auto run = [&](bool product) {
+        const auto dtype = product ? torch::kFloat32 : torch::kFloat64;
+        conv->to(dtype);
+        conv->zero_grad();
+        const torch::Tensor x = x0.to(dtype).detach().requires_grad_(true);
+        EXPECT_EQ(PointwiseConv3dAsProduct(x, *conv), product);
+        const torch::Tensor out = PointwiseConv3d(x, *conv);
+        (out * grad.to(dtype)).sum().backward();
+        std::vector<torch::Tensor> all = {out.detach(), x.grad(), conv->weight.grad()};
+        if (bias) all.push_back(conv->bias.grad());
+        for (auto& t : all) t = t.to(torch::kFloat64);
+        return all;
+      };
+      const std::vector<torch::Tensor> got = run(true), expected = run(false);
+      for (size_t i = 0; i < got.size(); ++i) {
+        ASSERT_EQ(got[i].sizes(), expected[i].sizes()) << i;
+        const double scale = expected[i].abs().max().item<double>();
+        EXPECT_GT(scale, 0) << i;
+        EXPECT_LT((got[i] - expected[i]).abs().max().item<double>(), 1e-5 * scale)
+            << "bias " << bias << " B " << B << " tensor " << i;
+      }
+    }
+  }
+}
+
+// Inference, other kernels and strides, the switch off: the convolution itself, bitwise.
+TEST(PointwiseConv3d, DeclinesWhatItDoesNotCover) {
+  torch::nn::Conv3d conv(torch::nn::Conv3dOptions(4, 3, 1));
+  const torch::Tensor x = torch::randn({1, 4, 2, 5, 6});
+  EXPECT_TRUE(PointwiseConv3dAsProduct(x, *conv));
+  {
+    torch::NoGradGuard no_grad;
+    EXPECT_FALSE(PointwiseConv3dAsProduct(x, *conv));
+    EXPECT_TRUE(torch::equal(PointwiseConv3d(x, *conv), conv->forward(x)));
+  }
+  torch::nn::Conv3d wide(torch::nn::Conv3dOptions(4, 3, 3).padding(1)), strided(torch::nn::Conv3dOptions(4, 3, 1).stride(2));
+  EXPECT_FALSE(PointwiseConv3dAsProduct(x, *wide));
+  EXPECT_FALSE(PointwiseConv3dAsProduct(x, *strided));
+  EXPECT_FALSE(PointwiseConv3dAsProduct(x.to(torch::kFloat64), *conv));
+  SetPointwiseConv3dAsProduct(false);
+  EXPECT_FALSE(PointwiseConv3dAsProduct(x, *conv));
+  EXPECT_TRUE(torch::equal(PointwiseConv3d(x, *conv), conv->forward(x)));
+  SetPointwiseConv3dAsProduct(true);
+}
+
+}  // namespace
+}  // namespace wtmvs::model
