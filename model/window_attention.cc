@@ -9,6 +9,7 @@
 #include <ATen/Parallel.h>
 #include <torch/version.h>
 
+#include "model/functional/gelu.h"
 #include "model/functional/matmul_precision.h"
 #include "model/functional/small_head_attention.h"
 
@@ -311,8 +312,9 @@ class GeluLinearFunction : public torch::autograd::Function<GeluLinearFunction> 
     const torch::autograd::variable_list s = ctx->get_saved_variables();
     const torch::Tensor h = s[0].view({-1, s[0].size(-1)}), &weight = s[1];
     const torch::Tensor grad = grads[0].reshape({-1, weight.size(0)});  // [T, C]
-    const torch::Tensor grad_h = torch::gelu_backward(torch::mm(grad, weight), h);
-    return {grad_h.view(s[0].sizes()), torch::mm(grad.t(), torch::gelu(h)), grad.sum(0)};
+    torch::Tensor grad_h = torch::mm(grad, weight);                     // of GELU(h), then of h
+    const torch::Tensor gelu = GeluWithBackward(h, grad_h);
+    return {grad_h.view(s[0].sizes()), torch::mm(grad.t(), gelu), grad.sum(0)};
   }
 };
 

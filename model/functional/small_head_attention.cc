@@ -9,7 +9,7 @@
 #include <ATen/Parallel.h>
 #include <ATen/record_function.h>
 
-#include "model/functional/avx2_reductions.h"
+#include "model/functional/avx2_math.h"
 #include "model/functional/cpu_features.h"
 #include "model/functional/parallel_chunks.h"
 
@@ -25,29 +25,6 @@ std::atomic<bool> g_enabled{true};
 
 #if defined(__x86_64__) || defined(__i386__)
 constexpr int kLanes = 8;
-
-// e^x for x <= 0 (scores minus their maximum): x = n ln 2 + r, |r| <= ln 2 / 2,
-// e^r by its degree-6 Taylor polynomial, 2^n through the exponent bits;
-// below -87 (e^x < 1.7e-38) 0.
-__attribute__((target("avx2,fma"), always_inline)) inline __m256 ExpNonPositive(__m256 x) {
-  const __m256 lower = _mm256_set1_ps(-87.f);
-  const __m256 tiny = _mm256_cmp_ps(x, lower, _CMP_LT_OQ);
-  x = _mm256_max_ps(x, lower);
-  const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, _mm256_set1_ps(1.44269504088896341f)),
-                                   _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  // r = x - n ln 2, ln 2 in two parts (Cody-Waite) so that r stays exact.
-  __m256 r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693359375f), x);
-  r = _mm256_fnmadd_ps(n, _mm256_set1_ps(-2.12194440e-4f), r);
-  __m256 p = _mm256_set1_ps(1.f / 720);
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f / 120));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f / 24));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f / 6));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(0.5f));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f));
-  const __m256i bits = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
-  return _mm256_andnot_ps(tiny, _mm256_mul_ps(p, _mm256_castsi256_ps(bits)));
-}
 
 // Register-tiled pieces of the attention's products for one (window, head)
 // pair, each loaded vector serving several rows (four; two in RowDotsTile):

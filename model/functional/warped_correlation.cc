@@ -10,7 +10,7 @@
 #include <ATen/Parallel.h>
 #include <ATen/record_function.h>
 
-#include "model/functional/avx2_reductions.h"
+#include "model/functional/avx2_math.h"
 #include "model/functional/cpu_features.h"
 #include "model/functional/parallel_chunks.h"
 #include "model/functional/warping.h"

@@ -1,0 +1,45 @@
+#include "model/functional/gelu.h"
+
+#include <gtest/gtest.h>
+
+namespace wtmvs::model {
+namespace {
+
+// GELU(h) and grad * GELU'(h) against the erf form in double, over values
+// from -12 to 12 (the tails' underflow included) and a length that leaves
+// a scalar tail in the threads' chunks.
+TEST(GeluWithBackward, EqualsTheErfFormInDouble) {
+  torch::manual_seed(2);
+  const torch::Tensor h = torch::cat({torch::randn({70001}) * 3, torch::linspace(-12, 12, 2001)}).view({-1, 7});
+  const torch::Tensor g0 = torch::randn(h.sizes());
+  torch::Tensor grad = g0.clone();
+  const torch::Tensor a = GeluWithBackward(h, grad);
+
+  const torch::Tensor x = h.to(torch::kFloat64);
+  const torch::Tensor cdf = 0.5 * (1 + torch::erf(x / std::sqrt(2.0)));
+  const torch::Tensor expected_a = x * cdf;
+  const torch::Tensor expected_grad = g0.to(torch::kFloat64) * (cdf + x * torch::exp(-0.5 * x * x) / std::sqrt(2 * M_PI));
+  EXPECT_LT((a.to(torch::kFloat64) - expected_a).abs().max().item<double>(), 1e-6 * expected_a.abs().max().item<double>());
+  EXPECT_LT((grad.to(torch::kFloat64) - expected_grad).abs().max().item<double>(),
+            1e-6 * expected_grad.abs().max().item<double>());
+  // Elementwise too: erf's absolute error (1.5e-7) times |x| / 2, and float's rounding.
+  EXPECT_LT(((a.to(torch::kFloat64) - expected_a).abs() / (x.abs() + 1)).max().item<double>(), 3e-7);
+  EXPECT_LT(((grad.to(torch::kFloat64) - expected_grad).abs() / ((x.abs() + 1) * g0.abs().to(torch::kFloat64) + 1e-30))
+                .max()
+                .item<double>(),
+            1e-6);
+  // And against ATen's own pair.
+  EXPECT_TRUE(torch::allclose(a, torch::gelu(h), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(grad, torch::gelu_backward(g0, h), 1e-5, 1e-6));
+}
+
+// A non-contiguous or double input takes ATen's gelu and gelu_backward.
+TEST(GeluWithBackward, FallsBackToAten) {
+  const torch::Tensor h = torch::randn({6, 9}, torch::kFloat64), g0 = torch::randn({6, 9}, torch::kFloat64);
+  torch::Tensor grad = g0.clone();
+  EXPECT_TRUE(torch::equal(GeluWithBackward(h, grad), torch::gelu(h)));
+  EXPECT_TRUE(torch::equal(grad, torch::gelu_backward(g0, h)));
+}
+
+}  // namespace
+}  // namespace wtmvs::model
