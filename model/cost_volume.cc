@@ -31,7 +31,10 @@ PixelwiseNetImpl::PixelwiseNetImpl(int64_t groups) {
 torch::Tensor PixelwiseNetImpl::forward(const torch::Tensor& correlation) {
   // Every layer is per voxel, so at inference the depths go a few at a time
   // (a running maximum): the 16- and 8-channel volumes exist for those only.
-  const int64_t D = correlation.size(2), step = torch::GradMode::is_enabled() ? D : 8;
+  // Not in training mode, even without autograd (training's pass A): batch
+  // norm then normalises by the statistics of what it is given, and a chunk's
+  // are not the volume's (and each chunk would update the running ones).
+  const int64_t D = correlation.size(2), step = is_training() || torch::GradMode::is_enabled() ? D : 8;
   torch::Tensor best;  // [B, H, W]
   for (int64_t d = 0; d < D; d += step) {
     const torch::Tensor x = conv1(conv0(correlation.slice(2, d, std::min(D, d + step))));

@@ -35,9 +35,10 @@ std::vector<torch::Tensor> FeatureNetImpl::forward(const torch::Tensor& images) 
   TORCH_CHECK(images.dim() == 4 && images.size(1) == 3, "FeatureNet expects [B, 3, H, W], got ", images.sizes());
   TORCH_CHECK(images.size(2) % 4 == 0 && images.size(3) % 4 == 0, "FeatureNet needs H, W multiples of 4");
   const int64_t B = images.size(0);
-  if (torch::GradMode::is_enabled() || B == 1) return ExtractFeatures(images);
+  if (is_training() || torch::GradMode::is_enabled() || B == 1) return ExtractFeatures(images);
   // Inference: one image at a time into the batch's outputs, so that only one
-  // image's full-resolution activations (4b channels) are alive at once.
+  // image's full-resolution activations (4b channels) are alive at once (not
+  // in training mode: batch norm's statistics are the batch's).
   std::vector<torch::Tensor> out;
   for (int64_t i = 0; i < B; ++i) {
     const std::vector<torch::Tensor> one = ExtractFeatures(images.slice(0, i, i + 1));

@@ -7,12 +7,14 @@
 
 namespace wtmvs::model {
 
-// conv(x) for x [B, Cin, D, H, W] -> [B, Cout, D, H, W]. Under autograd on
-// the CPU, as weight [Cout, Cin] times x's [Cin, D*H*W] per batch item (the
-// backward is two more products): oneDNN's convolution forward + backward
-// was 2x slower at PixelwiseNet's shapes (8 -> 16 -> 8 -> 1 channels over
-// [48, 64, 80] voxels: 46 -> 21 ms, docs/benchmarks.md). Inference, other
-// devices and any other convolution take conv->forward (bitwise as before).
+// conv(x) for x [B, Cin, D, H, W] -> [B, Cout, D, H, W]. In training (under
+// autograd, or conv in training mode: training's pass A) on the CPU, as
+// weight [Cout, Cin] times x's [Cin, D*H*W] per batch item (the backward is
+// two more products): oneDNN's convolution forward + backward was 2x slower
+// at PixelwiseNet's shapes (8 -> 16 -> 8 -> 1 channels over [48, 64, 80]
+// voxels: 46 -> 21 ms, docs/benchmarks.md). Inference (eval mode without
+// autograd), other devices and any other convolution take conv->forward
+// (bitwise as before).
 torch::Tensor PointwiseConv3d(const torch::Tensor& x, torch::nn::Conv3dImpl& conv);
 
 // Whether PointwiseConv3d takes the product for conv and x.

@@ -59,5 +59,30 @@ TEST(PixelwiseNet, InferenceDepthChunksEqualTheWholeVolume) {
   EXPECT_TRUE((chunked <= 1).all().item<bool>() && (chunked > 0).all().item<bool>());
 }
 
+// In training mode without autograd (training's pass A), batch norm's
+// statistics are the whole volume's, as with autograd: the same weights and
+// the same running statistics after one call.
+TEST(PixelwiseNet, TrainingModeWithoutAutogradNormalisesTheWholeVolume) {
+  torch::manual_seed(6);
+  PixelwiseNet with_grad(4), without_grad(4);
+  torch::NoGradGuard outer;
+  for (size_t i = 0; i < with_grad->parameters().size(); ++i) {
+    without_grad->parameters()[i].copy_(with_grad->parameters()[i]);
+  }
+  const torch::Tensor corr = torch::randn({1, 4, 21, 6, 7}) + torch::linspace(-2, 2, 21).view({1, 1, 21, 1, 1});
+  torch::Tensor expected;
+  {
+    torch::AutoGradMode grad(true);
+    expected = with_grad->forward(corr).detach();
+  }
+  const torch::Tensor got = without_grad->forward(corr);
+  EXPECT_TRUE(torch::allclose(got, expected, 1e-5, 1e-6)) << (got - expected).abs().max().item<float>();
+  const auto a = with_grad->named_buffers(), b = without_grad->named_buffers();
+  for (const auto& item : a) {
+    EXPECT_TRUE(torch::allclose(b[item.key()].to(torch::kFloat64), item.value().to(torch::kFloat64), 1e-5, 1e-6))
+        << item.key();
+  }
+}
+
 }  // namespace
 }  // namespace wtmvs::model

@@ -38,15 +38,19 @@ TEST(PointwiseConv3d, EqualsTheConvolution) {
   }
 }
 
-// Inference, other kernels and strides, the switch off: the convolution itself, bitwise.
+// Inference (eval mode, no autograd), other kernels and strides, the switch
+// off: the convolution itself, bitwise.
 TEST(PointwiseConv3d, DeclinesWhatItDoesNotCover) {
   torch::nn::Conv3d conv(torch::nn::Conv3dOptions(4, 3, 1));
   const torch::Tensor x = torch::randn({1, 4, 2, 5, 6});
   EXPECT_TRUE(PointwiseConv3dAsProduct(x, *conv));
   {
     torch::NoGradGuard no_grad;
+    EXPECT_TRUE(PointwiseConv3dAsProduct(x, *conv));  // training mode without autograd: training's pass A
+    conv->eval();
     EXPECT_FALSE(PointwiseConv3dAsProduct(x, *conv));
     EXPECT_TRUE(torch::equal(PointwiseConv3d(x, *conv), conv->forward(x)));
+    conv->train();
   }
   torch::nn::Conv3d wide(torch::nn::Conv3dOptions(4, 3, 3).padding(1)), strided(torch::nn::Conv3dOptions(4, 3, 1).stride(2));
   EXPECT_FALSE(PointwiseConv3dAsProduct(x, *wide));
