@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <vector>
 
 #include <ATen/Parallel.h>
 #include <torch/cuda.h>
@@ -25,22 +26,37 @@ std::atomic<bool> g_cuda_tried{false};
 bool g_cuda_loaded = false;
 std::string g_cuda_source;
 
-// dlopen of libtorch_cuda.so: by file name (the program's RUNPATH and
-// LD_LIBRARY_PATH, so a bundle copied to a GPU machine finds that machine's
-// LibTorch), then at the path of the LibTorch this was built against. Its
-// own RPATH finds the CUDA libraries.
+#ifdef WTMVS_TORCH_CUDA_LIBRARY
+// The folder of the libtorch_cpu.so this process loaded ("" if unknown).
+std::string LoadedTorchFolder() {
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&torch::cuda::is_available), &info) == 0 || info.dli_fname == nullptr) return "";
+  const std::string path = info.dli_fname;
+  const size_t slash = path.rfind('/');
+  return slash == std::string::npos ? "" : path.substr(0, slash + 1);
+}
+#endif
+
+// dlopen of libtorch_cuda.so: next to the libtorch_cpu.so this process
+// loaded (the same LibTorch, wherever the loader found it: a bundle copied
+// to a GPU machine finds that machine's), then by file name (RUNPATH,
+// LD_LIBRARY_PATH), then at the path of the LibTorch this was built
+// against. Its own RPATH finds the CUDA libraries.
 void LoadCudaBackend() {
 #ifdef WTMVS_TORCH_CUDA_LIBRARY
   std::string errors;
-  for (const char* name : {"libtorch_cuda.so", WTMVS_TORCH_CUDA_LIBRARY}) {
-    if (void* handle = dlopen(name, RTLD_NOW | RTLD_GLOBAL)) {
+  const std::string folder = LoadedTorchFolder();
+  std::vector<std::string> names = {"libtorch_cuda.so", WTMVS_TORCH_CUDA_LIBRARY};
+  if (!folder.empty()) names.insert(names.begin(), folder + "libtorch_cuda.so");
+  for (const std::string& name : names) {
+    if (void* handle = dlopen(name.c_str(), RTLD_NOW | RTLD_GLOBAL)) {
       link_map* map = nullptr;
       g_cuda_loaded = true;
       g_cuda_source = dlinfo(handle, RTLD_DI_LINKMAP, &map) == 0 && map ? map->l_name : name;
       return;
     }
     const char* error = dlerror();
-    errors += std::string(errors.empty() ? "" : "; ") + (error ? error : name);
+    errors += (errors.empty() ? "" : "; ") + (error ? std::string(error) : name);
   }
   g_cuda_source = "could not load LibTorch's CUDA backend: " + errors;
 #else
