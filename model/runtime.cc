@@ -5,7 +5,6 @@
 #include <malloc.h>
 
 #include <atomic>
-#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -21,10 +20,13 @@ namespace wtmvs::model {
 
 namespace {
 
-std::once_flag g_cuda_once;
+// What the one attempt to load LibTorch's CUDA backend gave.
+struct CudaBackend {
+  bool loaded = false;  // loaded now, or linked at start (or a LibTorch without CUDA)
+  std::string source;   // where it was loaded from, or why it could not be
+};
+
 std::atomic<bool> g_cuda_tried{false};
-bool g_cuda_loaded = false;
-std::string g_cuda_source;
 
 #ifdef WTMVS_TORCH_CUDA_LIBRARY
 // The folder of the libtorch_cpu.so this process loaded ("" if unknown).
@@ -42,7 +44,8 @@ std::string LoadedTorchFolder() {
 // to a GPU machine finds that machine's), then by file name (RUNPATH,
 // LD_LIBRARY_PATH), then at the path of the LibTorch this was built
 // against. Its own RPATH finds the CUDA libraries.
-void LoadCudaBackend() {
+CudaBackend LoadCudaBackend() {
+  CudaBackend backend;
 #ifdef WTMVS_TORCH_CUDA_LIBRARY
   std::string errors;
   const std::string folder = LoadedTorchFolder();
@@ -51,17 +54,28 @@ void LoadCudaBackend() {
   for (const std::string& name : names) {
     if (void* handle = dlopen(name.c_str(), RTLD_NOW | RTLD_GLOBAL)) {
       link_map* map = nullptr;
-      g_cuda_loaded = true;
-      g_cuda_source = dlinfo(handle, RTLD_DI_LINKMAP, &map) == 0 && map ? map->l_name : name;
-      return;
+      backend.loaded = true;
+      backend.source = dlinfo(handle, RTLD_DI_LINKMAP, &map) == 0 && map ? map->l_name : name;
+      return backend;
     }
     const char* error = dlerror();
     errors += (errors.empty() ? "" : "; ") + (error ? std::string(error) : name);
   }
-  g_cuda_source = "could not load LibTorch's CUDA backend: " + errors;
+  backend.source = "could not load LibTorch's CUDA backend: " + errors;
 #else
-  g_cuda_loaded = true;  // linked at start, or a LibTorch without CUDA
+  backend.loaded = true;
 #endif
+  return backend;
+}
+
+// The backend, loaded on the first call (thread-safe, once).
+const CudaBackend& Backend() {
+  static const CudaBackend backend = [] {
+    CudaBackend loaded = LoadCudaBackend();
+    g_cuda_tried = true;
+    return loaded;
+  }();
+  return backend;
 }
 
 }  // namespace
@@ -74,15 +88,21 @@ bool LoadsCudaOnDemand() {
 #endif
 }
 
-bool CudaAvailable() {
-  std::call_once(g_cuda_once, [] {
-    LoadCudaBackend();
-    g_cuda_tried = true;
-  });
-  return g_cuda_loaded && torch::cuda::is_available();
-}
+bool CudaAvailable() { return Backend().loaded && torch::cuda::is_available(); }
 
-std::string CudaBackendSource() { return g_cuda_source; }
+std::string CudaBackendSource() { return g_cuda_tried ? Backend().source : std::string(); }
+
+torch::Device ResolveDevice(const std::string& name) {
+  const torch::Device device(name);
+  if (device.is_cuda() && !CudaAvailable()) {
+    throw std::invalid_argument("device '" + name + "' requested but this LibTorch has no usable CUDA device" +
+                                (Backend().loaded ? "" : " (" + Backend().source + ")"));
+  }
+  if (device.is_cuda() && device.has_index() && device.index() >= static_cast<int>(torch::cuda::device_count())) {
+    throw std::invalid_argument("device '" + name + "' does not exist");
+  }
+  return device;
+}
 
 void RuntimeOptions::Check() const {
   bridge::CheckOption(device == "cpu" || device.rfind("cuda", 0) == 0,
@@ -110,17 +130,7 @@ torch::Device ConfigureRuntime(const RuntimeOptions& options) {
     // main thread freed instead of each keeping a peak heap of its own.
     mallopt(M_ARENA_MAX, 1);
   }
-  const torch::Device device(options.device);
-  if (device.is_cuda() && !CudaAvailable()) {
-    const std::string source = CudaBackendSource();
-    throw std::invalid_argument("device '" + options.device +
-                                "' requested but this LibTorch has no usable CUDA device" +
-                                (g_cuda_loaded ? "" : " (" + source + ")"));
-  }
-  if (device.is_cuda() && device.has_index() &&
-      device.index() >= static_cast<int>(torch::cuda::device_count())) {
-    throw std::invalid_argument("device '" + options.device + "' does not exist");
-  }
+  const torch::Device device = ResolveDevice(options.device);
   SetMatmulPrecision(ResolveMatmulPrecision(options.precision, device));
   return device;
 }

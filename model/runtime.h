@@ -35,7 +35,7 @@ struct RuntimeOptions {
 };
 
 // Applies the options (threads, allocator, matmul precision); returns the
-// device to run on (a CUDA device loads the CUDA backend: CudaAvailable).
+// device to run on (ResolveDevice: a CUDA device loads the CUDA backend).
 // Throws std::invalid_argument if a CUDA device is asked for but unavailable.
 torch::Device ConfigureRuntime(const RuntimeOptions& options);
 
@@ -60,5 +60,11 @@ std::string CudaBackendSource();
 
 // Whether this build loads LibTorch's CUDA backend on demand.
 bool LoadsCudaOnDemand();
+
+// The device `name` ("cpu", "cuda", "cuda:N") names, the CUDA backend loaded
+// for a CUDA one (CudaAvailable: call before anything asks ATen about CUDA,
+// a seed included). Throws std::invalid_argument if that device is
+// unusable or does not exist.
+torch::Device ResolveDevice(const std::string& name);
 
 }  // namespace wtmvs::model

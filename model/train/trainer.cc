@@ -136,11 +136,8 @@ double LearningRate(const TrainOptions& options, int64_t epoch) {
 TrainSummary Train(const TrainOptions& options, const StepCallback& callback) {
   options.Check();
   g_stop = false;
-  const torch::Device device(options.device);
   // Before the seed, which asks ATen about CUDA: its first answer stays.
-  if (device.is_cuda() && !model::CudaAvailable()) {
-    throw std::invalid_argument("device '" + options.device + "': LibTorch has no usable CUDA device");
-  }
+  const torch::Device device = model::ResolveDevice(options.device);
   torch::manual_seed(options.seed);
   std::mt19937 rng(static_cast<uint32_t>(options.seed));
   const auto dataset = OpenDataset(options.dataset_type, options.dataset_path, options.data);

@@ -48,12 +48,12 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <stdexcept>
 #include <fstream>
 #include <functional>
 #include <map>
 #include <optional>
 #include <set>
+#include <stdexcept>
 #include <string>
 
 #include <torch/csrc/autograd/profiler_kineto.h>
@@ -154,8 +154,9 @@ int main(int argc, char** argv) {
   runtime.num_threads = std::stoi(args["threads"]);
   runtime.keep_freed_memory = args["keep_freed_memory"] != "0";
   runtime.device = args["device"];  // before any seed: it loads the CUDA backend
+  torch::Device device = torch::kCPU;
   try {
-    ConfigureRuntime(runtime);
+    device = ConfigureRuntime(runtime);
   } catch (const std::invalid_argument& error) {
     std::fprintf(stderr, "--device %s: %s\n", args["device"].c_str(), error.what());
     return 2;
@@ -185,7 +186,6 @@ int main(int argc, char** argv) {
     E[0][v][0][3] = -0.1 * v;
   }
   torch::Tensor dmin = torch::tensor({4.f}), dmax = torch::tensor({6.f});
-  const torch::Device device(args["device"]);
   const bool on_cuda = device.is_cuda();
   if (on_cuda) {
     net->to(device);
