@@ -36,14 +36,13 @@ if(TARGET torch_cuda AND TARGET torch_cpu_library AND NOT WTMVS_LINK_CUDA)
     separate_arguments(_wtmvs_torch_cxx_flags UNIX_COMMAND "${TORCH_CXX_FLAGS}")
     target_compile_options(wtmvs_torch INTERFACE $<$<COMPILE_LANGUAGE:CXX>:${_wtmvs_torch_cxx_flags}>)
   endif()
-  # For model/runtime.cc alone (model/CMakeLists.txt): tried by file name first (the RUNPATH,
-  # LD_LIBRARY_PATH: a bundle run on another machine), then at this LibTorch's own path.
+  # For model/runtime.cc alone (model/CMakeLists.txt): the last place it looks (after the folder of
+  # the loaded libtorch_cpu.so and the library search path).
   set(WTMVS_TORCH_CUDA_DEFINITION "WTMVS_TORCH_CUDA_LIBRARY=\"$<TARGET_FILE:torch_cuda>\"")
   target_link_libraries(wtmvs_torch INTERFACE ${CMAKE_DL_LIBS})
   message(STATUS "LibTorch's CUDA libraries: loaded on demand (--WTMVS.device cuda)")
 else()
   target_link_libraries(wtmvs_torch INTERFACE ${TORCH_LIBRARIES})
-  set(WTMVS_TORCH_CUDA_DEFINITION "")
 endif()
 
 # The heap of every program that runs LibTorch: TCMalloc (Debian's libtcmalloc-minimal4, linked by

@@ -13,9 +13,10 @@ void SetPointwiseConv3dAsProduct(bool enabled) { g_enabled.store(enabled); }
 bool PointwiseConv3dAsProduct(const torch::Tensor& x, const torch::nn::Conv3dImpl& conv) {
   const auto& w = conv.weight;
   const auto ones = torch::ExpandingArray<3>(1);
-  return g_enabled.load() && (torch::GradMode::is_enabled() || conv.is_training()) && x.device().is_cpu() && x.dim() == 5 &&
-         x.scalar_type() == torch::kFloat32 && w.size(2) == 1 && w.size(3) == 1 && w.size(4) == 1 &&
-         *conv.options.stride() == *ones && conv.options.groups() == 1;
+  const bool training = torch::GradMode::is_enabled() || conv.is_training();
+  return g_enabled.load() && training && x.device().is_cpu() && x.dim() == 5 && x.scalar_type() == torch::kFloat32 &&
+         w.size(2) == 1 && w.size(3) == 1 && w.size(4) == 1 && *conv.options.stride() == *ones &&
+         conv.options.groups() == 1;
 }
 
 torch::Tensor PointwiseConv3d(const torch::Tensor& x, torch::nn::Conv3dImpl& conv) {
