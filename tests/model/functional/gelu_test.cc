@@ -33,12 +33,16 @@ TEST(GeluWithBackward, EqualsTheErfFormInDouble) {
   EXPECT_TRUE(torch::allclose(grad, torch::gelu_backward(g0, h), 1e-5, 1e-6));
 }
 
-// A non-contiguous or double input takes ATen's gelu and gelu_backward.
+// A double or a non-contiguous input takes ATen's gelu and gelu_backward.
 TEST(GeluWithBackward, FallsBackToAten) {
-  const torch::Tensor h = torch::randn({6, 9}, torch::kFloat64), g0 = torch::randn({6, 9}, torch::kFloat64);
-  torch::Tensor grad = g0.clone();
-  EXPECT_TRUE(torch::equal(GeluWithBackward(h, grad), torch::gelu(h)));
-  EXPECT_TRUE(torch::equal(grad, torch::gelu_backward(g0, h)));
+  for (const bool transposed : {false, true}) {
+    const auto dtype = transposed ? torch::kFloat32 : torch::kFloat64;
+    torch::Tensor h = torch::randn({6, 9}, dtype), g0 = torch::randn({6, 9}, dtype);
+    if (transposed) h = h.t(), g0 = g0.t();
+    torch::Tensor grad = g0.clone();
+    EXPECT_TRUE(torch::equal(GeluWithBackward(h, grad), torch::gelu(h))) << transposed;
+    EXPECT_TRUE(torch::equal(grad, torch::gelu_backward(g0, h))) << transposed;
+  }
 }
 
 }  // namespace
