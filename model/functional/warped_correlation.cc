@@ -52,7 +52,7 @@ inline __attribute__((always_inline)) float ProjectToSource(const Projection& P,
 // kernels sample through it.
 struct BilinearTaps {
   int64_t x0 = 0, y0 = 0;
-  float w[4];
+  float w[4] = {0.f, 0.f, 0.f, 0.f};
 };
 
 // False where no tap lies inside the Hs x Ws source (NaN included).
@@ -644,15 +644,245 @@ inline __attribute__((always_inline)) void MeanBackwardRow(const Projection& P, 
 }
 
 #if defined(__x86_64__) || defined(__i386__)
-// MeanBackwardRow on AVX2 for 8 groups of Kc = 8, 16 or 32 channels: each
-// voxel's channels as Kc / 8 vectors, its 8 group values as one, the
-// gradients of its 8 groups gathered from their planes and spread back over
-// the channels by a permutation (read as one vector where grad_mean is
-// channels-last). The correlation is recomputed bitwise as the
-// forward's AVX2 rows compute it (EightPixelsAvx2's products in its order
-// for the interior, Pixel at the border; no FMA contraction): with one valid
-// source the view weight's gradient is a sum of c - mean, which cancels to a
-// few ulps of c, so the c of the forward's mean must come back exactly.
+// The AVX2 backward of the view-weighted mean (MeanBackwardRow's sums) for 8
+// groups of Kc = 8, 16 or 32 channels. The correlation is recomputed bitwise
+// as the forward's AVX2 rows compute it (EightPixelsAvx2's projections,
+// samples and products in its order for the interior, Pixel at the border; no
+// FMA contraction): with one valid source the view weight's gradient is a sum
+// of c - mean, which cancels to a few ulps of c, so the c of the forward's mean
+// must come back exactly.
+//
+// What the two scatters of one valid voxel need: its sample's taps (offsets
+// into the channels-last source, weights), the sample and its reference
+// channels, and gk, the gradient of its 8 group values (a g / n * inv).
+struct VoxelTaps {
+  float w[4] = {0.f, 0.f, 0.f, 0.f};
+  int64_t at[4];
+  int count = 0;
+};
+
+// grad_ref[voxel] += spread(gk) * sample; grad_src[tap] += w_tap spread(gk) * ref.
+template <int Kc>
+__attribute__((target("avx2"), always_inline)) inline void ScatterVoxelGradients(
+    const VoxelTaps& taps, const __m256* sample, const float* r, __m256 gk, const __m256i* spread, float* gr,
+    float* gs) {
+  constexpr int KV = Kc / 8;
+  __m256 g_ref[KV];
+  for (int k = 0; k < KV; ++k) {
+    const __m256 g = _mm256_permutevar8x32_ps(gk, spread[k]);
+    _mm256_storeu_ps(gr + 8 * k, _mm256_add_ps(_mm256_loadu_ps(gr + 8 * k), _mm256_mul_ps(g, sample[k])));
+    g_ref[k] = _mm256_mul_ps(g, _mm256_loadu_ps(r + 8 * k));
+  }
+  for (int t = 0; t < taps.count; ++t) {
+    const __m256 vw = _mm256_set1_ps(taps.w[t]);
+    float* gt = gs + taps.at[t];
+    for (int k = 0; k < KV; ++k) {
+      _mm256_storeu_ps(gt + 8 * k, _mm256_add_ps(_mm256_loadu_ps(gt + 8 * k), _mm256_mul_ps(vw, g_ref[k])));
+    }
+  }
+}
+
+// A border voxel's (some tap outside the source) correlation, by Pixel, and
+// its taps and sample.
+template <int Kc>
+__attribute__((target("avx2"), always_inline)) inline __m256 BorderVoxel(const Projection& P, float x, float y,
+                                                                         float z, const BilinearTaps& bilinear,
+                                                                         const float* s, int64_t Hs, int64_t Ws,
+                                                                         const float* r, float inv,
+                                                                         VoxelTaps* taps, __m256* sample) {
+  constexpr int KV = Kc / 8;
+  alignas(32) float values[kSimdGroups];
+  Pixel<Kc>(P, x, y, z, s, Hs, Ws, Kc, r, kSimdGroups, inv, values);
+  taps->count = 0;
+  ForEachTapInside(bilinear, Hs, Ws, [&](float w, int64_t tap) {
+    taps->w[taps->count] = w;
+    taps->at[taps->count++] = tap * Kc;
+  });
+  for (int k = 0; k < KV; ++k) sample[k] = _mm256_setzero_ps();
+  for (int t = 0; t < taps->count; ++t) {
+    const __m256 vw = _mm256_set1_ps(taps->w[t]);
+    for (int k = 0; k < KV; ++k) {
+      sample[k] = _mm256_add_ps(sample[k], _mm256_mul_ps(vw, _mm256_loadu_ps(s + taps->at[t] + 8 * k)));
+    }
+  }
+  return _mm256_load_ps(values);
+}
+
+// The row's constants: the source and its gradient buffer of batch item b,
+// and the permutations spreading a voxel's 8 group values over its channels.
+template <int Kc>
+struct MeanBackwardRowAvx2Context {
+  const float* s;
+  float* gs;
+  float inv;
+  __m256i spread[Kc / 8];
+};
+
+// One voxel (d, y, x) of MeanBackwardRow on AVX2: its projection and taps
+// scalar, the gradients of its 8 groups gathered from their planes. The row's
+// tail and grad_mean layouts other than contiguous or channels-last rows.
+template <int Kc>
+__attribute__((target("avx2"))) void MeanBackwardVoxelAvx2(
+    const MeanBackwardRowAvx2Context<Kc>& c, const Projection& P, int64_t b, int64_t y, int64_t x, int64_t at,
+    int64_t go, const float* ref, const float* depth, const float* grad_row, const VolumeStrides& grad_strides,
+    const float* norm, const float* mean, const float* view_weight, int64_t H, int64_t W, int64_t Hs, int64_t Ws,
+    int64_t plane, float* grad_ref, float* grad_weight) {
+  constexpr int KV = Kc / 8;
+  BilinearTaps bilinear;
+  if (!ValidSampleTaps(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], Hs, Ws, &bilinear)) return;
+  const float* r = ref + ((b * H + y) * W + x) * Kc;
+  VoxelTaps taps;
+  __m256 sample[KV];
+  __m256 corr;
+  const bool interior = bilinear.x0 >= 0 && bilinear.x0 + 1 < Ws && bilinear.y0 >= 0 && bilinear.y0 + 1 < Hs;
+  if (interior) {  // EightPixelsAvx2's sample and products
+    const int64_t a = (bilinear.y0 * Ws + bilinear.x0) * Kc;
+    taps = {{bilinear.w[0], bilinear.w[1], bilinear.w[2], bilinear.w[3]}, {a, a + Kc, a + Ws * Kc, a + Ws * Kc + Kc}, 4};
+    __m256 prod[KV];
+    for (int k = 0; k < KV; ++k) {
+      __m256 t = _mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(taps.w[0]), _mm256_loadu_ps(c.s + taps.at[0] + 8 * k)),
+                               _mm256_mul_ps(_mm256_set1_ps(taps.w[1]), _mm256_loadu_ps(c.s + taps.at[1] + 8 * k)));
+      t = _mm256_add_ps(t, _mm256_mul_ps(_mm256_set1_ps(taps.w[2]), _mm256_loadu_ps(c.s + taps.at[2] + 8 * k)));
+      sample[k] = _mm256_add_ps(t, _mm256_mul_ps(_mm256_set1_ps(taps.w[3]), _mm256_loadu_ps(c.s + taps.at[3] + 8 * k)));
+      prod[k] = _mm256_mul_ps(_mm256_loadu_ps(r + 8 * k), sample[k]);
+    }
+    corr = GroupValues<Kc>(prod, _mm256_set1_ps(c.inv));
+  } else {
+    corr = BorderVoxel<Kc>(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], bilinear, c.s, Hs, Ws, r,
+                           c.inv, &taps, sample);
+  }
+  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i grad_groups = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(grad_strides.g)), lanes);
+  const __m256i planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(plane)), lanes);
+  const float* gx = grad_row + x * grad_strides.x;
+  const __m256 g8 = grad_strides.g == 1 ? _mm256_loadu_ps(gx) : _mm256_i32gather_ps(gx, grad_groups, 4);
+  const __m256 gn = _mm256_mul_ps(g8, _mm256_div_ps(_mm256_set1_ps(1.f), _mm256_set1_ps(norm[at + x])));
+  const __m256 mn = _mm256_i32gather_ps(mean + go + x, planes, 4);
+  if (grad_weight) grad_weight[(b * H + y) * W + x] += HorizontalSum(_mm256_mul_ps(gn, _mm256_sub_ps(corr, mn)));
+  const float a = view_weight ? view_weight[(b * H + y) * W + x] : 1.f;
+  const __m256 gk = _mm256_mul_ps(gn, _mm256_mul_ps(_mm256_set1_ps(a), _mm256_set1_ps(c.inv)));
+  if (_mm256_movemask_ps(_mm256_cmp_ps(gk, _mm256_setzero_ps(), _CMP_NEQ_UQ)) == 0) return;
+  ScatterVoxelGradients<Kc>(taps, sample, r, gk, c.spread, grad_ref + ((b * H + y) * W + x) * Kc, c.gs);
+}
+
+// Voxels (d, y, x .. x + 7) of MeanBackwardRow on AVX2 where grad_mean's rows
+// are contiguous in x or its groups side by side: the eight projections,
+// validity and interior taps as vectors (EightPixelsAvx2's), the eight
+// voxels' group values (correlation, grad_mean, mean) transposed between
+// voxel-major and group-major so that the gradient's terms are vectors over
+// the voxels; only the scatters go voxel by voxel.
+template <int Kc>
+__attribute__((target("avx2"))) void MeanBackwardEightAvx2(
+    const MeanBackwardRowAvx2Context<Kc>& c, const Projection& P, int64_t b, int64_t y, int64_t x, int64_t at,
+    int64_t go, const float* ref, const float* depth, const float* grad_row, const VolumeStrides& grad_strides,
+    const float* norm, const float* mean, const float* view_weight, int64_t H, int64_t W, int64_t Hs, int64_t Ws,
+    int64_t plane, float* grad_ref, float* grad_weight) {
+  constexpr int KV = Kc / 8;
+  const float fy = static_cast<float>(y);
+  const float* z = depth + at;
+  const __m256 xs = _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(x)),
+                                                        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)));
+  const __m256 zs = _mm256_loadu_ps(z + x);
+  const __m256 vy = _mm256_set1_ps(fy);
+  const __m256 X = ProjectedCoordinate(P, 0, xs, vy, zs), Y = ProjectedCoordinate(P, 1, xs, vy, zs);
+  const __m256 Z = ProjectedCoordinate(P, 2, xs, vy, zs);
+  const __m256 eps = _mm256_set1_ps(1e-6f);
+  const __m256 abs_z = _mm256_andnot_ps(_mm256_set1_ps(-0.f), Z);
+  const __m256 safe_z = _mm256_blendv_ps(Z, eps, _mm256_cmp_ps(abs_z, eps, _CMP_LT_OQ));
+  const __m256 u = _mm256_div_ps(X, safe_z), v = _mm256_div_ps(Y, safe_z);
+  const float ws = static_cast<float>(Ws), hs = static_cast<float>(Hs);
+  const __m256 half = _mm256_set1_ps(-0.5f);
+  // Pixel's valid flag (within half a pixel of the image: every valid voxel has a tap inside).
+  __m256 valid = _mm256_and_ps(_mm256_cmp_ps(Z, eps, _CMP_GT_OQ), _mm256_cmp_ps(u, half, _CMP_GE_OQ));
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, _mm256_set1_ps(ws - 0.5f), _CMP_LE_OQ));
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(v, half, _CMP_GE_OQ));
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(v, _mm256_set1_ps(hs - 0.5f), _CMP_LE_OQ));
+  const int valid_bits = _mm256_movemask_ps(valid);
+  if (valid_bits == 0) return;
+  const __m256 x0f = _mm256_floor_ps(u), y0f = _mm256_floor_ps(v);
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.f);
+  const __m256 interior = _mm256_and_ps(
+      valid, _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(x0f, zero, _CMP_GE_OQ),
+                                         _mm256_cmp_ps(x0f, _mm256_set1_ps(ws - 2.f), _CMP_LE_OQ)),
+                           _mm256_and_ps(_mm256_cmp_ps(y0f, zero, _CMP_GE_OQ),
+                                         _mm256_cmp_ps(y0f, _mm256_set1_ps(hs - 2.f), _CMP_LE_OQ))));
+  const int interior_bits = _mm256_movemask_ps(interior);
+  const __m256 ax = _mm256_sub_ps(u, x0f), ay = _mm256_sub_ps(v, y0f);
+  const __m256 bx = _mm256_sub_ps(one, ax), by = _mm256_sub_ps(one, ay);
+  alignas(32) float w00[8], w01[8], w10[8], w11[8];
+  alignas(32) int32_t x0[8], y0[8];
+  _mm256_store_ps(w00, _mm256_mul_ps(bx, by));
+  _mm256_store_ps(w01, _mm256_mul_ps(ax, by));
+  _mm256_store_ps(w10, _mm256_mul_ps(bx, ay));
+  _mm256_store_ps(w11, _mm256_mul_ps(ax, ay));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(x0), _mm256_cvttps_epi32(_mm256_and_ps(interior, x0f)));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(y0), _mm256_cvttps_epi32(_mm256_and_ps(interior, y0f)));
+  const __m256 vinv = _mm256_set1_ps(c.inv);
+  const float* r = ref + ((b * H + y) * W + x) * Kc;
+  VoxelTaps taps[8];
+  __m256 sample[8][KV];
+  __m256 corr[8];  // voxel i's 8 group values, then (transposed) group g's 8 voxels
+  for (int i = 0; i < 8; ++i) {
+    corr[i] = zero;
+    if (!(valid_bits >> i & 1)) continue;
+    const float* ri = r + i * Kc;
+    if (interior_bits >> i & 1) {
+      const int64_t a = (static_cast<int64_t>(y0[i]) * Ws + x0[i]) * Kc;
+      taps[i] = {{w00[i], w01[i], w10[i], w11[i]}, {a, a + Kc, a + Ws * Kc, a + Ws * Kc + Kc}, 4};
+      const __m256 v00 = _mm256_set1_ps(w00[i]), v01 = _mm256_set1_ps(w01[i]);
+      const __m256 v10 = _mm256_set1_ps(w10[i]), v11 = _mm256_set1_ps(w11[i]);
+      const float* s = c.s + a;
+      __m256 prod[KV];
+      for (int k = 0; k < KV; ++k) {
+        __m256 t = _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(s + 8 * k)),
+                                 _mm256_mul_ps(v01, _mm256_loadu_ps(s + Kc + 8 * k)));
+        t = _mm256_add_ps(t, _mm256_mul_ps(v10, _mm256_loadu_ps(s + Ws * Kc + 8 * k)));
+        sample[i][k] = _mm256_add_ps(t, _mm256_mul_ps(v11, _mm256_loadu_ps(s + Ws * Kc + Kc + 8 * k)));
+        prod[k] = _mm256_mul_ps(_mm256_loadu_ps(ri + 8 * k), sample[i][k]);
+      }
+      corr[i] = GroupValues<Kc>(prod, vinv);
+    } else {  // a border tap: Pixel's own case, its taps as ValidSampleTaps gives them
+      const float xi = static_cast<float>(x + i);
+      BilinearTaps bilinear;
+      ValidSampleTaps(P, xi, fy, z[x + i], Hs, Ws, &bilinear);
+      corr[i] = BorderVoxel<Kc>(P, xi, fy, z[x + i], bilinear, c.s, Hs, Ws, ri, c.inv, &taps[i], sample[i]);
+    }
+  }
+  Transpose8x8(corr);
+  __m256 g[8], mn[8];  // group-major: g[k] = grad_mean of group k at the 8 voxels
+  if (grad_strides.x == 1) {
+    for (int k = 0; k < 8; ++k) g[k] = _mm256_loadu_ps(grad_row + k * grad_strides.g + x);
+  } else {  // channels-last: voxel i's 8 groups side by side
+    for (int i = 0; i < 8; ++i) g[i] = _mm256_loadu_ps(grad_row + (x + i) * grad_strides.x);
+    Transpose8x8(g);
+  }
+  for (int k = 0; k < 8; ++k) mn[k] = _mm256_loadu_ps(mean + go + k * plane + x);
+  const __m256 inv_norm = _mm256_div_ps(one, _mm256_loadu_ps(norm + at + x));
+  const __m256 a = view_weight ? _mm256_loadu_ps(view_weight + (b * H + y) * W + x) : one;
+  const __m256 a_inv = _mm256_mul_ps(a, vinv);
+  __m256 gw = zero;
+  for (int k = 0; k < 8; ++k) {
+    const __m256 gn = _mm256_mul_ps(g[k], inv_norm);
+    gw = _mm256_add_ps(gw, _mm256_mul_ps(gn, _mm256_sub_ps(corr[k], mn[k])));
+    g[k] = _mm256_mul_ps(gn, a_inv);  // gk, group-major
+  }
+  if (grad_weight) {
+    float* gwp = grad_weight + (b * H + y) * W + x;
+    const __m256 old = _mm256_loadu_ps(gwp);
+    _mm256_storeu_ps(gwp, _mm256_blendv_ps(old, _mm256_add_ps(old, gw), valid));
+  }
+  Transpose8x8(g);  // g[i]: voxel i's 8 gk
+  float* gr = grad_ref + ((b * H + y) * W + x) * Kc;
+  for (int i = 0; i < 8; ++i) {
+    if (!(valid_bits >> i & 1)) continue;
+    if (_mm256_movemask_ps(_mm256_cmp_ps(g[i], zero, _CMP_NEQ_UQ)) == 0) continue;
+    ScatterVoxelGradients<Kc>(taps[i], sample[i], r + i * Kc, g[i], c.spread, gr + i * Kc, c.gs);
+  }
+}
+
+// MeanBackwardRow on AVX2 for 8 groups of Kc = 8, 16 or 32 channels: eight
+// voxels at a time where grad_mean's layout allows, voxel by voxel otherwise
+// and for the row's tail.
 template <int Kc>
 __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, int64_t b, int64_t y, const float* ref,
                                                         const float* src, const float* depth, const float* grad,
@@ -662,85 +892,30 @@ __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, in
                                                         float* grad_src, float* grad_weight) {
   constexpr int KV = Kc / 8;
   const int64_t plane = D * H * W;
-  const float inv = static_cast<float>(kSimdGroups) / static_cast<float>(Kc);
-  const __m256 vinv = _mm256_set1_ps(inv);
-  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(plane)), lanes);
-  const __m256i grad_groups = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(grad_strides.g)), lanes);
-  // Channel vector k's groups (each group Kc / 8 channels wide).
-  __m256i spread[KV];
-  for (int k = 0; k < KV; ++k) {
+  MeanBackwardRowAvx2Context<Kc> c;
+  c.s = src + b * Hs * Ws * Kc;
+  c.gs = grad_src + b * Hs * Ws * Kc;
+  c.inv = static_cast<float>(kSimdGroups) / static_cast<float>(Kc);
+  for (int k = 0; k < KV; ++k) {  // channel vector k's groups (each group Kc / 8 channels wide)
     alignas(32) int32_t idx[8];
     for (int l = 0; l < 8; ++l) idx[l] = (8 * k + l) / (Kc / 8);
-    spread[k] = _mm256_load_si256(reinterpret_cast<const __m256i*>(idx));
+    c.spread[k] = _mm256_load_si256(reinterpret_cast<const __m256i*>(idx));
   }
-  const float* s = src + b * Hs * Ws * Kc;
-  float* gs = grad_src + b * Hs * Ws * Kc;
+  const bool eight = grad_strides.x == 1 || grad_strides.g == 1;
   for (int64_t d = 0; d < D; ++d) {
     const int64_t at = (b * D + d) * H * W + y * W;
     const int64_t go = (b * kSimdGroups * D + d) * H * W + y * W;
     const float* grad_row = grad + grad_strides.Row(b, d, y);
-    for (int64_t x = 0; x < W; ++x) {
-      BilinearTaps taps;
-      if (!ValidSampleTaps(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], Hs, Ws, &taps)) continue;
-      const float* r = ref + ((b * H + y) * W + x) * Kc;
-      float tap_w[4];
-      int64_t tap_at[4];
-      int num_taps = 0;
-      ForEachTapInside(taps, Hs, Ws, [&](float w, int64_t tap) {
-        tap_w[num_taps] = w;
-        tap_at[num_taps++] = tap * Kc;
-      });
-      __m256 sample[KV], rv[KV];
-      for (int k = 0; k < KV; ++k) rv[k] = _mm256_loadu_ps(r + 8 * k);
-      __m256 corr;
-      if (num_taps == 4) {  // interior: EightPixelsAvx2's sample and products
-        const __m256 v00 = _mm256_set1_ps(tap_w[0]), v01 = _mm256_set1_ps(tap_w[1]);
-        const __m256 v10 = _mm256_set1_ps(tap_w[2]), v11 = _mm256_set1_ps(tap_w[3]);
-        __m256 prod[KV];
-        for (int k = 0; k < KV; ++k) {
-          __m256 t = _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(s + tap_at[0] + 8 * k)),
-                                   _mm256_mul_ps(v01, _mm256_loadu_ps(s + tap_at[1] + 8 * k)));
-          t = _mm256_add_ps(t, _mm256_mul_ps(v10, _mm256_loadu_ps(s + tap_at[2] + 8 * k)));
-          sample[k] = _mm256_add_ps(t, _mm256_mul_ps(v11, _mm256_loadu_ps(s + tap_at[3] + 8 * k)));
-          prod[k] = _mm256_mul_ps(rv[k], sample[k]);
-        }
-        corr = GroupValues<Kc>(prod, vinv);
-      } else {  // a border tap: Pixel's own case
-        alignas(32) float values[kSimdGroups];
-        Pixel<Kc>(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], s, Hs, Ws, Kc, r, kSimdGroups, inv,
-                  values);
-        corr = _mm256_load_ps(values);
-        for (int k = 0; k < KV; ++k) sample[k] = _mm256_setzero_ps();
-        for (int t = 0; t < num_taps; ++t) {
-          const __m256 vw = _mm256_set1_ps(tap_w[t]);
-          for (int k = 0; k < KV; ++k) {
-            sample[k] = _mm256_add_ps(sample[k], _mm256_mul_ps(vw, _mm256_loadu_ps(s + tap_at[t] + 8 * k)));
-          }
-        }
+    int64_t x = 0;
+    if (eight) {
+      for (; x + 8 <= W; x += 8) {
+        MeanBackwardEightAvx2<Kc>(c, P, b, y, x, at, go, ref, depth, grad_row, grad_strides, norm, mean, view_weight,
+                                  H, W, Hs, Ws, plane, grad_ref, grad_weight);
       }
-      const float* gx = grad_row + x * grad_strides.x;
-      const __m256 g8 = grad_strides.g == 1 ? _mm256_loadu_ps(gx) : _mm256_i32gather_ps(gx, grad_groups, 4);
-      const __m256 gn = _mm256_mul_ps(g8, _mm256_set1_ps(1.f / norm[at + x]));
-      const __m256 mn = _mm256_i32gather_ps(mean + go + x, planes, 4);
-      if (grad_weight) grad_weight[(b * H + y) * W + x] += HorizontalSum(_mm256_mul_ps(gn, _mm256_sub_ps(corr, mn)));
-      const float a = view_weight ? view_weight[(b * H + y) * W + x] : 1.f;
-      const __m256 gk = _mm256_mul_ps(gn, _mm256_set1_ps(a * inv));
-      if (_mm256_movemask_ps(_mm256_cmp_ps(gk, _mm256_setzero_ps(), _CMP_NEQ_UQ)) == 0) continue;
-      __m256 g_ref[KV];
-      float* gr = grad_ref + ((b * H + y) * W + x) * Kc;
-      for (int k = 0; k < KV; ++k) {
-        const __m256 g = _mm256_permutevar8x32_ps(gk, spread[k]);
-        _mm256_storeu_ps(gr + 8 * k, _mm256_add_ps(_mm256_loadu_ps(gr + 8 * k), _mm256_mul_ps(g, sample[k])));
-        g_ref[k] = _mm256_mul_ps(g, rv[k]);
-      }
-      for (int t = 0; t < num_taps; ++t) {
-        const __m256 vw = _mm256_set1_ps(tap_w[t]);
-        float* gt = gs + tap_at[t];
-        for (int k = 0; k < KV; ++k) {
-          _mm256_storeu_ps(gt + 8 * k, _mm256_add_ps(_mm256_loadu_ps(gt + 8 * k), _mm256_mul_ps(vw, g_ref[k])));
-        }
-      }
+    }
+    for (; x < W; ++x) {
+      MeanBackwardVoxelAvx2<Kc>(c, P, b, y, x, at, go, ref, depth, grad_row, grad_strides, norm, mean, view_weight, H,
+                                W, Hs, Ws, plane, grad_ref, grad_weight);
     }
   }
 }
