@@ -1,5 +1,6 @@
 #include "model/cost_transformer.h"
 
+#include "model/functional/block_conv_transpose.h"
 #include "model/functional/matmul_precision.h"
 #include "model/functional/patch_embedding.h"
 
@@ -64,8 +65,10 @@ torch::Tensor CostTransformerImpl::forward(const torch::Tensor& volume) {
   }
   for (int64_t l = options.num_blocks() - 1; l >= 0; --l) {
     const torch::Tensor& skip = skips[l];
-    torch::Tensor up = ups[l]->as<torch::nn::ConvTranspose3d>()->forward(x.permute({0, 4, 1, 2, 3}));
-    up = up.slice(3, 0, skip.size(2)).slice(4, 0, skip.size(3)).permute({0, 2, 3, 4, 1});
+    // [B, D', H/2, W/2, 2C] -> [B, D', H, W, C], channels-last either way (model/functional/block_conv_transpose.h).
+    const torch::Tensor up = BlockConvTranspose3d(x, *ups[l]->as<torch::nn::ConvTranspose3d>())
+                                 .slice(2, 0, skip.size(2))
+                                 .slice(3, 0, skip.size(3));
     const torch::nn::LinearImpl* fuse = fuses[l]->as<torch::nn::Linear>();
     x = PrecisionLinear(torch::cat({up, skip}, -1), fuse->weight, fuse->bias);  // [B, D', H', W', C]
   }

@@ -1,9 +1,12 @@
 #include "model/window_attention.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <optional>
 
 #include <ATen/Parallel.h>
@@ -59,18 +62,34 @@ torch::Tensor WindowTokens(int64_t B, int64_t D, int64_t H, int64_t W, const Win
   return tokens;
 }
 
-torch::Tensor RelativePositionIndex(const Window3& win, const Window3& table) {
+namespace {
+
+torch::Tensor ComputeRelativePositionIndex(const Window3& win, const Window3& table) {
   const int64_t N = win[0] * win[1] * win[2];
   torch::Tensor index = torch::empty({N, N}, torch::kInt64);
-  auto a = index.accessor<int64_t, 2>();
+  int64_t* a = index.data_ptr<int64_t>();
   for (int64_t i = 0; i < N; ++i) {
     const int64_t di = i / (win[1] * win[2]), hi = (i / win[2]) % win[1], wi = i % win[2];
     for (int64_t j = 0; j < N; ++j) {
       const int64_t dj = j / (win[1] * win[2]), hj = (j / win[2]) % win[1], wj = j % win[2];
-      a[i][j] = (di - dj + table[0] - 1) * (2 * table[1] - 1) * (2 * table[2] - 1) +
-                (hi - hj + table[1] - 1) * (2 * table[2] - 1) + (wi - wj + table[2] - 1);
+      a[i * N + j] = (di - dj + table[0] - 1) * (2 * table[1] - 1) * (2 * table[2] - 1) +
+                     (hi - hj + table[1] - 1) * (2 * table[2] - 1) + (wi - wj + table[2] - 1);
     }
   }
+  return index;
+}
+
+}  // namespace
+
+torch::Tensor RelativePositionIndex(const Window3& win, const Window3& table) {
+  // Each attention's forward asks for it (a few distinct windows a network):
+  // computed once per (window, table) and shared, never written after.
+  static std::mutex mutex;
+  static std::map<std::array<int64_t, 6>, torch::Tensor> cache;
+  const std::array<int64_t, 6> key = {win[0], win[1], win[2], table[0], table[1], table[2]};
+  const std::lock_guard<std::mutex> lock(mutex);
+  torch::Tensor& index = cache[key];
+  if (!index.defined()) index = ComputeRelativePositionIndex(win, table);
   return index;
 }
 

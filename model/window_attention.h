@@ -21,7 +21,7 @@ torch::Tensor WindowReverse(const torch::Tensor& windows, const Window3& window,
 
 // [N, N] int64 index into a relative position bias table built for
 // `table_window` ((2d-1)(2h-1)(2w-1) rows), for tokens of a (possibly smaller,
-// clipped) `window`.
+// clipped) `window`. Shared by every caller asking for the same pair: read only.
 torch::Tensor RelativePositionIndex(const Window3& window, const Window3& table_window);
 
 // [nW, N, N] additive mask (0 or -100) that keeps attention inside the

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <type_traits>
 #include <vector>
@@ -291,14 +292,16 @@ struct Block {
 
 // A window's rows of one block into buf [h, N, D] (each head's rows
 // contiguous, as the pair kernels read them), and back: one pass over the
-// window's rows, each read or written whole.
+// window's rows, each read or written whole, a head's D channels a fixed-size
+// copy (the compiler's vector moves; element by element it cannot rule out
+// that the buffers overlap).
 template <int D>
 void GatherWindow(const Block<const float>& in, const WindowRows& rows, int64_t b, int64_t heads, float* buf) {
   const int64_t N = rows.N;
   for (int64_t n = 0; n < N; ++n) {
     const float* src = in.data + rows.Row(b, n) * in.stride;
     for (int64_t head = 0; head < heads; ++head) {
-      for (int c = 0; c < D; ++c) buf[(head * N + n) * D + c] = src[head * D + c];
+      std::memcpy(buf + (head * N + n) * D, src + head * D, D * sizeof(float));
     }
   }
 }
@@ -309,7 +312,7 @@ void ScatterWindow(const float* buf, const WindowRows& rows, int64_t b, int64_t 
   for (int64_t n = 0; n < N; ++n) {
     float* dst = out.data + rows.Row(b, n) * out.stride;
     for (int64_t head = 0; head < heads; ++head) {
-      for (int c = 0; c < D; ++c) dst[head * D + c] = buf[(head * N + n) * D + c];
+      std::memcpy(dst + head * D, buf + (head * N + n) * D, D * sizeof(float));
     }
   }
 }
