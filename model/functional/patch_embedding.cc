@@ -1,5 +1,6 @@
 #include "model/functional/patch_embedding.h"
 
+#include <algorithm>
 #include <atomic>
 
 #include <ATen/Parallel.h>
@@ -51,24 +52,40 @@ void CopyPatchRow(const Patches& g, int64_t r, const float* from, float* to) {
   CopyPatchRow<kToPatches, 0>(g, r, from, to);
 }
 
-// A thread's row of patches [W', P] as a tensor (for the products).
-torch::Tensor RowBuffer(const Patches& g) { return torch::empty({g.Wp(), g.P()}, torch::kFloat32); }
+// Rows of patches a product takes: ~256 patches (their unfolded values,
+// 256 x P floats, in L2), whole rows (a row's W' tokens and the next row's
+// are consecutive, so a block of rows is one range of tokens). A row at a
+// time the Cost Transformer's products were of 20-80 patches, ~1100 calls a
+// training step.
+int64_t RowsPerProduct(const Patches& g) { return std::max<int64_t>(1, 256 / g.Wp()); }
 
-// tokens [T, E] = patches weight^T + bias, a row of patches at a time (the
-// unfolded patches of one row in L2; no [T, P] tensor).
+// A thread's block of rows of patches [rows W', P] as a tensor (for the products).
+torch::Tensor RowBuffer(const Patches& g) { return torch::empty({RowsPerProduct(g) * g.Wp(), g.P()}, torch::kFloat32); }
+
+// Calls f(r, n) for the blocks of n rows of patches [r, r + n) in [begin, end).
+template <typename F>
+void ForEachRowBlock(const Patches& g, int64_t begin, int64_t end, F&& f) {
+  const int64_t step = RowsPerProduct(g);
+  for (int64_t r = begin; r < end; r += step) f(r, std::min(step, end - r));
+}
+
+// tokens [T, E] = patches weight^T + bias, a block of rows of patches at a
+// time (their unfolded patches in L2; no [T, P] tensor).
 torch::Tensor EmbedRows(const torch::Tensor& x, const torch::Tensor& w2, const torch::Tensor& bias,
                         const Patches& g) {
   torch::Tensor tokens = torch::empty({g.Tokens(), w2.size(0)}, x.options());
   const torch::Tensor wt = w2.t();
   const float* in = x.data_ptr<float>();
+  const int64_t Wp = g.Wp(), P = g.P();
   ParallelForChunks(g.B * g.Dp() * g.Hp(), [&](int64_t, int64_t begin, int64_t end) {
     torch::NoGradGuard no_grad;  // the products' out= forms (autograd's own thread state aside)
-    torch::Tensor patches = RowBuffer(g);
-    for (int64_t r = begin; r < end; ++r) {
-      CopyPatchRow<true>(g, r, in, patches.data_ptr<float>());
-      torch::Tensor out = tokens.narrow(0, r * g.Wp(), g.Wp());
+    torch::Tensor buffer = RowBuffer(g);
+    ForEachRowBlock(g, begin, end, [&](int64_t r, int64_t n) {
+      torch::Tensor patches = buffer.narrow(0, 0, n * Wp);
+      for (int64_t k = 0; k < n; ++k) CopyPatchRow<true>(g, r + k, in, patches.data_ptr<float>() + k * Wp * P);
+      torch::Tensor out = tokens.narrow(0, r * Wp, n * Wp);
       torch::addmm_out(out, bias, patches, wt);
-    }
+    });
   });
   return tokens;
 }
@@ -83,7 +100,7 @@ class PatchEmbeddingFunction : public torch::autograd::Function<PatchEmbeddingFu
     return EmbedRows(x, w2, bias.detach(), g).view({g.B, g.Dp(), g.Hp(), g.Wp(), weight.size(0)});
   }
 
-  // Per row of patches: grad_patches = grad w2, folded into grad_x; and
+  // Per block of rows of patches: grad_patches = grad w2, folded into grad_x; and
   // grad_w2 += grad^T patches (the patches unfolded again), one sum a thread.
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
                                                  torch::autograd::variable_list grads) {
@@ -97,20 +114,23 @@ class PatchEmbeddingFunction : public torch::autograd::Function<PatchEmbeddingFu
     torch::Tensor grad_x = want_x ? torch::empty(x.sizes(), x.options()) : torch::Tensor();
     torch::Tensor parts = want_w ? torch::zeros({ParallelChunkThreads(), E, g.P()}, x.options()) : torch::Tensor();
     const float* in = x.data_ptr<float>();
+    const int64_t Wp = g.Wp(), P = g.P();
     ParallelForChunks(g.B * g.Dp() * g.Hp(), [&](int64_t t, int64_t begin, int64_t end) {
       torch::NoGradGuard no_grad;
-      torch::Tensor patches = RowBuffer(g);
-      for (int64_t r = begin; r < end; ++r) {
-        const torch::Tensor rows = grad.narrow(0, r * g.Wp(), g.Wp());  // [W', E]
+      torch::Tensor buffer = RowBuffer(g);
+      ForEachRowBlock(g, begin, end, [&](int64_t r, int64_t n) {
+        const torch::Tensor rows = grad.narrow(0, r * Wp, n * Wp);  // [n W', E]
+        torch::Tensor patches = buffer.narrow(0, 0, n * Wp);
+        float* p = patches.data_ptr<float>();
         if (want_x) {
           torch::mm_out(patches, rows, w2);
-          CopyPatchRow<false>(g, r, patches.data_ptr<float>(), grad_x.data_ptr<float>());
+          for (int64_t k = 0; k < n; ++k) CopyPatchRow<false>(g, r + k, p + k * Wp * P, grad_x.data_ptr<float>());
         }
         if (want_w) {
-          CopyPatchRow<true>(g, r, in, patches.data_ptr<float>());
+          for (int64_t k = 0; k < n; ++k) CopyPatchRow<true>(g, r + k, in, p + k * Wp * P);
           parts[t].addmm_(rows.t(), patches);
         }
-      }
+      });
     });
     return {grad_x, want_w ? parts.sum(0).view(weight.sizes()) : torch::Tensor(),
             ctx->needs_input_grad(2) ? grad.sum(0) : torch::Tensor()};

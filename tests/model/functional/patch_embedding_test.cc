@@ -8,15 +8,17 @@ namespace {
 namespace F = torch::nn::functional;
 
 // Output and the gradients of the volume, weight and bias equal the strided
-// convolution's (in double), for the Cost Transformer's 2 x 4 x 4 patches
-// and an uneven kernel.
+// convolution's (in double), for the Cost Transformer's 2 x 4 x 4 patches,
+// an uneven kernel, and rows of 50 patches (five rows a product: blocks of
+// rows, the last one short).
 TEST(PatchEmbedding3d, EqualsTheStridedConvolution) {
   torch::manual_seed(5);
-  for (const std::vector<int64_t>& kernel : {std::vector<int64_t>{2, 4, 4}, std::vector<int64_t>{1, 3, 2}}) {
+  for (const auto& [kernel, Wp] : {std::pair<std::vector<int64_t>, int64_t>{{2, 4, 4}, 5}, {{1, 3, 2}, 5},
+                                   {{1, 2, 2}, 50}}) {
     const int64_t C = 9, E = 7;
-    const torch::Tensor x0 = torch::randn({2, C, 4 * kernel[0], 3 * kernel[1], 5 * kernel[2]});
+    const torch::Tensor x0 = torch::randn({2, C, 4 * kernel[0], 3 * kernel[1], Wp * kernel[2]});
     const torch::Tensor w0 = torch::randn({E, C, kernel[0], kernel[1], kernel[2]}), b0 = torch::randn({E});
-    const torch::Tensor grad = torch::randn({2, 4, 3, 5, E});
+    const torch::Tensor grad = torch::randn({2, 4, 3, Wp, E});
     auto run = [&](bool patches) {
       const auto dtype = patches ? torch::kFloat32 : torch::kFloat64;
       auto leaf = [&](const torch::Tensor& t) { return t.to(dtype).detach().requires_grad_(true); };
