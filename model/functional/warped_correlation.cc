@@ -266,12 +266,21 @@ __attribute__((target("avx2"), always_inline)) inline __m256 ProjectedCoordinate
   return _mm256_add_ps(_mm256_mul_ps(_mm256_add_ps(a, _mm256_set1_ps(P.r[3 * i + 2])), zs), _mm256_set1_ps(P.t[i]));
 }
 
-// Pixels [x, x + 8) of one row.
-template <int Kc>
-__attribute__((target("avx2"), always_inline)) inline void EightPixelsAvx2(
-    const Projection& P, float fy, const float* z, const float* s, int64_t Hs, int64_t Ws, const float* r,
-    float inv, int64_t plane, const Sink& sink, const RowOffsets& at, int64_t x) {
-  constexpr int kVectors = Kc / 8;
+// The projections of eight reference pixels [x, x + 8) of a row at depths
+// z[x ..] into the source, as vectors with Pixel's scalar operations in its
+// order (no FMA contraction): Pixel's valid flag, whether some tap lies
+// inside the source, whether all four do (Pixel's interior case), and the
+// interior lanes' tap weights and top-left corners (0 in other lanes). The
+// forward's rows and the mean's backward both sample through it.
+struct EightTaps {
+  __m256 valid, inside, interior;  // lane masks
+  alignas(32) float w00[8], w01[8], w10[8], w11[8];
+  alignas(32) int32_t x0[8], y0[8];
+};
+
+__attribute__((target("avx2"), always_inline)) inline void ProjectEight(const Projection& P, float fy, const float* z,
+                                                                        int64_t x, int64_t Hs, int64_t Ws,
+                                                                        EightTaps* t) {
   const __m256 xs = _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(x)),
                                                         _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)));
   const __m256 zs = _mm256_loadu_ps(z + x);
@@ -284,35 +293,66 @@ __attribute__((target("avx2"), always_inline)) inline void EightPixelsAvx2(
   const __m256 u = _mm256_div_ps(X, safe_z), v = _mm256_div_ps(Y, safe_z);
   const float ws = static_cast<float>(Ws), hs = static_cast<float>(Hs);
   const __m256 half = _mm256_set1_ps(-0.5f);
-  __m256 valid_mask = _mm256_and_ps(_mm256_cmp_ps(Z, eps, _CMP_GT_OQ), _mm256_cmp_ps(u, half, _CMP_GE_OQ));
-  valid_mask = _mm256_and_ps(valid_mask, _mm256_cmp_ps(u, _mm256_set1_ps(ws - 0.5f), _CMP_LE_OQ));
-  valid_mask = _mm256_and_ps(valid_mask, _mm256_cmp_ps(v, half, _CMP_GE_OQ));
-  valid_mask = _mm256_and_ps(valid_mask, _mm256_cmp_ps(v, _mm256_set1_ps(hs - 0.5f), _CMP_LE_OQ));
-  const __m256 valid = _mm256_and_ps(valid_mask, _mm256_set1_ps(1.f));
+  __m256 valid = _mm256_and_ps(_mm256_cmp_ps(Z, eps, _CMP_GT_OQ), _mm256_cmp_ps(u, half, _CMP_GE_OQ));
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, _mm256_set1_ps(ws - 0.5f), _CMP_LE_OQ));
+  valid = _mm256_and_ps(valid, _mm256_cmp_ps(v, half, _CMP_GE_OQ));
+  t->valid = _mm256_and_ps(valid, _mm256_cmp_ps(v, _mm256_set1_ps(hs - 0.5f), _CMP_LE_OQ));
   const __m256 minus_one = _mm256_set1_ps(-1.f);
-  const __m256 inside = _mm256_and_ps(
+  t->inside = _mm256_and_ps(
       _mm256_and_ps(_mm256_cmp_ps(u, minus_one, _CMP_GT_OQ), _mm256_cmp_ps(u, _mm256_set1_ps(ws), _CMP_LT_OQ)),
       _mm256_and_ps(_mm256_cmp_ps(v, minus_one, _CMP_GT_OQ), _mm256_cmp_ps(v, _mm256_set1_ps(hs), _CMP_LT_OQ)));
   const __m256 x0f = _mm256_floor_ps(u), y0f = _mm256_floor_ps(v);
   const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.f);
-  // All four taps in the source (Pixel's interior case); only for `inside` lanes.
-  const __m256 interior = _mm256_and_ps(
-      inside, _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(x0f, zero, _CMP_GE_OQ),
-                                          _mm256_cmp_ps(x0f, _mm256_set1_ps(ws - 2.f), _CMP_LE_OQ)),
-                            _mm256_and_ps(_mm256_cmp_ps(y0f, zero, _CMP_GE_OQ),
-                                          _mm256_cmp_ps(y0f, _mm256_set1_ps(hs - 2.f), _CMP_LE_OQ))));
+  t->interior = _mm256_and_ps(
+      t->inside, _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(x0f, zero, _CMP_GE_OQ),
+                                             _mm256_cmp_ps(x0f, _mm256_set1_ps(ws - 2.f), _CMP_LE_OQ)),
+                               _mm256_and_ps(_mm256_cmp_ps(y0f, zero, _CMP_GE_OQ),
+                                             _mm256_cmp_ps(y0f, _mm256_set1_ps(hs - 2.f), _CMP_LE_OQ))));
   const __m256 ax = _mm256_sub_ps(u, x0f), ay = _mm256_sub_ps(v, y0f);
   const __m256 bx = _mm256_sub_ps(one, ax), by = _mm256_sub_ps(one, ay);
-  alignas(32) float w00[8], w01[8], w10[8], w11[8];
-  alignas(32) int32_t x0[8], y0[8];
-  _mm256_store_ps(w00, _mm256_mul_ps(bx, by));
-  _mm256_store_ps(w01, _mm256_mul_ps(ax, by));
-  _mm256_store_ps(w10, _mm256_mul_ps(bx, ay));
-  _mm256_store_ps(w11, _mm256_mul_ps(ax, ay));
-  const __m256 safe_x0 = _mm256_and_ps(interior, x0f), safe_y0 = _mm256_and_ps(interior, y0f);
-  _mm256_store_si256(reinterpret_cast<__m256i*>(x0), _mm256_cvttps_epi32(safe_x0));
-  _mm256_store_si256(reinterpret_cast<__m256i*>(y0), _mm256_cvttps_epi32(safe_y0));
-  const int inside_bits = _mm256_movemask_ps(inside), interior_bits = _mm256_movemask_ps(interior);
+  _mm256_store_ps(t->w00, _mm256_mul_ps(bx, by));
+  _mm256_store_ps(t->w01, _mm256_mul_ps(ax, by));
+  _mm256_store_ps(t->w10, _mm256_mul_ps(bx, ay));
+  _mm256_store_ps(t->w11, _mm256_mul_ps(ax, ay));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(t->x0), _mm256_cvttps_epi32(_mm256_and_ps(t->interior, x0f)));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(t->y0), _mm256_cvttps_epi32(_mm256_and_ps(t->interior, y0f)));
+}
+
+// The sample of Kc channels where all four taps lie inside the source (a:
+// the top-left tap's channels in the channels-last source of width Ws), in
+// Pixel's order ((w00 a + w01 b) + w10 c) + w11 d, and its products with the
+// reference channels, eight channels a vector.
+template <int Kc>
+__attribute__((target("avx2"), always_inline)) inline void InteriorSampleAvx2(const float* a, int64_t Ws, float w00,
+                                                                              float w01, float w10, float w11,
+                                                                              const float* ref, __m256* sample,
+                                                                              __m256* prod) {
+  const float* b = a + Kc;
+  const float* c = a + Ws * Kc;
+  const float* d = c + Kc;
+  const __m256 v00 = _mm256_set1_ps(w00), v01 = _mm256_set1_ps(w01);
+  const __m256 v10 = _mm256_set1_ps(w10), v11 = _mm256_set1_ps(w11);
+  for (int k = 0; k < Kc / 8; ++k) {
+    __m256 t = _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(a + 8 * k)), _mm256_mul_ps(v01, _mm256_loadu_ps(b + 8 * k)));
+    t = _mm256_add_ps(t, _mm256_mul_ps(v10, _mm256_loadu_ps(c + 8 * k)));
+    sample[k] = _mm256_add_ps(t, _mm256_mul_ps(v11, _mm256_loadu_ps(d + 8 * k)));
+    prod[k] = _mm256_mul_ps(_mm256_loadu_ps(ref + 8 * k), sample[k]);
+  }
+}
+
+// Pixels [x, x + 8) of one row.
+template <int Kc>
+__attribute__((target("avx2"), always_inline)) inline void EightPixelsAvx2(
+    const Projection& P, float fy, const float* z, const float* s, int64_t Hs, int64_t Ws, const float* r,
+    float inv, int64_t plane, const Sink& sink, const RowOffsets& at, int64_t x) {
+  constexpr int kVectors = Kc / 8;
+  EightTaps taps;
+  ProjectEight(P, fy, z, x, Hs, Ws, &taps);
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.f);
+  const __m256 valid = _mm256_and_ps(taps.valid, one);
+  const int inside_bits = _mm256_movemask_ps(taps.inside), interior_bits = _mm256_movemask_ps(taps.interior);
+  const float *w00 = taps.w00, *w01 = taps.w01, *w10 = taps.w10, *w11 = taps.w11;
+  const int32_t *x0 = taps.x0, *y0 = taps.y0;
   const __m256 vinv = _mm256_set1_ps(inv);
   __m256 rows[8];
   for (int i = 0; i < 8; ++i) {
@@ -325,19 +365,9 @@ __attribute__((target("avx2"), always_inline)) inline void EightPixelsAvx2(
     }
     __m256 p[kVectors];
     if (interior_bits >> i & 1) {
-      const float* a = s + (static_cast<int64_t>(y0[i]) * Ws + x0[i]) * Kc;
-      const float* b = a + Kc;
-      const float* c = a + Ws * Kc;
-      const float* d = c + Kc;
-      const __m256 v00 = _mm256_set1_ps(w00[i]), v01 = _mm256_set1_ps(w01[i]);
-      const __m256 v10 = _mm256_set1_ps(w10[i]), v11 = _mm256_set1_ps(w11[i]);
-      for (int k = 0; k < kVectors; ++k) {
-        __m256 t = _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(a + 8 * k)),
-                                 _mm256_mul_ps(v01, _mm256_loadu_ps(b + 8 * k)));
-        t = _mm256_add_ps(t, _mm256_mul_ps(v10, _mm256_loadu_ps(c + 8 * k)));
-        t = _mm256_add_ps(t, _mm256_mul_ps(v11, _mm256_loadu_ps(d + 8 * k)));
-        p[k] = _mm256_mul_ps(_mm256_loadu_ps(ref + 8 * k), t);
-      }
+      __m256 sample[kVectors];
+      InteriorSampleAvx2<Kc>(s + (static_cast<int64_t>(y0[i]) * Ws + x0[i]) * Kc, Ws, w00[i], w01[i], w10[i], w11[i],
+                             ref, sample, p);
     } else {  // outside the source: the sample is 0
       for (int k = 0; k < kVectors; ++k) p[k] = _mm256_mul_ps(_mm256_loadu_ps(ref + 8 * k), zero);
     }
@@ -739,13 +769,7 @@ __attribute__((target("avx2"))) void MeanBackwardVoxelAvx2(
     const int64_t a = (bilinear.y0 * Ws + bilinear.x0) * Kc;
     taps = {{bilinear.w[0], bilinear.w[1], bilinear.w[2], bilinear.w[3]}, {a, a + Kc, a + Ws * Kc, a + Ws * Kc + Kc}, 4};
     __m256 prod[KV];
-    for (int k = 0; k < KV; ++k) {
-      __m256 t = _mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(taps.w[0]), _mm256_loadu_ps(c.s + taps.at[0] + 8 * k)),
-                               _mm256_mul_ps(_mm256_set1_ps(taps.w[1]), _mm256_loadu_ps(c.s + taps.at[1] + 8 * k)));
-      t = _mm256_add_ps(t, _mm256_mul_ps(_mm256_set1_ps(taps.w[2]), _mm256_loadu_ps(c.s + taps.at[2] + 8 * k)));
-      sample[k] = _mm256_add_ps(t, _mm256_mul_ps(_mm256_set1_ps(taps.w[3]), _mm256_loadu_ps(c.s + taps.at[3] + 8 * k)));
-      prod[k] = _mm256_mul_ps(_mm256_loadu_ps(r + 8 * k), sample[k]);
-    }
+    InteriorSampleAvx2<Kc>(c.s + a, Ws, taps.w[0], taps.w[1], taps.w[2], taps.w[3], r, sample, prod);
     corr = GroupValues<Kc>(prod, _mm256_set1_ps(c.inv));
   } else {
     corr = BorderVoxel<Kc>(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], bilinear, c.s, Hs, Ws, r,
@@ -780,43 +804,15 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(
   constexpr int KV = Kc / 8;
   const float fy = static_cast<float>(y);
   const float* z = depth + at;
-  const __m256 xs = _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(x)),
-                                                        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)));
-  const __m256 zs = _mm256_loadu_ps(z + x);
-  const __m256 vy = _mm256_set1_ps(fy);
-  const __m256 X = ProjectedCoordinate(P, 0, xs, vy, zs), Y = ProjectedCoordinate(P, 1, xs, vy, zs);
-  const __m256 Z = ProjectedCoordinate(P, 2, xs, vy, zs);
-  const __m256 eps = _mm256_set1_ps(1e-6f);
-  const __m256 abs_z = _mm256_andnot_ps(_mm256_set1_ps(-0.f), Z);
-  const __m256 safe_z = _mm256_blendv_ps(Z, eps, _mm256_cmp_ps(abs_z, eps, _CMP_LT_OQ));
-  const __m256 u = _mm256_div_ps(X, safe_z), v = _mm256_div_ps(Y, safe_z);
-  const float ws = static_cast<float>(Ws), hs = static_cast<float>(Hs);
-  const __m256 half = _mm256_set1_ps(-0.5f);
-  // Pixel's valid flag (within half a pixel of the image: every valid voxel has a tap inside).
-  __m256 valid = _mm256_and_ps(_mm256_cmp_ps(Z, eps, _CMP_GT_OQ), _mm256_cmp_ps(u, half, _CMP_GE_OQ));
-  valid = _mm256_and_ps(valid, _mm256_cmp_ps(u, _mm256_set1_ps(ws - 0.5f), _CMP_LE_OQ));
-  valid = _mm256_and_ps(valid, _mm256_cmp_ps(v, half, _CMP_GE_OQ));
-  valid = _mm256_and_ps(valid, _mm256_cmp_ps(v, _mm256_set1_ps(hs - 0.5f), _CMP_LE_OQ));
+  EightTaps eight;
+  ProjectEight(P, fy, z, x, Hs, Ws, &eight);
+  const __m256 valid = eight.valid;  // every valid voxel has a tap inside
   const int valid_bits = _mm256_movemask_ps(valid);
   if (valid_bits == 0) return;
-  const __m256 x0f = _mm256_floor_ps(u), y0f = _mm256_floor_ps(v);
+  const int interior_bits = _mm256_movemask_ps(_mm256_and_ps(valid, eight.interior));
   const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.f);
-  const __m256 interior = _mm256_and_ps(
-      valid, _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(x0f, zero, _CMP_GE_OQ),
-                                         _mm256_cmp_ps(x0f, _mm256_set1_ps(ws - 2.f), _CMP_LE_OQ)),
-                           _mm256_and_ps(_mm256_cmp_ps(y0f, zero, _CMP_GE_OQ),
-                                         _mm256_cmp_ps(y0f, _mm256_set1_ps(hs - 2.f), _CMP_LE_OQ))));
-  const int interior_bits = _mm256_movemask_ps(interior);
-  const __m256 ax = _mm256_sub_ps(u, x0f), ay = _mm256_sub_ps(v, y0f);
-  const __m256 bx = _mm256_sub_ps(one, ax), by = _mm256_sub_ps(one, ay);
-  alignas(32) float w00[8], w01[8], w10[8], w11[8];
-  alignas(32) int32_t x0[8], y0[8];
-  _mm256_store_ps(w00, _mm256_mul_ps(bx, by));
-  _mm256_store_ps(w01, _mm256_mul_ps(ax, by));
-  _mm256_store_ps(w10, _mm256_mul_ps(bx, ay));
-  _mm256_store_ps(w11, _mm256_mul_ps(ax, ay));
-  _mm256_store_si256(reinterpret_cast<__m256i*>(x0), _mm256_cvttps_epi32(_mm256_and_ps(interior, x0f)));
-  _mm256_store_si256(reinterpret_cast<__m256i*>(y0), _mm256_cvttps_epi32(_mm256_and_ps(interior, y0f)));
+  const float *w00 = eight.w00, *w01 = eight.w01, *w10 = eight.w10, *w11 = eight.w11;
+  const int32_t *x0 = eight.x0, *y0 = eight.y0;
   const __m256 vinv = _mm256_set1_ps(c.inv);
   const float* r = ref + ((b * H + y) * W + x) * Kc;
   VoxelTaps taps[8];
@@ -829,17 +825,8 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(
     if (interior_bits >> i & 1) {
       const int64_t a = (static_cast<int64_t>(y0[i]) * Ws + x0[i]) * Kc;
       taps[i] = {{w00[i], w01[i], w10[i], w11[i]}, {a, a + Kc, a + Ws * Kc, a + Ws * Kc + Kc}, 4};
-      const __m256 v00 = _mm256_set1_ps(w00[i]), v01 = _mm256_set1_ps(w01[i]);
-      const __m256 v10 = _mm256_set1_ps(w10[i]), v11 = _mm256_set1_ps(w11[i]);
-      const float* s = c.s + a;
       __m256 prod[KV];
-      for (int k = 0; k < KV; ++k) {
-        __m256 t = _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(s + 8 * k)),
-                                 _mm256_mul_ps(v01, _mm256_loadu_ps(s + Kc + 8 * k)));
-        t = _mm256_add_ps(t, _mm256_mul_ps(v10, _mm256_loadu_ps(s + Ws * Kc + 8 * k)));
-        sample[i][k] = _mm256_add_ps(t, _mm256_mul_ps(v11, _mm256_loadu_ps(s + Ws * Kc + Kc + 8 * k)));
-        prod[k] = _mm256_mul_ps(_mm256_loadu_ps(ri + 8 * k), sample[i][k]);
-      }
+      InteriorSampleAvx2<Kc>(c.s + a, Ws, w00[i], w01[i], w10[i], w11[i], ri, sample[i], prod);
       corr[i] = GroupValues<Kc>(prod, vinv);
     } else {  // a border tap: Pixel's own case, its taps as ValidSampleTaps gives them
       const float xi = static_cast<float>(x + i);
