@@ -333,7 +333,8 @@ __attribute__((target("avx2"), always_inline)) inline void InteriorSampleAvx2(co
   const __m256 v00 = _mm256_set1_ps(w00), v01 = _mm256_set1_ps(w01);
   const __m256 v10 = _mm256_set1_ps(w10), v11 = _mm256_set1_ps(w11);
   for (int k = 0; k < Kc / 8; ++k) {
-    __m256 t = _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(a + 8 * k)), _mm256_mul_ps(v01, _mm256_loadu_ps(b + 8 * k)));
+    __m256 t =
+        _mm256_add_ps(_mm256_mul_ps(v00, _mm256_loadu_ps(a + 8 * k)), _mm256_mul_ps(v01, _mm256_loadu_ps(b + 8 * k)));
     t = _mm256_add_ps(t, _mm256_mul_ps(v10, _mm256_loadu_ps(c + 8 * k)));
     sample[k] = _mm256_add_ps(t, _mm256_mul_ps(v11, _mm256_loadu_ps(d + 8 * k)));
     prod[k] = _mm256_mul_ps(_mm256_loadu_ps(ref + 8 * k), sample[k]);
@@ -342,9 +343,11 @@ __attribute__((target("avx2"), always_inline)) inline void InteriorSampleAvx2(co
 
 // Pixels [x, x + 8) of one row.
 template <int Kc>
-__attribute__((target("avx2"), always_inline)) inline void EightPixelsAvx2(
-    const Projection& P, float fy, const float* z, const float* s, int64_t Hs, int64_t Ws, const float* r,
-    float inv, int64_t plane, const Sink& sink, const RowOffsets& at, int64_t x) {
+__attribute__((target("avx2"), always_inline)) inline void EightPixelsAvx2(const Projection& P, float fy,
+                                                                           const float* z, const float* s, int64_t Hs,
+                                                                           int64_t Ws, const float* r, float inv,
+                                                                           int64_t plane, const Sink& sink,
+                                                                           const RowOffsets& at, int64_t x) {
   constexpr int kVectors = Kc / 8;
   EightTaps taps;
   ProjectEight(P, fy, z, x, Hs, Ws, &taps);
@@ -738,12 +741,18 @@ __attribute__((target("avx2"), always_inline)) inline __m256 BorderVoxel(const P
   return _mm256_load_ps(values);
 }
 
-// The row's constants: the source and its gradient buffer of batch item b,
+// One row (b, y) of MeanBackwardRow on AVX2 at depth d: what the voxels'
+// backward reads and writes (MeanBackwardRow's arguments, the source and its
+// gradient buffer of batch item b; at, go and grad_row set for each depth),
 // and the permutations spreading a voxel's 8 group values over its channels.
 template <int Kc>
 struct MeanBackwardRowAvx2Context {
-  const float* s;
-  float* gs;
+  Projection P;
+  int64_t b, y, H, W, Hs, Ws, plane;
+  int64_t at, go;  // the row's first voxel in [B, D, H, W] and in group 0 of [B, G, D, H, W]
+  const float *ref, *depth, *norm, *mean, *view_weight, *s, *grad_row;
+  VolumeStrides grad_strides;
+  float *gs, *grad_ref, *grad_weight;
   float inv;
   __m256i spread[Kc / 8];
 };
@@ -752,41 +761,41 @@ struct MeanBackwardRowAvx2Context {
 // scalar, the gradients of its 8 groups gathered from their planes. The row's
 // tail and grad_mean layouts other than contiguous or channels-last rows.
 template <int Kc>
-__attribute__((target("avx2"))) void MeanBackwardVoxelAvx2(
-    const MeanBackwardRowAvx2Context<Kc>& c, const Projection& P, int64_t b, int64_t y, int64_t x, int64_t at,
-    int64_t go, const float* ref, const float* depth, const float* grad_row, const VolumeStrides& grad_strides,
-    const float* norm, const float* mean, const float* view_weight, int64_t H, int64_t W, int64_t Hs, int64_t Ws,
-    int64_t plane, float* grad_ref, float* grad_weight) {
+__attribute__((target("avx2"))) void MeanBackwardVoxelAvx2(const MeanBackwardRowAvx2Context<Kc>& c, int64_t x) {
   constexpr int KV = Kc / 8;
   BilinearTaps bilinear;
-  if (!ValidSampleTaps(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], Hs, Ws, &bilinear)) return;
-  const float* r = ref + ((b * H + y) * W + x) * Kc;
+  if (!ValidSampleTaps(c.P, static_cast<float>(x), static_cast<float>(c.y), c.depth[c.at + x], c.Hs, c.Ws, &bilinear))
+    return;
+  const float* r = c.ref + ((c.b * c.H + c.y) * c.W + x) * Kc;
   VoxelTaps taps;
   __m256 sample[KV];
   __m256 corr;
-  const bool interior = bilinear.x0 >= 0 && bilinear.x0 + 1 < Ws && bilinear.y0 >= 0 && bilinear.y0 + 1 < Hs;
+  const bool interior = bilinear.x0 >= 0 && bilinear.x0 + 1 < c.Ws && bilinear.y0 >= 0 && bilinear.y0 + 1 < c.Hs;
   if (interior) {  // EightPixelsAvx2's sample and products
-    const int64_t a = (bilinear.y0 * Ws + bilinear.x0) * Kc;
-    taps = {{bilinear.w[0], bilinear.w[1], bilinear.w[2], bilinear.w[3]}, {a, a + Kc, a + Ws * Kc, a + Ws * Kc + Kc}, 4};
+    const int64_t a = (bilinear.y0 * c.Ws + bilinear.x0) * Kc;
+    taps = {{bilinear.w[0], bilinear.w[1], bilinear.w[2], bilinear.w[3]},
+            {a, a + Kc, a + c.Ws * Kc, a + c.Ws * Kc + Kc},
+            4};
     __m256 prod[KV];
-    InteriorSampleAvx2<Kc>(c.s + a, Ws, taps.w[0], taps.w[1], taps.w[2], taps.w[3], r, sample, prod);
+    InteriorSampleAvx2<Kc>(c.s + a, c.Ws, taps.w[0], taps.w[1], taps.w[2], taps.w[3], r, sample, prod);
     corr = GroupValues<Kc>(prod, _mm256_set1_ps(c.inv));
   } else {
-    corr = BorderVoxel<Kc>(P, static_cast<float>(x), static_cast<float>(y), depth[at + x], bilinear, c.s, Hs, Ws, r,
-                           c.inv, &taps, sample);
+    corr = BorderVoxel<Kc>(c.P, static_cast<float>(x), static_cast<float>(c.y), c.depth[c.at + x], bilinear, c.s, c.Hs,
+                           c.Ws, r, c.inv, &taps, sample);
   }
   const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i grad_groups = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(grad_strides.g)), lanes);
-  const __m256i planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(plane)), lanes);
-  const float* gx = grad_row + x * grad_strides.x;
-  const __m256 g8 = grad_strides.g == 1 ? _mm256_loadu_ps(gx) : _mm256_i32gather_ps(gx, grad_groups, 4);
-  const __m256 gn = _mm256_mul_ps(g8, _mm256_div_ps(_mm256_set1_ps(1.f), _mm256_set1_ps(norm[at + x])));
-  const __m256 mn = _mm256_i32gather_ps(mean + go + x, planes, 4);
-  if (grad_weight) grad_weight[(b * H + y) * W + x] += HorizontalSum(_mm256_mul_ps(gn, _mm256_sub_ps(corr, mn)));
-  const float a = view_weight ? view_weight[(b * H + y) * W + x] : 1.f;
+  const __m256i grad_groups = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(c.grad_strides.g)), lanes);
+  const __m256i planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(c.plane)), lanes);
+  const float* gx = c.grad_row + x * c.grad_strides.x;
+  const __m256 g8 = c.grad_strides.g == 1 ? _mm256_loadu_ps(gx) : _mm256_i32gather_ps(gx, grad_groups, 4);
+  const __m256 gn = _mm256_mul_ps(g8, _mm256_div_ps(_mm256_set1_ps(1.f), _mm256_set1_ps(c.norm[c.at + x])));
+  const __m256 mn = _mm256_i32gather_ps(c.mean + c.go + x, planes, 4);
+  if (c.grad_weight)
+    c.grad_weight[(c.b * c.H + c.y) * c.W + x] += HorizontalSum(_mm256_mul_ps(gn, _mm256_sub_ps(corr, mn)));
+  const float a = c.view_weight ? c.view_weight[(c.b * c.H + c.y) * c.W + x] : 1.f;
   const __m256 gk = _mm256_mul_ps(gn, _mm256_mul_ps(_mm256_set1_ps(a), _mm256_set1_ps(c.inv)));
   if (_mm256_movemask_ps(_mm256_cmp_ps(gk, _mm256_setzero_ps(), _CMP_NEQ_UQ)) == 0) return;
-  ScatterVoxelGradients<Kc>(taps, sample, r, gk, c.spread, grad_ref + ((b * H + y) * W + x) * Kc, c.gs);
+  ScatterVoxelGradients<Kc>(taps, sample, r, gk, c.spread, c.grad_ref + ((c.b * c.H + c.y) * c.W + x) * Kc, c.gs);
 }
 
 // Voxels (d, y, x .. x + 7) of MeanBackwardRow on AVX2 where grad_mean's rows
@@ -796,16 +805,12 @@ __attribute__((target("avx2"))) void MeanBackwardVoxelAvx2(
 // voxel-major and group-major so that the gradient's terms are vectors over
 // the voxels; only the scatters go voxel by voxel.
 template <int Kc>
-__attribute__((target("avx2"))) void MeanBackwardEightAvx2(
-    const MeanBackwardRowAvx2Context<Kc>& c, const Projection& P, int64_t b, int64_t y, int64_t x, int64_t at,
-    int64_t go, const float* ref, const float* depth, const float* grad_row, const VolumeStrides& grad_strides,
-    const float* norm, const float* mean, const float* view_weight, int64_t H, int64_t W, int64_t Hs, int64_t Ws,
-    int64_t plane, float* grad_ref, float* grad_weight) {
+__attribute__((target("avx2"))) void MeanBackwardEightAvx2(const MeanBackwardRowAvx2Context<Kc>& c, int64_t x) {
   constexpr int KV = Kc / 8;
-  const float fy = static_cast<float>(y);
-  const float* z = depth + at;
+  const float fy = static_cast<float>(c.y);
+  const float* z = c.depth + c.at;
   EightTaps eight;
-  ProjectEight(P, fy, z, x, Hs, Ws, &eight);
+  ProjectEight(c.P, fy, z, x, c.Hs, c.Ws, &eight);
   const __m256 valid = eight.valid;  // every valid voxel has a tap inside
   const int valid_bits = _mm256_movemask_ps(valid);
   if (valid_bits == 0) return;
@@ -814,7 +819,7 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(
   const float *w00 = eight.w00, *w01 = eight.w01, *w10 = eight.w10, *w11 = eight.w11;
   const int32_t *x0 = eight.x0, *y0 = eight.y0;
   const __m256 vinv = _mm256_set1_ps(c.inv);
-  const float* r = ref + ((b * H + y) * W + x) * Kc;
+  const float* r = c.ref + ((c.b * c.H + c.y) * c.W + x) * Kc;
   VoxelTaps taps[8];
   __m256 sample[8][KV];
   __m256 corr[8];  // voxel i's 8 group values, then (transposed) group g's 8 voxels
@@ -823,29 +828,29 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(
     if (!(valid_bits >> i & 1)) continue;
     const float* ri = r + i * Kc;
     if (interior_bits >> i & 1) {
-      const int64_t a = (static_cast<int64_t>(y0[i]) * Ws + x0[i]) * Kc;
-      taps[i] = {{w00[i], w01[i], w10[i], w11[i]}, {a, a + Kc, a + Ws * Kc, a + Ws * Kc + Kc}, 4};
+      const int64_t a = (static_cast<int64_t>(y0[i]) * c.Ws + x0[i]) * Kc;
+      taps[i] = {{w00[i], w01[i], w10[i], w11[i]}, {a, a + Kc, a + c.Ws * Kc, a + c.Ws * Kc + Kc}, 4};
       __m256 prod[KV];
-      InteriorSampleAvx2<Kc>(c.s + a, Ws, w00[i], w01[i], w10[i], w11[i], ri, sample[i], prod);
+      InteriorSampleAvx2<Kc>(c.s + a, c.Ws, w00[i], w01[i], w10[i], w11[i], ri, sample[i], prod);
       corr[i] = GroupValues<Kc>(prod, vinv);
     } else {  // a border tap: Pixel's own case, its taps as ValidSampleTaps gives them
       const float xi = static_cast<float>(x + i);
       BilinearTaps bilinear;
-      ValidSampleTaps(P, xi, fy, z[x + i], Hs, Ws, &bilinear);
-      corr[i] = BorderVoxel<Kc>(P, xi, fy, z[x + i], bilinear, c.s, Hs, Ws, ri, c.inv, &taps[i], sample[i]);
+      ValidSampleTaps(c.P, xi, fy, z[x + i], c.Hs, c.Ws, &bilinear);
+      corr[i] = BorderVoxel<Kc>(c.P, xi, fy, z[x + i], bilinear, c.s, c.Hs, c.Ws, ri, c.inv, &taps[i], sample[i]);
     }
   }
   Transpose8x8(corr);
-  __m256 g[8], mn[8];  // group-major: g[k] = grad_mean of group k at the 8 voxels
-  if (grad_strides.x == 1) {
-    for (int k = 0; k < 8; ++k) g[k] = _mm256_loadu_ps(grad_row + k * grad_strides.g + x);
+  __m256 g[8], mn[8];  // group-major: g[k] = grad_mean of group k c.at the 8 voxels
+  if (c.grad_strides.x == 1) {
+    for (int k = 0; k < 8; ++k) g[k] = _mm256_loadu_ps(c.grad_row + k * c.grad_strides.g + x);
   } else {  // channels-last: voxel i's 8 groups side by side
-    for (int i = 0; i < 8; ++i) g[i] = _mm256_loadu_ps(grad_row + (x + i) * grad_strides.x);
+    for (int i = 0; i < 8; ++i) g[i] = _mm256_loadu_ps(c.grad_row + (x + i) * c.grad_strides.x);
     Transpose8x8(g);
   }
-  for (int k = 0; k < 8; ++k) mn[k] = _mm256_loadu_ps(mean + go + k * plane + x);
-  const __m256 inv_norm = _mm256_div_ps(one, _mm256_loadu_ps(norm + at + x));
-  const __m256 a = view_weight ? _mm256_loadu_ps(view_weight + (b * H + y) * W + x) : one;
+  for (int k = 0; k < 8; ++k) mn[k] = _mm256_loadu_ps(c.mean + c.go + k * c.plane + x);
+  const __m256 inv_norm = _mm256_div_ps(one, _mm256_loadu_ps(c.norm + c.at + x));
+  const __m256 a = c.view_weight ? _mm256_loadu_ps(c.view_weight + (c.b * c.H + c.y) * c.W + x) : one;
   const __m256 a_inv = _mm256_mul_ps(a, vinv);
   __m256 gw = zero;
   for (int k = 0; k < 8; ++k) {
@@ -853,13 +858,13 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(
     gw = _mm256_add_ps(gw, _mm256_mul_ps(gn, _mm256_sub_ps(corr[k], mn[k])));
     g[k] = _mm256_mul_ps(gn, a_inv);  // gk, group-major
   }
-  if (grad_weight) {
-    float* gwp = grad_weight + (b * H + y) * W + x;
+  if (c.grad_weight) {
+    float* gwp = c.grad_weight + (c.b * c.H + c.y) * c.W + x;
     const __m256 old = _mm256_loadu_ps(gwp);
     _mm256_storeu_ps(gwp, _mm256_blendv_ps(old, _mm256_add_ps(old, gw), valid));
   }
   Transpose8x8(g);  // g[i]: voxel i's 8 gk
-  float* gr = grad_ref + ((b * H + y) * W + x) * Kc;
+  float* gr = c.grad_ref + ((c.b * c.H + c.y) * c.W + x) * Kc;
   for (int i = 0; i < 8; ++i) {
     if (!(valid_bits >> i & 1)) continue;
     if (_mm256_movemask_ps(_mm256_cmp_ps(g[i], zero, _CMP_NEQ_UQ)) == 0) continue;
@@ -872,16 +877,31 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(
 // and for the row's tail.
 template <int Kc>
 __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, int64_t b, int64_t y, const float* ref,
-                                                        const float* src, const float* depth, const float* grad,
-                                                        const VolumeStrides& grad_strides, const float* norm,
-                                                        const float* mean, const float* view_weight, int64_t D,
-                                                        int64_t H, int64_t W, int64_t Hs, int64_t Ws, float* grad_ref,
-                                                        float* grad_src, float* grad_weight) {
+                                                         const float* src, const float* depth, const float* grad,
+                                                         const VolumeStrides& grad_strides, const float* norm,
+                                                         const float* mean, const float* view_weight, int64_t D,
+                                                         int64_t H, int64_t W, int64_t Hs, int64_t Ws, float* grad_ref,
+                                                         float* grad_src, float* grad_weight) {
   constexpr int KV = Kc / 8;
-  const int64_t plane = D * H * W;
   MeanBackwardRowAvx2Context<Kc> c;
+  c.P = P;
+  c.b = b;
+  c.y = y;
+  c.H = H;
+  c.W = W;
+  c.Hs = Hs;
+  c.Ws = Ws;
+  c.plane = D * H * W;
+  c.ref = ref;
+  c.depth = depth;
+  c.norm = norm;
+  c.mean = mean;
+  c.view_weight = view_weight;
   c.s = src + b * Hs * Ws * Kc;
+  c.grad_strides = grad_strides;
   c.gs = grad_src + b * Hs * Ws * Kc;
+  c.grad_ref = grad_ref;
+  c.grad_weight = grad_weight;
   c.inv = static_cast<float>(kSimdGroups) / static_cast<float>(Kc);
   for (int k = 0; k < KV; ++k) {  // channel vector k's groups (each group Kc / 8 channels wide)
     alignas(32) int32_t idx[8];
@@ -890,20 +910,14 @@ __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, in
   }
   const bool eight = grad_strides.x == 1 || grad_strides.g == 1;
   for (int64_t d = 0; d < D; ++d) {
-    const int64_t at = (b * D + d) * H * W + y * W;
-    const int64_t go = (b * kSimdGroups * D + d) * H * W + y * W;
-    const float* grad_row = grad + grad_strides.Row(b, d, y);
+    c.at = (b * D + d) * H * W + y * W;
+    c.go = (b * kSimdGroups * D + d) * H * W + y * W;
+    c.grad_row = grad + grad_strides.Row(b, d, y);
     int64_t x = 0;
     if (eight) {
-      for (; x + 8 <= W; x += 8) {
-        MeanBackwardEightAvx2<Kc>(c, P, b, y, x, at, go, ref, depth, grad_row, grad_strides, norm, mean, view_weight,
-                                  H, W, Hs, Ws, plane, grad_ref, grad_weight);
-      }
+      for (; x + 8 <= W; x += 8) MeanBackwardEightAvx2<Kc>(c, x);
     }
-    for (; x < W; ++x) {
-      MeanBackwardVoxelAvx2<Kc>(c, P, b, y, x, at, go, ref, depth, grad_row, grad_strides, norm, mean, view_weight, H,
-                                W, Hs, Ws, plane, grad_ref, grad_weight);
-    }
+    for (; x < W; ++x) MeanBackwardVoxelAvx2<Kc>(c, x);
   }
 }
 #endif

@@ -63,6 +63,20 @@ bool GradientsAgree(const std::vector<torch::Tensor>& got, const std::vector<tor
   return true;
 }
 
+std::vector<torch::Tensor> OutputAndGradients(torch::nn::Module& module, torch::ScalarType dtype,
+                                              const torch::Tensor& x0, const torch::Tensor& grad,
+                                              const std::function<torch::Tensor(const torch::Tensor&)>& forward) {
+  module.to(dtype);
+  module.zero_grad();
+  const torch::Tensor x = x0.to(dtype).detach().requires_grad_(true);
+  const torch::Tensor out = forward(x);
+  (out * grad.to(dtype)).sum().backward();
+  std::vector<torch::Tensor> all = {out.detach(), x.grad()};
+  for (const torch::Tensor& p : module.parameters()) all.push_back(p.grad());
+  for (torch::Tensor& t : all) t = t.to(torch::kFloat64);
+  return all;
+}
+
 SyntheticBatch MakeSyntheticBatch(int num_views, int height, int width, uint32_t seed) {
   synth::SynthOptions options;
   options.seed = seed;

@@ -1,6 +1,7 @@
 // A small rendered multi-view batch with exact ground truth, for model tests.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,14 @@ std::vector<torch::Tensor> TinyNetworkGradients();
 // them nonzero. *why says what does not.
 bool GradientsAgree(const std::vector<torch::Tensor>& got, const std::vector<torch::Tensor>& expected,
                     double relative, std::string* why);
+
+// For checks of a kernel against the module it replaces: with `module` and
+// x0 cast to `dtype` (the module's gradients zeroed), out = forward(x), then
+// the gradients of sum(out * grad); returns out, x's gradient and those of
+// the module's parameters (in its order), each in double.
+std::vector<torch::Tensor> OutputAndGradients(torch::nn::Module& module, torch::ScalarType dtype,
+                                              const torch::Tensor& x0, const torch::Tensor& grad,
+                                              const std::function<torch::Tensor(const torch::Tensor&)>& forward);
 
 // Writes `num_views` rendered views of one scene in the BlendedMVS layout
 // under ROOT/SCENE (PNG images, cams with depth ranges, PFM depth, pair.txt).

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/model/model_testing.h"
+
 namespace wtmvs::model {
 namespace {
 
@@ -19,26 +21,16 @@ TEST(BlockConvTranspose3d, EqualsTheTransposedConvolution) {
         const torch::Tensor x0 = torch::randn({B, 3, 4, 7, 6});  // channels-last [B, D, H, W, Cin]
         const torch::Tensor grad = torch::randn({B, 3 * k[0], 4 * k[1], 7 * k[2], 5});
         auto run = [&](bool product) {
-          const auto dtype = product ? torch::kFloat32 : torch::kFloat64;
-          conv->to(dtype);
-          conv->zero_grad();
-          const torch::Tensor x = x0.to(dtype).detach().requires_grad_(true);
-          EXPECT_EQ(BlockConvTranspose3dAsProduct(x, *conv), product);
-          const torch::Tensor out = BlockConvTranspose3d(x, *conv);
-          (out * grad.to(dtype)).sum().backward();
-          std::vector<torch::Tensor> all = {out.detach(), x.grad(), conv->weight.grad()};
-          if (bias) all.push_back(conv->bias.grad());
-          for (auto& t : all) t = t.to(torch::kFloat64);
-          return all;
+          return testing::OutputAndGradients(*conv, product ? torch::kFloat32 : torch::kFloat64, x0, grad,
+                                             [&](const torch::Tensor& x) {
+                                               EXPECT_EQ(BlockConvTranspose3dAsProduct(x, *conv), product);
+                                               return BlockConvTranspose3d(x, *conv);
+                                             });
         };
         const std::vector<torch::Tensor> got = run(true), expected = run(false);
-        for (size_t i = 0; i < got.size(); ++i) {
-          ASSERT_EQ(got[i].sizes(), expected[i].sizes()) << i;
-          const double scale = expected[i].abs().max().item<double>();
-          EXPECT_GT(scale, 0) << i;
-          EXPECT_LT((got[i] - expected[i]).abs().max().item<double>(), 1e-5 * scale)
-              << "bias " << bias << " B " << B << " kernel " << k[0] << k[1] << k[2] << " tensor " << i;
-        }
+        for (size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i].sizes(), expected[i].sizes()) << i;
+        std::string why;
+        EXPECT_TRUE(testing::GradientsAgree(got, expected, 1e-5, &why)) << "bias " << bias << " B " << B << " kernel " << k[0] << k[1] << k[2] << ": " << why;
       }
     }
   }
@@ -49,7 +41,9 @@ TEST(BlockConvTranspose3d, EqualsTheTransposedConvolution) {
 TEST(BlockConvTranspose3d, DeclinesWhatItDoesNotCover) {
   torch::nn::ConvTranspose3d conv(torch::nn::ConvTranspose3dOptions(4, 3, {1, 2, 2}).stride({1, 2, 2}));
   const torch::Tensor x = torch::randn({1, 2, 5, 6, 4});
-  auto reference = [&](torch::nn::ConvTranspose3d& c) { return c->forward(x.permute({0, 4, 1, 2, 3})).permute({0, 2, 3, 4, 1}); };
+  auto reference = [&](torch::nn::ConvTranspose3d& c) {
+    return c->forward(x.permute({0, 4, 1, 2, 3})).permute({0, 2, 3, 4, 1});
+  };
   EXPECT_TRUE(BlockConvTranspose3dAsProduct(x, *conv));
   {
     torch::NoGradGuard no_grad;

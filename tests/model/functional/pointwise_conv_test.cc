@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/model/model_testing.h"
+
 namespace wtmvs::model {
 namespace {
 
@@ -14,26 +16,16 @@ TEST(PointwiseConv3d, EqualsTheConvolution) {
       torch::nn::Conv3d conv(torch::nn::Conv3dOptions(8, 5, 1).bias(bias));
       const torch::Tensor x0 = torch::randn({B, 8, 3, 6, 7}), grad = torch::randn({B, 5, 3, 6, 7});
       auto run = [&](bool product) {
-        const auto dtype = product ? torch::kFloat32 : torch::kFloat64;
-        conv->to(dtype);
-        conv->zero_grad();
-        const torch::Tensor x = x0.to(dtype).detach().requires_grad_(true);
-        EXPECT_EQ(PointwiseConv3dAsProduct(x, *conv), product);
-        const torch::Tensor out = PointwiseConv3d(x, *conv);
-        (out * grad.to(dtype)).sum().backward();
-        std::vector<torch::Tensor> all = {out.detach(), x.grad(), conv->weight.grad()};
-        if (bias) all.push_back(conv->bias.grad());
-        for (auto& t : all) t = t.to(torch::kFloat64);
-        return all;
+        return testing::OutputAndGradients(*conv, product ? torch::kFloat32 : torch::kFloat64, x0, grad,
+                                           [&](const torch::Tensor& x) {
+                                             EXPECT_EQ(PointwiseConv3dAsProduct(x, *conv), product);
+                                             return PointwiseConv3d(x, *conv);
+                                           });
       };
       const std::vector<torch::Tensor> got = run(true), expected = run(false);
-      for (size_t i = 0; i < got.size(); ++i) {
-        ASSERT_EQ(got[i].sizes(), expected[i].sizes()) << i;
-        const double scale = expected[i].abs().max().item<double>();
-        EXPECT_GT(scale, 0) << i;
-        EXPECT_LT((got[i] - expected[i]).abs().max().item<double>(), 1e-5 * scale)
-            << "bias " << bias << " B " << B << " tensor " << i;
-      }
+      for (size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i].sizes(), expected[i].sizes()) << i;
+      std::string why;
+      EXPECT_TRUE(testing::GradientsAgree(got, expected, 1e-5, &why)) << "bias " << bias << " B " << B << ": " << why;
     }
   }
 }
