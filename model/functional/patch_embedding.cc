@@ -62,6 +62,20 @@ int64_t RowsPerProduct(const Patches& g) { return std::max<int64_t>(1, 256 / g.W
 // A thread's block of rows of patches [rows W', P] as a tensor (for the products).
 torch::Tensor RowBuffer(const Patches& g) { return torch::empty({RowsPerProduct(g) * g.Wp(), g.P()}, torch::kFloat32); }
 
+// CopyPatchRow for rows [r, r + n), the block's patches [n W', P] at `patches`:
+// unfolded from the volume (kToPatches) or folded back into it.
+template <bool kToPatches>
+void CopyPatchRows(const Patches& g, int64_t r, int64_t n, const float* from, float* to) {
+  const int64_t row = g.Wp() * g.P();  // floats of one row of patches
+  for (int64_t k = 0; k < n; ++k) {
+    if constexpr (kToPatches) {
+      CopyPatchRow<true>(g, r + k, from, to + k * row);
+    } else {
+      CopyPatchRow<false>(g, r + k, from + k * row, to);
+    }
+  }
+}
+
 // Calls f(r, n) for the blocks of n rows of patches [r, r + n) in [begin, end).
 template <typename F>
 void ForEachRowBlock(const Patches& g, int64_t begin, int64_t end, F&& f) {
@@ -76,13 +90,13 @@ torch::Tensor EmbedRows(const torch::Tensor& x, const torch::Tensor& w2, const t
   torch::Tensor tokens = torch::empty({g.Tokens(), w2.size(0)}, x.options());
   const torch::Tensor wt = w2.t();
   const float* in = x.data_ptr<float>();
-  const int64_t Wp = g.Wp(), P = g.P();
+  const int64_t Wp = g.Wp();
   ParallelForChunks(g.B * g.Dp() * g.Hp(), [&](int64_t, int64_t begin, int64_t end) {
     torch::NoGradGuard no_grad;  // the products' out= forms (autograd's own thread state aside)
     torch::Tensor buffer = RowBuffer(g);
     ForEachRowBlock(g, begin, end, [&](int64_t r, int64_t n) {
       torch::Tensor patches = buffer.narrow(0, 0, n * Wp);
-      for (int64_t k = 0; k < n; ++k) CopyPatchRow<true>(g, r + k, in, patches.data_ptr<float>() + k * Wp * P);
+      CopyPatchRows<true>(g, r, n, in, patches.data_ptr<float>());
       torch::Tensor out = tokens.narrow(0, r * Wp, n * Wp);
       torch::addmm_out(out, bias, patches, wt);
     });
@@ -114,7 +128,7 @@ class PatchEmbeddingFunction : public torch::autograd::Function<PatchEmbeddingFu
     torch::Tensor grad_x = want_x ? torch::empty(x.sizes(), x.options()) : torch::Tensor();
     torch::Tensor parts = want_w ? torch::zeros({ParallelChunkThreads(), E, g.P()}, x.options()) : torch::Tensor();
     const float* in = x.data_ptr<float>();
-    const int64_t Wp = g.Wp(), P = g.P();
+    const int64_t Wp = g.Wp();
     ParallelForChunks(g.B * g.Dp() * g.Hp(), [&](int64_t t, int64_t begin, int64_t end) {
       torch::NoGradGuard no_grad;
       torch::Tensor buffer = RowBuffer(g);
@@ -124,10 +138,10 @@ class PatchEmbeddingFunction : public torch::autograd::Function<PatchEmbeddingFu
         float* p = patches.data_ptr<float>();
         if (want_x) {
           torch::mm_out(patches, rows, w2);
-          for (int64_t k = 0; k < n; ++k) CopyPatchRow<false>(g, r + k, p + k * Wp * P, grad_x.data_ptr<float>());
+          CopyPatchRows<false>(g, r, n, p, grad_x.data_ptr<float>());
         }
         if (want_w) {
-          for (int64_t k = 0; k < n; ++k) CopyPatchRow<true>(g, r + k, in, p + k * Wp * P);
+          CopyPatchRows<true>(g, r, n, in, p);
           parts[t].addmm_(rows.t(), patches);
         }
       });

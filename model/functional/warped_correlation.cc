@@ -694,6 +694,13 @@ struct VoxelTaps {
   int count = 0;
 };
 
+// The four taps of an interior sample whose top-left tap starts at `top_left`
+// in the channels-last source of width Ws (Kc channels a pixel).
+template <int Kc>
+VoxelTaps InteriorTaps(int64_t top_left, int64_t Ws, float w00, float w01, float w10, float w11) {
+  return {{w00, w01, w10, w11}, {top_left, top_left + Kc, top_left + Ws * Kc, top_left + Ws * Kc + Kc}, 4};
+}
+
 // grad_ref[voxel] += spread(gk) * sample; grad_src[tap] += w_tap spread(gk) * ref.
 template <int Kc>
 __attribute__((target("avx2"), always_inline)) inline void ScatterVoxelGradients(
@@ -755,11 +762,12 @@ struct MeanBackwardRowAvx2Context {
   float *gs, *grad_ref, *grad_weight;
   float inv;
   __m256i spread[Kc / 8];
+  __m256i grad_groups, planes;  // the gathers' offsets of a voxel's 8 groups in grad_mean and in mean
 };
 
 // One voxel (d, y, x) of MeanBackwardRow on AVX2: its projection and taps
-// scalar, the gradients of its 8 groups gathered from their planes. The row's
-// tail and grad_mean layouts other than contiguous or channels-last rows.
+// scalar, the gradients of its 8 groups gathered from their planes (or read
+// as one vector, channels-last). The row's tail.
 template <int Kc>
 __attribute__((target("avx2"))) void MeanBackwardVoxelAvx2(const MeanBackwardRowAvx2Context<Kc>& c, int64_t x) {
   constexpr int KV = Kc / 8;
@@ -772,24 +780,19 @@ __attribute__((target("avx2"))) void MeanBackwardVoxelAvx2(const MeanBackwardRow
   __m256 corr;
   const bool interior = bilinear.x0 >= 0 && bilinear.x0 + 1 < c.Ws && bilinear.y0 >= 0 && bilinear.y0 + 1 < c.Hs;
   if (interior) {  // EightPixelsAvx2's sample and products
-    const int64_t a = (bilinear.y0 * c.Ws + bilinear.x0) * Kc;
-    taps = {{bilinear.w[0], bilinear.w[1], bilinear.w[2], bilinear.w[3]},
-            {a, a + Kc, a + c.Ws * Kc, a + c.Ws * Kc + Kc},
-            4};
+    const float* w = bilinear.w;
+    taps = InteriorTaps<Kc>((bilinear.y0 * c.Ws + bilinear.x0) * Kc, c.Ws, w[0], w[1], w[2], w[3]);
     __m256 prod[KV];
-    InteriorSampleAvx2<Kc>(c.s + a, c.Ws, taps.w[0], taps.w[1], taps.w[2], taps.w[3], r, sample, prod);
+    InteriorSampleAvx2<Kc>(c.s + taps.at[0], c.Ws, w[0], w[1], w[2], w[3], r, sample, prod);
     corr = GroupValues<Kc>(prod, _mm256_set1_ps(c.inv));
   } else {
     corr = BorderVoxel<Kc>(c.P, static_cast<float>(x), static_cast<float>(c.y), c.depth[c.at + x], bilinear, c.s, c.Hs,
                            c.Ws, r, c.inv, &taps, sample);
   }
-  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i grad_groups = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(c.grad_strides.g)), lanes);
-  const __m256i planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(c.plane)), lanes);
   const float* gx = c.grad_row + x * c.grad_strides.x;
-  const __m256 g8 = c.grad_strides.g == 1 ? _mm256_loadu_ps(gx) : _mm256_i32gather_ps(gx, grad_groups, 4);
+  const __m256 g8 = c.grad_strides.g == 1 ? _mm256_loadu_ps(gx) : _mm256_i32gather_ps(gx, c.grad_groups, 4);
   const __m256 gn = _mm256_mul_ps(g8, _mm256_div_ps(_mm256_set1_ps(1.f), _mm256_set1_ps(c.norm[c.at + x])));
-  const __m256 mn = _mm256_i32gather_ps(c.mean + c.go + x, planes, 4);
+  const __m256 mn = _mm256_i32gather_ps(c.mean + c.go + x, c.planes, 4);
   if (c.grad_weight)
     c.grad_weight[(c.b * c.H + c.y) * c.W + x] += HorizontalSum(_mm256_mul_ps(gn, _mm256_sub_ps(corr, mn)));
   const float a = c.view_weight ? c.view_weight[(c.b * c.H + c.y) * c.W + x] : 1.f;
@@ -798,9 +801,10 @@ __attribute__((target("avx2"))) void MeanBackwardVoxelAvx2(const MeanBackwardRow
   ScatterVoxelGradients<Kc>(taps, sample, r, gk, c.spread, c.grad_ref + ((c.b * c.H + c.y) * c.W + x) * Kc, c.gs);
 }
 
-// Voxels (d, y, x .. x + 7) of MeanBackwardRow on AVX2 where grad_mean's rows
-// are contiguous in x or its groups side by side: the eight projections,
-// validity and interior taps as vectors (EightPixelsAvx2's), the eight
+// Voxels (d, y, x .. x + 7) of MeanBackwardRow on AVX2, grad_mean contiguous
+// or channels-last (VolumeStrides: the backward makes it one of the two) read
+// as rows contiguous in x or as each voxel's groups side by side: the eight
+// projections, validity and interior taps as vectors (EightPixelsAvx2's), the eight
 // voxels' group values (correlation, grad_mean, mean) transposed between
 // voxel-major and group-major so that the gradient's terms are vectors over
 // the voxels; only the scatters go voxel by voxel.
@@ -828,10 +832,10 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(const MeanBackwardRow
     if (!(valid_bits >> i & 1)) continue;
     const float* ri = r + i * Kc;
     if (interior_bits >> i & 1) {
-      const int64_t a = (static_cast<int64_t>(y0[i]) * c.Ws + x0[i]) * Kc;
-      taps[i] = {{w00[i], w01[i], w10[i], w11[i]}, {a, a + Kc, a + c.Ws * Kc, a + c.Ws * Kc + Kc}, 4};
+      const int64_t top_left = (static_cast<int64_t>(y0[i]) * c.Ws + x0[i]) * Kc;
+      taps[i] = InteriorTaps<Kc>(top_left, c.Ws, w00[i], w01[i], w10[i], w11[i]);
       __m256 prod[KV];
-      InteriorSampleAvx2<Kc>(c.s + a, c.Ws, w00[i], w01[i], w10[i], w11[i], ri, sample[i], prod);
+      InteriorSampleAvx2<Kc>(c.s + taps[i].at[0], c.Ws, w00[i], w01[i], w10[i], w11[i], ri, sample[i], prod);
       corr[i] = GroupValues<Kc>(prod, vinv);
     } else {  // a border tap: Pixel's own case, its taps as ValidSampleTaps gives them
       const float xi = static_cast<float>(x + i);
@@ -841,7 +845,7 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(const MeanBackwardRow
     }
   }
   Transpose8x8(corr);
-  __m256 g[8], mn[8];  // group-major: g[k] = grad_mean of group k c.at the 8 voxels
+  __m256 g[8], mn[8];  // group-major: g[k] = grad_mean of group k at the 8 voxels
   if (c.grad_strides.x == 1) {
     for (int k = 0; k < 8; ++k) g[k] = _mm256_loadu_ps(c.grad_row + k * c.grad_strides.g + x);
   } else {  // channels-last: voxel i's 8 groups side by side
@@ -873,8 +877,7 @@ __attribute__((target("avx2"))) void MeanBackwardEightAvx2(const MeanBackwardRow
 }
 
 // MeanBackwardRow on AVX2 for 8 groups of Kc = 8, 16 or 32 channels: eight
-// voxels at a time where grad_mean's layout allows, voxel by voxel otherwise
-// and for the row's tail.
+// voxels at a time, voxel by voxel for the row's tail.
 template <int Kc>
 __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, int64_t b, int64_t y, const float* ref,
                                                          const float* src, const float* depth, const float* grad,
@@ -908,15 +911,15 @@ __attribute__((target("avx2"))) void MeanBackwardRowAvx2(const Projection& P, in
     for (int l = 0; l < 8; ++l) idx[l] = (8 * k + l) / (Kc / 8);
     c.spread[k] = _mm256_load_si256(reinterpret_cast<const __m256i*>(idx));
   }
-  const bool eight = grad_strides.x == 1 || grad_strides.g == 1;
+  const __m256i lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  c.grad_groups = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(grad_strides.g)), lanes);
+  c.planes = _mm256_mullo_epi32(_mm256_set1_epi32(static_cast<int>(c.plane)), lanes);
   for (int64_t d = 0; d < D; ++d) {
     c.at = (b * D + d) * H * W + y * W;
     c.go = (b * kSimdGroups * D + d) * H * W + y * W;
     c.grad_row = grad + grad_strides.Row(b, d, y);
     int64_t x = 0;
-    if (eight) {
-      for (; x + 8 <= W; x += 8) MeanBackwardEightAvx2<Kc>(c, x);
-    }
+    for (; x + 8 <= W; x += 8) MeanBackwardEightAvx2<Kc>(c, x);
     for (; x < W; ++x) MeanBackwardVoxelAvx2<Kc>(c, x);
   }
 }
