@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "model/functional/batch_norm_relu.h"
+#include "tests/model/model_testing.h"
+
 namespace wtmvs::model {
 namespace {
 
@@ -37,6 +40,34 @@ TEST(FeatureNet, InferenceImageByImageEqualsTheBatch) {
   const std::vector<torch::Tensor> other = fpn->forward(changed);
   EXPECT_TRUE(torch::allclose(other[2][0], single[2][0]));
   EXPECT_FALSE(torch::allclose(other[2][1], single[2][1]));
+}
+
+// Training (autograd on): the channels-last layers with the fused batch norm
+// and ReLU give the outputs and parameter gradients of the same network in
+// double (channels-last too, ATen's batch norm: the fused kernel is float
+// only), the images' gradient too, and contiguous outputs.
+TEST(FeatureNet, TrainingInChannelsLastEqualsDouble) {
+  torch::manual_seed(2);
+  FeatureNet fpn(FeatureNetOptions(8));
+  const torch::Tensor images = torch::rand({2, 3, 32, 40});
+  std::vector<torch::Tensor> outputs;
+  auto forward = [&](const torch::Tensor& x) {
+    outputs = fpn->forward(x);
+    std::vector<torch::Tensor> flat;
+    for (const torch::Tensor& f : outputs) flat.push_back(f.reshape({-1}));
+    return torch::cat(flat);
+  };
+  const torch::Tensor grad = torch::randn({2 * (32 * 8 * 10 + 16 * 16 * 20 + 8 * 32 * 40)});
+  auto run = [&](torch::ScalarType dtype) {
+    return testing::OutputAndGradients(*fpn, dtype, images, grad, forward);
+  };
+  ASSERT_TRUE(BatchNormReLUFused(torch::rand({1, 8, 4, 4}).contiguous(torch::MemoryFormat::ChannelsLast),
+                                 *fpn->named_modules()["conv0.0"]->as<ConvBnReLU2d>()->bn));
+  const std::vector<torch::Tensor> got = run(torch::kFloat32);
+  for (const torch::Tensor& f : outputs) EXPECT_TRUE(f.is_contiguous());
+  const std::vector<torch::Tensor> expected = run(torch::kFloat64);
+  std::string why;
+  EXPECT_TRUE(testing::GradientsAgree(got, expected, 1e-4, &why)) << why;
 }
 
 }  // namespace

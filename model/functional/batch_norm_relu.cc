@@ -1,0 +1,263 @@
+#include "model/functional/batch_norm_relu.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <vector>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
+#include "model/functional/cpu_features.h"
+#include "model/functional/parallel_chunks.h"
+
+namespace wtmvs::model {
+
+namespace {
+
+std::atomic<bool> g_enabled{true};
+
+constexpr int64_t kMaxChannels = 64;
+constexpr int64_t kMaxVectors = kMaxChannels / 8;
+// Rows summed in float before they are added to the double totals.
+constexpr int64_t kBlockRows = 256;
+
+#if defined(__x86_64__) || defined(__i386__)
+
+// total[c] += the 8 lanes of a[v] (c = 8 v + lane), for v < nv.
+__attribute__((target("avx2"))) void AddToTotals(const __m256* a, int64_t nv, double* total) {
+  alignas(32) float lanes[8];
+  for (int64_t v = 0; v < nv; ++v) {
+    _mm256_store_ps(lanes, a[v]);
+    for (int l = 0; l < 8; ++l) total[8 * v + l] += lanes[l];
+  }
+}
+
+// For rows [begin, end) of x [R, C]: s1[c] += sum(x - k), s2[c] += sum((x - k)^2).
+__attribute__((target("avx2,fma"))) void ShiftedSumsAvx2(const float* x, int64_t C, const float* k, int64_t begin,
+                                                          int64_t end, double* s1, double* s2) {
+  const int64_t nv = C / 8;
+  __m256 shift[kMaxVectors];
+  for (int64_t v = 0; v < nv; ++v) shift[v] = _mm256_loadu_ps(k + 8 * v);
+  for (int64_t r0 = begin; r0 < end; r0 += kBlockRows) {
+    __m256 a[kMaxVectors], b[kMaxVectors];
+    for (int64_t v = 0; v < nv; ++v) a[v] = b[v] = _mm256_setzero_ps();
+    for (int64_t r = r0, r1 = std::min(end, r0 + kBlockRows); r < r1; ++r) {
+      const float* row = x + r * C;
+      for (int64_t v = 0; v < nv; ++v) {
+        const __m256 d = _mm256_sub_ps(_mm256_loadu_ps(row + 8 * v), shift[v]);
+        a[v] = _mm256_add_ps(a[v], d);
+        b[v] = _mm256_fmadd_ps(d, d, b[v]);
+      }
+    }
+    AddToTotals(a, nv, s1);
+    AddToTotals(b, nv, s2);
+  }
+}
+
+// y = max(0, x scale + shift) for rows [begin, end).
+__attribute__((target("avx2,fma"))) void ApplyRowsAvx2(const float* x, int64_t C, const float* scale,
+                                                        const float* shift, int64_t begin, int64_t end, float* y) {
+  const int64_t nv = C / 8;
+  __m256 a[kMaxVectors], b[kMaxVectors];
+  for (int64_t v = 0; v < nv; ++v) a[v] = _mm256_loadu_ps(scale + 8 * v), b[v] = _mm256_loadu_ps(shift + 8 * v);
+  const __m256 zero = _mm256_setzero_ps();
+  for (int64_t r = begin; r < end; ++r) {
+    for (int64_t v = 0; v < nv; ++v) {
+      const int64_t i = r * C + 8 * v;
+      _mm256_storeu_ps(y + i, _mm256_max_ps(zero, _mm256_fmadd_ps(_mm256_loadu_ps(x + i), a[v], b[v])));
+    }
+  }
+}
+
+// The ReLU's gradient where x scale + shift > 0, else 0.
+__attribute__((target("avx2,fma"), always_inline)) inline __m256 MaskedGrad(__m256 x, __m256 g, __m256 scale,
+                                                                           __m256 shift) {
+  return _mm256_and_ps(g, _mm256_cmp_ps(_mm256_fmadd_ps(x, scale, shift), _mm256_setzero_ps(), _CMP_GT_OQ));
+}
+
+// For rows [begin, end), with gm the masked gradient: s1[c] += sum(gm),
+// s2[c] += sum(gm (x - mean)).
+__attribute__((target("avx2,fma"))) void GradSumsAvx2(const float* x, const float* g, int64_t C, const float* scale,
+                                                       const float* shift, const float* mean, int64_t begin,
+                                                       int64_t end, double* s1, double* s2) {
+  const int64_t nv = C / 8;
+  __m256 sc[kMaxVectors], sh[kMaxVectors], mu[kMaxVectors];
+  for (int64_t v = 0; v < nv; ++v) {
+    sc[v] = _mm256_loadu_ps(scale + 8 * v), sh[v] = _mm256_loadu_ps(shift + 8 * v), mu[v] = _mm256_loadu_ps(mean + 8 * v);
+  }
+  for (int64_t r0 = begin; r0 < end; r0 += kBlockRows) {
+    __m256 a[kMaxVectors], b[kMaxVectors];
+    for (int64_t v = 0; v < nv; ++v) a[v] = b[v] = _mm256_setzero_ps();
+    for (int64_t r = r0, r1 = std::min(end, r0 + kBlockRows); r < r1; ++r) {
+      for (int64_t v = 0; v < nv; ++v) {
+        const int64_t i = r * C + 8 * v;
+        const __m256 xv = _mm256_loadu_ps(x + i);
+        const __m256 gm = MaskedGrad(xv, _mm256_loadu_ps(g + i), sc[v], sh[v]);
+        a[v] = _mm256_add_ps(a[v], gm);
+        b[v] = _mm256_fmadd_ps(gm, _mm256_sub_ps(xv, mu[v]), b[v]);
+      }
+    }
+    AddToTotals(a, nv, s1);
+    AddToTotals(b, nv, s2);
+  }
+}
+
+// dx = scale gm + c2 x + c1 for rows [begin, end).
+__attribute__((target("avx2,fma"))) void GradRowsAvx2(const float* x, const float* g, int64_t C, const float* scale,
+                                                       const float* shift, const float* c1, const float* c2,
+                                                       int64_t begin, int64_t end, float* dx) {
+  const int64_t nv = C / 8;
+  __m256 sc[kMaxVectors], sh[kMaxVectors], a[kMaxVectors], b[kMaxVectors];
+  for (int64_t v = 0; v < nv; ++v) {
+    sc[v] = _mm256_loadu_ps(scale + 8 * v), sh[v] = _mm256_loadu_ps(shift + 8 * v);
+    a[v] = _mm256_loadu_ps(c1 + 8 * v), b[v] = _mm256_loadu_ps(c2 + 8 * v);
+  }
+  for (int64_t r = begin; r < end; ++r) {
+    for (int64_t v = 0; v < nv; ++v) {
+      const int64_t i = r * C + 8 * v;
+      const __m256 xv = _mm256_loadu_ps(x + i);
+      const __m256 gm = MaskedGrad(xv, _mm256_loadu_ps(g + i), sc[v], sh[v]);
+      _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(sc[v], gm, _mm256_fmadd_ps(b[v], xv, a[v])));
+    }
+  }
+}
+
+#endif
+
+// Per-thread double totals of two per-channel sums, added up.
+struct ChannelTotals {
+  explicit ChannelTotals(int64_t channels)
+      : C(channels), values(static_cast<size_t>(ParallelChunkThreads() * 2 * channels), 0.0) {}
+  double* first(int64_t thread) { return values.data() + thread * 2 * C; }
+  double* second(int64_t thread) { return first(thread) + C; }
+  // The two sums over the threads, [2, C].
+  std::vector<double> Sum() const {
+    std::vector<double> s(static_cast<size_t>(2 * C), 0.0);
+    for (size_t i = 0; i < values.size(); ++i) s[i % (2 * C)] += values[i];
+    return s;
+  }
+  int64_t C;
+  std::vector<double> values;
+};
+
+torch::Tensor FloatVector(const std::vector<double>& v) {
+  torch::Tensor t = torch::empty({static_cast<int64_t>(v.size())}, torch::kFloat32);
+  std::copy(v.begin(), v.end(), t.data_ptr<float>());
+  return t;
+}
+
+// x channels-last [N, C, H, W] as rows [N H W, C]; mean and invstd [C]
+// (the batch's, not differentiated through: the backward accounts for them).
+class BatchNormReLUFunction : public torch::autograd::Function<BatchNormReLUFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const torch::Tensor& weight, const torch::Tensor& bias, const torch::Tensor& mean,
+                               const torch::Tensor& invstd) {
+    const torch::Tensor scale = (weight.detach() * invstd).contiguous();
+    const torch::Tensor shift = (bias.detach() - mean * scale).contiguous();
+    ctx->save_for_backward({x});
+    ctx->saved_data["scale"] = scale;
+    ctx->saved_data["shift"] = shift;
+    ctx->saved_data["mean"] = mean;
+    ctx->saved_data["invstd"] = invstd;
+    torch::Tensor y = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
+#if defined(__x86_64__) || defined(__i386__)
+    const int64_t C = x.size(1), R = x.numel() / C;
+    const float *xp = x.data_ptr<float>(), *a = scale.data_ptr<float>(), *b = shift.data_ptr<float>();
+    float* yp = y.data_ptr<float>();
+    ParallelForChunks(R, [&](int64_t, int64_t begin, int64_t end) { ApplyRowsAvx2(xp, C, a, b, begin, end, yp); });
+#endif
+    return y;
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::Tensor x = ctx->get_saved_variables()[0];
+    const torch::Tensor scale = ctx->saved_data["scale"].toTensor(), shift = ctx->saved_data["shift"].toTensor();
+    const torch::Tensor mean = ctx->saved_data["mean"].toTensor(), invstd = ctx->saved_data["invstd"].toTensor();
+    const torch::Tensor g = grads[0].contiguous(torch::MemoryFormat::ChannelsLast);
+    torch::Tensor dx = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
+    const int64_t C = x.size(1), R = x.numel() / C;
+    std::vector<double> dbeta(C), dgamma(C), c1(C), c2(C);
+#if defined(__x86_64__) || defined(__i386__)
+    const float *xp = x.data_ptr<float>(), *gp = g.data_ptr<float>(), *sc = scale.data_ptr<float>(),
+                *sh = shift.data_ptr<float>(), *mu = mean.data_ptr<float>(), *is = invstd.data_ptr<float>();
+    ChannelTotals totals(C);
+    ParallelForChunks(R, [&](int64_t t, int64_t begin, int64_t end) {
+      GradSumsAvx2(xp, gp, C, sc, sh, mu, begin, end, totals.first(t), totals.second(t));
+    });
+    const std::vector<double> sums = totals.Sum();
+    // x^ = (x - mean) invstd: dgamma = sum(gm x^), dbeta = sum(gm), and
+    // dx = scale (gm - dbeta / R - x^ dgamma / R) = scale gm + c2 x + c1.
+    for (int64_t c = 0; c < C; ++c) {
+      dbeta[c] = sums[c];
+      dgamma[c] = sums[C + c] * is[c];
+      c2[c] = -static_cast<double>(sc[c]) * is[c] * dgamma[c] / R;
+      c1[c] = -static_cast<double>(sc[c]) * dbeta[c] / R - c2[c] * mu[c];
+    }
+    const torch::Tensor c1t = FloatVector(c1), c2t = FloatVector(c2);
+    const float *a = c1t.data_ptr<float>(), *b = c2t.data_ptr<float>();
+    float* dxp = dx.data_ptr<float>();
+    ParallelForChunks(R, [&](int64_t, int64_t begin, int64_t end) {
+      GradRowsAvx2(xp, gp, C, sc, sh, a, b, begin, end, dxp);
+    });
+#endif
+    return {dx, FloatVector(dgamma), FloatVector(dbeta), torch::Tensor(), torch::Tensor()};
+  }
+};
+
+// The batch's per-channel mean and biased variance of channels-last x, in double.
+std::pair<std::vector<double>, std::vector<double>> ChannelMoments(const torch::Tensor& x) {
+  const int64_t C = x.size(1), R = x.numel() / C;
+  std::vector<double> mean(C), var(C);
+#if defined(__x86_64__) || defined(__i386__)
+  const float* xp = x.data_ptr<float>();  // row 0 is the shift: sums of x - x[0] do not cancel
+  ChannelTotals totals(C);
+  ParallelForChunks(R, [&](int64_t t, int64_t begin, int64_t end) {
+    ShiftedSumsAvx2(xp, C, xp, begin, end, totals.first(t), totals.second(t));
+  });
+  const std::vector<double> sums = totals.Sum();
+  for (int64_t c = 0; c < C; ++c) {
+    const double m = sums[c] / R;
+    mean[c] = xp[c] + m;
+    var[c] = std::max(0.0, sums[C + c] / R - m * m);
+  }
+#endif
+  return {mean, var};
+}
+
+}  // namespace
+
+void SetBatchNormReLUFused(bool enabled) { g_enabled.store(enabled); }
+
+bool BatchNormReLUFused(const torch::Tensor& x, const torch::nn::BatchNorm2dImpl& bn) {
+  const auto& o = bn.options;
+  return g_enabled.load() && CpuHasAvx2Fma() && bn.is_training() && o.affine() && o.track_running_stats() &&
+         o.momentum().has_value() && x.device().is_cpu() && x.scalar_type() == torch::kFloat32 && x.dim() == 4 &&
+         x.size(1) % 8 == 0 && x.size(1) <= kMaxChannels && x.numel() > x.size(1) &&
+         x.is_contiguous(torch::MemoryFormat::ChannelsLast);
+}
+
+torch::Tensor BatchNormReLU(const torch::Tensor& x, torch::nn::BatchNorm2dImpl& bn) {
+  if (!BatchNormReLUFused(x, bn)) return torch::relu(bn.forward(x));
+  const int64_t C = x.size(1), R = x.numel() / C;
+  const auto [mean, var] = ChannelMoments(x);
+  std::vector<double> invstd(C), unbiased(C);
+  for (int64_t c = 0; c < C; ++c) {
+    invstd[c] = 1.0 / std::sqrt(var[c] + bn.options.eps());
+    unbiased[c] = var[c] * R / (R - 1);
+  }
+  const torch::Tensor mean_t = FloatVector(mean);
+  {
+    torch::NoGradGuard no_grad;
+    const double m = *bn.options.momentum();
+    bn.num_batches_tracked += 1;
+    bn.running_mean.mul_(1 - m).add_(mean_t, m);
+    bn.running_var.mul_(1 - m).add_(FloatVector(unbiased), m);
+  }
+  return BatchNormReLUFunction::apply(x, bn.weight, bn.bias, mean_t, FloatVector(invstd));
+}
+
+}  // namespace wtmvs::model

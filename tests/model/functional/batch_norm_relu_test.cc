@@ -1,0 +1,97 @@
+#include "model/functional/batch_norm_relu.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/model/model_testing.h"
+
+namespace wtmvs::model {
+namespace {
+
+// A batch norm with weights of both signs and biases around 0 (so that the
+// ReLU cuts some of each channel and a negative scale flips its mask).
+torch::nn::BatchNorm2d RandomBatchNorm(int64_t channels) {
+  torch::nn::BatchNorm2d bn(channels);
+  torch::NoGradGuard no_grad;
+  bn->weight.copy_(torch::rand({channels}) * 1.5 + 0.25);
+  bn->weight.slice(0, 0, 1).mul_(-1);
+  bn->bias.copy_(torch::randn({channels}) * 0.5);
+  return bn;
+}
+
+// Output and the gradients of x, weight and bias equal relu(bn(x)) in double
+// (channels-first, ATen's batch norm), for 8, 16 and 32 channels, rows fewer
+// than and many times the kernel's float blocks, data far from zero (the
+// shifted sums).
+TEST(BatchNormReLU, EqualsTheModulesInTraining) {
+  torch::manual_seed(4);
+  for (const int64_t C : {8, 16, 32}) {
+    for (const std::vector<int64_t>& size : {std::vector<int64_t>{2, C, 5, 7}, std::vector<int64_t>{3, C, 40, 50}}) {
+      torch::nn::BatchNorm2d bn = RandomBatchNorm(C);
+      const torch::Tensor x0 = torch::randn(size) * 2 + 30;
+      const torch::Tensor grad = torch::randn(size);
+      auto run = [&](bool fused) {
+        return testing::OutputAndGradients(*bn, fused ? torch::kFloat32 : torch::kFloat64, x0, grad,
+                                           [&](const torch::Tensor& x) {
+                                             const torch::Tensor input =
+                                                 fused ? x.contiguous(torch::MemoryFormat::ChannelsLast) : x;
+                                             EXPECT_EQ(BatchNormReLUFused(input, *bn), fused);
+                                             return BatchNormReLU(input, *bn);
+                                           });
+      };
+      const std::vector<torch::Tensor> got = run(true), expected = run(false);
+      ASSERT_EQ(got.size(), 4u);
+      EXPECT_TRUE(got[0].gt(0).any().item<bool>() && got[0].eq(0).any().item<bool>());  // the mask cuts
+      for (size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i].sizes(), expected[i].sizes()) << i;
+      std::string why;
+      EXPECT_TRUE(testing::GradientsAgree(got, expected, 2e-5, &why)) << "C " << C << " rows " << x0.numel() / C
+                                                                      << ": " << why;
+    }
+  }
+}
+
+// The running mean and variance (unbiased) and the batch count move as
+// BatchNorm2d's own forward moves them.
+TEST(BatchNormReLU, UpdatesTheRunningStatisticsAsTheModule) {
+  torch::manual_seed(5);
+  torch::nn::BatchNorm2d fused = RandomBatchNorm(16), reference(16);
+  {
+    torch::NoGradGuard no_grad;
+    reference->weight.copy_(fused->weight);
+    reference->bias.copy_(fused->bias);
+    fused->running_mean.fill_(0.5);
+    reference->running_mean.fill_(0.5);
+  }
+  for (int step = 0; step < 2; ++step) {
+    const torch::Tensor x = torch::randn({2, 16, 9, 11}) * 3 - 7;
+    const torch::Tensor got = BatchNormReLU(x.contiguous(torch::MemoryFormat::ChannelsLast), *fused);
+    const torch::Tensor expected = torch::relu(reference->forward(x));
+    EXPECT_TRUE(got.is_contiguous(torch::MemoryFormat::ChannelsLast));
+    EXPECT_TRUE(torch::allclose(got, expected, 1e-5, 1e-5));
+  }
+  EXPECT_TRUE(torch::allclose(fused->running_mean, reference->running_mean, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(fused->running_var, reference->running_var, 1e-5, 1e-6));
+  EXPECT_EQ(fused->num_batches_tracked.item<int64_t>(), 2);
+  EXPECT_EQ(reference->num_batches_tracked.item<int64_t>(), 2);
+}
+
+// Eval mode, a channels-first input, channels not a multiple of 8, double,
+// the switch off: relu(bn(x)) itself, bitwise.
+TEST(BatchNormReLU, DeclinesWhatItDoesNotCover) {
+  torch::manual_seed(6);
+  torch::nn::BatchNorm2d bn = RandomBatchNorm(8), odd = RandomBatchNorm(12);
+  const torch::Tensor x = torch::randn({2, 8, 6, 5});
+  const torch::Tensor last = x.contiguous(torch::MemoryFormat::ChannelsLast);
+  EXPECT_TRUE(BatchNormReLUFused(last, *bn));
+  EXPECT_FALSE(BatchNormReLUFused(x, *bn));
+  EXPECT_FALSE(BatchNormReLUFused(torch::randn({2, 12, 6, 5}).contiguous(torch::MemoryFormat::ChannelsLast), *odd));
+  EXPECT_FALSE(BatchNormReLUFused(last.to(torch::kFloat64), *bn));
+  SetBatchNormReLUFused(false);
+  EXPECT_FALSE(BatchNormReLUFused(last, *bn));
+  SetBatchNormReLUFused(true);
+  bn->eval();
+  EXPECT_FALSE(BatchNormReLUFused(last, *bn));
+  EXPECT_TRUE(torch::equal(BatchNormReLU(last, *bn), torch::relu(bn->forward(last))));
+}
+
+}  // namespace
+}  // namespace wtmvs::model
