@@ -1,5 +1,6 @@
 #include "model/regnet3d.h"
 
+#include "model/functional/batch_norm_relu.h"
 #include "model/functional/pointwise_conv.h"
 
 namespace wtmvs::model {
@@ -20,9 +21,9 @@ ConvBnReLU3dImpl::ConvBnReLU3dImpl(int64_t in, int64_t out, int64_t kernel, int6
 
 torch::Tensor ConvBnReLU3dImpl::forward(const torch::Tensor& x) {
   if (auto* conv3d = dynamic_cast<torch::nn::Conv3dImpl*>(conv.ptr().get())) {
-    return torch::relu(bn(PointwiseConv3d(x, *conv3d)));  // the convolution itself unless its kernel is 1
+    return BatchNormReLU(PointwiseConv3d(x, *conv3d), *bn);  // the convolution itself unless its kernel is 1
   }
-  return torch::relu(bn(conv.forward(x)));
+  return BatchNormReLU(conv.forward(x), *bn);
 }
 
 CostRegNetImpl::CostRegNetImpl(const CostRegNetOptions& options_) : options(options_) {

@@ -25,12 +25,14 @@ constexpr int64_t kBlockRows = 256;
 
 #if defined(__x86_64__) || defined(__i386__)
 
-// total[c] += the 8 lanes of a[v] (c = 8 v + lane), for v < nv.
-__attribute__((target("avx2"))) void AddToTotals(const __m256* a, int64_t nv, double* total) {
+// total[c] += the 8 lanes of a[v] (c = 8 v + lane), for v < nv; with
+// `one_channel`, total[0] += all 8 lanes of a[0].
+__attribute__((target("avx2"))) void AddToTotals(const __m256* a, int64_t nv, double* total,
+                                                 bool one_channel = false) {
   alignas(32) float lanes[8];
   for (int64_t v = 0; v < nv; ++v) {
     _mm256_store_ps(lanes, a[v]);
-    for (int l = 0; l < 8; ++l) total[8 * v + l] += lanes[l];
+    for (int l = 0; l < 8; ++l) total[one_channel ? 0 : 8 * v + l] += lanes[l];
   }
 }
 
@@ -124,6 +126,76 @@ __attribute__((target("avx2,fma"))) void GradRowsAvx2(const float* x, const floa
   }
 }
 
+// Channels-first: one channel's plane segment of n values, its constants
+// scalars. *s1 += sum(x - k), *s2 += sum((x - k)^2).
+__attribute__((target("avx2,fma"))) void ShiftedSumsPlaneAvx2(const float* x, int64_t n, float k, double* s1,
+                                                               double* s2) {
+  const __m256 shift = _mm256_set1_ps(k);
+  for (int64_t i0 = 0; i0 < n; i0 += 8 * kBlockRows) {
+    __m256 a = _mm256_setzero_ps(), b = _mm256_setzero_ps();
+    const int64_t i1 = std::min(n, i0 + 8 * kBlockRows);
+    int64_t i = i0;
+    for (; i + 8 <= i1; i += 8) {
+      const __m256 d = _mm256_sub_ps(_mm256_loadu_ps(x + i), shift);
+      a = _mm256_add_ps(a, d);
+      b = _mm256_fmadd_ps(d, d, b);
+    }
+    double t1 = 0, t2 = 0;
+    for (; i < i1; ++i) t1 += x[i] - k, t2 += (x[i] - k) * (x[i] - k);
+    AddToTotals(&a, 1, s1, true);
+    AddToTotals(&b, 1, s2, true);
+    *s1 += t1, *s2 += t2;
+  }
+}
+
+__attribute__((target("avx2,fma"))) void ApplyPlaneAvx2(const float* x, int64_t n, float scale, float shift,
+                                                         float* y) {
+  const __m256 a = _mm256_set1_ps(scale), b = _mm256_set1_ps(shift), zero = _mm256_setzero_ps();
+  int64_t i = 0;
+  for (; i + 8 <= n; i += 8) _mm256_storeu_ps(y + i, _mm256_max_ps(zero, _mm256_fmadd_ps(_mm256_loadu_ps(x + i), a, b)));
+  for (; i < n; ++i) y[i] = std::max(0.f, std::fma(x[i], scale, shift));
+}
+
+__attribute__((target("avx2,fma"))) void GradSumsPlaneAvx2(const float* x, const float* g, int64_t n, float scale,
+                                                            float shift, float mean, double* s1, double* s2) {
+  const __m256 sc = _mm256_set1_ps(scale), sh = _mm256_set1_ps(shift), mu = _mm256_set1_ps(mean);
+  for (int64_t i0 = 0; i0 < n; i0 += 8 * kBlockRows) {
+    __m256 a = _mm256_setzero_ps(), b = _mm256_setzero_ps();
+    const int64_t i1 = std::min(n, i0 + 8 * kBlockRows);
+    int64_t i = i0;
+    for (; i + 8 <= i1; i += 8) {
+      const __m256 xv = _mm256_loadu_ps(x + i);
+      const __m256 gm = MaskedGrad(xv, _mm256_loadu_ps(g + i), sc, sh);
+      a = _mm256_add_ps(a, gm);
+      b = _mm256_fmadd_ps(gm, _mm256_sub_ps(xv, mu), b);
+    }
+    double t1 = 0, t2 = 0;
+    for (; i < i1; ++i) {
+      const float gm = std::fma(x[i], scale, shift) > 0 ? g[i] : 0.f;
+      t1 += gm, t2 += gm * (x[i] - mean);
+    }
+    AddToTotals(&a, 1, s1, true);
+    AddToTotals(&b, 1, s2, true);
+    *s1 += t1, *s2 += t2;
+  }
+}
+
+__attribute__((target("avx2,fma"))) void GradPlaneAvx2(const float* x, const float* g, int64_t n, float scale,
+                                                        float shift, float c1, float c2, float* dx) {
+  const __m256 sc = _mm256_set1_ps(scale), sh = _mm256_set1_ps(shift), a = _mm256_set1_ps(c1),
+               b = _mm256_set1_ps(c2);
+  int64_t i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m256 xv = _mm256_loadu_ps(x + i);
+    const __m256 gm = MaskedGrad(xv, _mm256_loadu_ps(g + i), sc, sh);
+    _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(sc, gm, _mm256_fmadd_ps(b, xv, a)));
+  }
+  for (; i < n; ++i) {
+    const float gm = std::fma(x[i], scale, shift) > 0 ? g[i] : 0.f;
+    dx[i] = std::fma(scale, gm, std::fma(c2, x[i], c1));
+  }
+}
+
 #endif
 
 // Per-thread double totals of two per-channel sums, added up.
@@ -148,8 +220,64 @@ torch::Tensor FloatVector(const std::vector<double>& v) {
   return t;
 }
 
-// x channels-last [N, C, H, W] as rows [N H W, C]; mean and invstd [C]
-// (the batch's, not differentiated through: the backward accounts for them).
+// x as the kernels walk it: channels-last rows [R, C] (C a multiple of 8),
+// or channels-first planes [N, C, S] cut into segments of up to kSegment.
+struct Layout {
+  static constexpr int64_t kSegment = 16384;
+  explicit Layout(const torch::Tensor& x)
+      : channels_last(!x.is_contiguous()),
+        C(x.size(1)),
+        R(x.numel() / C),
+        S(x.numel() / (x.size(0) * C)),
+        planes(x.numel() / S),
+        segments((S + kSegment - 1) / kSegment) {}
+  // The first value of channel c (the shift of its sums).
+  float First(const float* x, int64_t c) const { return channels_last ? x[c] : x[c * S]; }
+  // f(thread, begin, end) over rows (channels-last) or f(thread, c, offset,
+  // length) over plane segments (channels-first), in parallel.
+  template <typename Rows, typename Segments>
+  void ForEach(Rows&& rows, Segments&& segment) const {
+    if (channels_last) return ParallelForChunks(R, rows);
+    ParallelForChunks(planes * segments, [&](int64_t t, int64_t begin, int64_t end) {
+      for (int64_t u = begin; u < end; ++u) {
+        const int64_t plane = u / segments, offset = (u % segments) * kSegment;
+        segment(t, plane % C, plane * S + offset, std::min(kSegment, S - offset));
+      }
+    });
+  }
+  bool channels_last;
+  int64_t C, R, S, planes, segments;
+};
+
+#if defined(__x86_64__) || defined(__i386__)
+
+// The batch's per-channel mean and biased variance, in double.
+std::pair<std::vector<double>, std::vector<double>> ChannelMoments(const torch::Tensor& x) {
+  const Layout layout(x);
+  const int64_t C = layout.C;
+  const float* xp = x.data_ptr<float>();
+  std::vector<float> first(C);  // sums of x - first: they do not cancel
+  for (int64_t c = 0; c < C; ++c) first[c] = layout.First(xp, c);
+  ChannelTotals totals(C);
+  layout.ForEach(
+      [&](int64_t t, int64_t begin, int64_t end) {
+        ShiftedSumsAvx2(xp, C, first.data(), begin, end, totals.first(t), totals.second(t));
+      },
+      [&](int64_t t, int64_t c, int64_t offset, int64_t n) {
+        ShiftedSumsPlaneAvx2(xp + offset, n, first[c], totals.first(t) + c, totals.second(t) + c);
+      });
+  const std::vector<double> sums = totals.Sum();
+  std::vector<double> mean(C), var(C);
+  for (int64_t c = 0; c < C; ++c) {
+    const double m = sums[c] / layout.R;
+    mean[c] = first[c] + m;
+    var[c] = std::max(0.0, sums[C + c] / layout.R - m * m);
+  }
+  return {mean, var};
+}
+
+// x [N, C, ...] channels-last (4-D) or contiguous; mean and invstd [C] (the
+// batch's, not differentiated through: the backward accounts for them).
 class BatchNormReLUFunction : public torch::autograd::Function<BatchNormReLUFunction> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
@@ -162,13 +290,14 @@ class BatchNormReLUFunction : public torch::autograd::Function<BatchNormReLUFunc
     ctx->saved_data["shift"] = shift;
     ctx->saved_data["mean"] = mean;
     ctx->saved_data["invstd"] = invstd;
-    torch::Tensor y = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
-#if defined(__x86_64__) || defined(__i386__)
-    const int64_t C = x.size(1), R = x.numel() / C;
+    torch::Tensor y = torch::empty_like(x);  // the same layout
+    const Layout layout(x);
     const float *xp = x.data_ptr<float>(), *a = scale.data_ptr<float>(), *b = shift.data_ptr<float>();
     float* yp = y.data_ptr<float>();
-    ParallelForChunks(R, [&](int64_t, int64_t begin, int64_t end) { ApplyRowsAvx2(xp, C, a, b, begin, end, yp); });
-#endif
+    layout.ForEach([&](int64_t, int64_t begin, int64_t end) { ApplyRowsAvx2(xp, layout.C, a, b, begin, end, yp); },
+                   [&](int64_t, int64_t c, int64_t offset, int64_t n) {
+                     ApplyPlaneAvx2(xp + offset, n, a[c], b[c], yp + offset);
+                   });
     return y;
   }
 
@@ -177,20 +306,26 @@ class BatchNormReLUFunction : public torch::autograd::Function<BatchNormReLUFunc
     const torch::Tensor x = ctx->get_saved_variables()[0];
     const torch::Tensor scale = ctx->saved_data["scale"].toTensor(), shift = ctx->saved_data["shift"].toTensor();
     const torch::Tensor mean = ctx->saved_data["mean"].toTensor(), invstd = ctx->saved_data["invstd"].toTensor();
-    const torch::Tensor g = grads[0].contiguous(torch::MemoryFormat::ChannelsLast);
-    torch::Tensor dx = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
-    const int64_t C = x.size(1), R = x.numel() / C;
-    std::vector<double> dbeta(C), dgamma(C), c1(C), c2(C);
-#if defined(__x86_64__) || defined(__i386__)
+    const Layout layout(x);
+    const int64_t C = layout.C, R = layout.R;
+    const torch::Tensor g = grads[0].contiguous(layout.channels_last ? torch::MemoryFormat::ChannelsLast
+                                                                     : torch::MemoryFormat::Contiguous);
+    torch::Tensor dx = torch::empty_like(x);
     const float *xp = x.data_ptr<float>(), *gp = g.data_ptr<float>(), *sc = scale.data_ptr<float>(),
                 *sh = shift.data_ptr<float>(), *mu = mean.data_ptr<float>(), *is = invstd.data_ptr<float>();
     ChannelTotals totals(C);
-    ParallelForChunks(R, [&](int64_t t, int64_t begin, int64_t end) {
-      GradSumsAvx2(xp, gp, C, sc, sh, mu, begin, end, totals.first(t), totals.second(t));
-    });
+    layout.ForEach(
+        [&](int64_t t, int64_t begin, int64_t end) {
+          GradSumsAvx2(xp, gp, C, sc, sh, mu, begin, end, totals.first(t), totals.second(t));
+        },
+        [&](int64_t t, int64_t c, int64_t offset, int64_t n) {
+          GradSumsPlaneAvx2(xp + offset, gp + offset, n, sc[c], sh[c], mu[c], totals.first(t) + c,
+                            totals.second(t) + c);
+        });
     const std::vector<double> sums = totals.Sum();
     // x^ = (x - mean) invstd: dgamma = sum(gm x^), dbeta = sum(gm), and
     // dx = scale (gm - dbeta / R - x^ dgamma / R) = scale gm + c2 x + c1.
+    std::vector<double> dbeta(C), dgamma(C), c1(C), c2(C);
     for (int64_t c = 0; c < C; ++c) {
       dbeta[c] = sums[c];
       dgamma[c] = sums[C + c] * is[c];
@@ -200,48 +335,34 @@ class BatchNormReLUFunction : public torch::autograd::Function<BatchNormReLUFunc
     const torch::Tensor c1t = FloatVector(c1), c2t = FloatVector(c2);
     const float *a = c1t.data_ptr<float>(), *b = c2t.data_ptr<float>();
     float* dxp = dx.data_ptr<float>();
-    ParallelForChunks(R, [&](int64_t, int64_t begin, int64_t end) {
-      GradRowsAvx2(xp, gp, C, sc, sh, a, b, begin, end, dxp);
-    });
-#endif
+    layout.ForEach(
+        [&](int64_t, int64_t begin, int64_t end) { GradRowsAvx2(xp, gp, C, sc, sh, a, b, begin, end, dxp); },
+        [&](int64_t, int64_t c, int64_t offset, int64_t n) {
+          GradPlaneAvx2(xp + offset, gp + offset, n, sc[c], sh[c], a[c], b[c], dxp + offset);
+        });
     return {dx, FloatVector(dgamma), FloatVector(dbeta), torch::Tensor(), torch::Tensor()};
   }
 };
 
-// The batch's per-channel mean and biased variance of channels-last x, in double.
-std::pair<std::vector<double>, std::vector<double>> ChannelMoments(const torch::Tensor& x) {
-  const int64_t C = x.size(1), R = x.numel() / C;
-  std::vector<double> mean(C), var(C);
-#if defined(__x86_64__) || defined(__i386__)
-  const float* xp = x.data_ptr<float>();  // row 0 is the shift: sums of x - x[0] do not cancel
-  ChannelTotals totals(C);
-  ParallelForChunks(R, [&](int64_t t, int64_t begin, int64_t end) {
-    ShiftedSumsAvx2(xp, C, xp, begin, end, totals.first(t), totals.second(t));
-  });
-  const std::vector<double> sums = totals.Sum();
-  for (int64_t c = 0; c < C; ++c) {
-    const double m = sums[c] / R;
-    mean[c] = xp[c] + m;
-    var[c] = std::max(0.0, sums[C + c] / R - m * m);
-  }
 #endif
-  return {mean, var};
-}
 
-}  // namespace
-
-void SetBatchNormReLUFused(bool enabled) { g_enabled.store(enabled); }
-
-bool BatchNormReLUFused(const torch::Tensor& x, const torch::nn::BatchNorm2dImpl& bn) {
+template <typename BatchNorm>
+bool Fused(const torch::Tensor& x, const BatchNorm& bn) {
   const auto& o = bn.options;
-  return g_enabled.load() && CpuHasAvx2Fma() && bn.is_training() && o.affine() && o.track_running_stats() &&
-         o.momentum().has_value() && x.device().is_cpu() && x.scalar_type() == torch::kFloat32 && x.dim() == 4 &&
-         x.size(1) % 8 == 0 && x.size(1) <= kMaxChannels && x.numel() > x.size(1) &&
-         x.is_contiguous(torch::MemoryFormat::ChannelsLast);
+  if (!(g_enabled.load() && CpuHasAvx2Fma() && bn.is_training() && o.affine() && o.track_running_stats() &&
+        o.momentum().has_value() && x.device().is_cpu() && x.scalar_type() == torch::kFloat32 && x.dim() >= 3 &&
+        x.numel() > x.size(1))) {
+    return false;
+  }
+  if (x.is_contiguous()) return true;
+  return x.dim() == 4 && x.is_contiguous(torch::MemoryFormat::ChannelsLast) && x.size(1) % 8 == 0 &&
+         x.size(1) <= kMaxChannels;
 }
 
-torch::Tensor BatchNormReLU(const torch::Tensor& x, torch::nn::BatchNorm2dImpl& bn) {
-  if (!BatchNormReLUFused(x, bn)) return torch::relu(bn.forward(x));
+template <typename BatchNorm>
+torch::Tensor Apply(const torch::Tensor& x, BatchNorm& bn) {
+  if (!Fused(x, bn)) return torch::relu(bn.forward(x));
+#if defined(__x86_64__) || defined(__i386__)
   const int64_t C = x.size(1), R = x.numel() / C;
   const auto [mean, var] = ChannelMoments(x);
   std::vector<double> invstd(C), unbiased(C);
@@ -258,6 +379,19 @@ torch::Tensor BatchNormReLU(const torch::Tensor& x, torch::nn::BatchNorm2dImpl& 
     bn.running_var.mul_(1 - m).add_(FloatVector(unbiased), m);
   }
   return BatchNormReLUFunction::apply(x, bn.weight, bn.bias, mean_t, FloatVector(invstd));
+#else
+  return torch::relu(bn.forward(x));
+#endif
 }
+
+}  // namespace
+
+void SetBatchNormReLUFused(bool enabled) { g_enabled.store(enabled); }
+
+bool BatchNormReLUFused(const torch::Tensor& x, const torch::nn::BatchNorm2dImpl& bn) { return Fused(x, bn); }
+bool BatchNormReLUFused(const torch::Tensor& x, const torch::nn::BatchNorm3dImpl& bn) { return Fused(x, bn); }
+
+torch::Tensor BatchNormReLU(const torch::Tensor& x, torch::nn::BatchNorm2dImpl& bn) { return Apply(x, bn); }
+torch::Tensor BatchNormReLU(const torch::Tensor& x, torch::nn::BatchNorm3dImpl& bn) { return Apply(x, bn); }
 
 }  // namespace wtmvs::model
