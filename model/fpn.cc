@@ -37,7 +37,7 @@ std::vector<torch::Tensor> FeatureNetImpl::forward(const torch::Tensor& images) 
   TORCH_CHECK(images.dim() == 4 && images.size(1) == 3, "FeatureNet expects [B, 3, H, W], got ", images.sizes());
   TORCH_CHECK(images.size(2) % 4 == 0 && images.size(3) % 4 == 0, "FeatureNet needs H, W multiples of 4");
   const int64_t B = images.size(0);
-  if (torch::GradMode::is_enabled()) return ExtractFeaturesChannelsLast(images);
+  if (torch::GradMode::is_enabled()) return ExtractFeatures(images.contiguous(torch::MemoryFormat::ChannelsLast));
   if (is_training() || B == 1) return ExtractFeatures(images);
   // Inference: one image at a time into the batch's outputs, so that only one
   // image's full-resolution activations (4b channels) are alive at once (not
@@ -49,20 +49,6 @@ std::vector<torch::Tensor> FeatureNetImpl::forward(const torch::Tensor& images) 
       for (const torch::Tensor& f : one) out.push_back(torch::empty({B, f.size(1), f.size(2), f.size(3)}, f.options()));
     }
     for (size_t s = 0; s < one.size(); ++s) out[s].slice(0, i, i + 1).copy_(one[s]);
-  }
-  return out;
-}
-
-std::vector<torch::Tensor> FeatureNetImpl::ExtractFeaturesChannelsLast(const torch::Tensor& images) {
-  std::vector<torch::Tensor> out = ExtractFeatures(images.contiguous(torch::MemoryFormat::ChannelsLast));
-  for (torch::Tensor& f : out) {
-    // The gradients coming back (in the consumers' contiguous layout) are
-    // turned channels-last here, once, so that every layer's backward sees
-    // its own layout.
-    if (f.requires_grad()) {
-      f.register_hook([](const torch::Tensor& grad) { return grad.contiguous(torch::MemoryFormat::ChannelsLast); });
-    }
-    f = f.contiguous();
   }
   return out;
 }

@@ -28,7 +28,8 @@ struct FeatureNetOptions {
 // Under autograd (training) the layers run on channels-last tensors, where
 // oneDNN's narrow convolutions need no reorders (forward and backward ~1.5x
 // faster at 8 to 32 channels), batch norm and ReLU as one kernel
-// (BatchNormReLU); the outputs are handed on contiguous. Without autograd
+// (BatchNormReLU), and the outputs stay channels-last (the warp kernels and
+// the WET read them as [B, H, W, C] rows: no copies). Without autograd
 // the layout stays contiguous (the inference maps unchanged) and the images
 // run one at a time (peak memory of one image).
 class FeatureNetImpl : public torch::nn::Module {
@@ -41,7 +42,6 @@ class FeatureNetImpl : public torch::nn::Module {
 
  private:
   std::vector<torch::Tensor> ExtractFeatures(const torch::Tensor& images);
-  std::vector<torch::Tensor> ExtractFeaturesChannelsLast(const torch::Tensor& images);
 
   torch::nn::Sequential conv0{nullptr}, conv1{nullptr}, conv2{nullptr};
   torch::nn::Conv2d out1{nullptr}, out2{nullptr}, out3{nullptr}, inner1{nullptr}, inner2{nullptr};

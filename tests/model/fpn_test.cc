@@ -45,7 +45,7 @@ TEST(FeatureNet, InferenceImageByImageEqualsTheBatch) {
 // Training (autograd on): the channels-last layers with the fused batch norm
 // and ReLU give the outputs and parameter gradients of the same network in
 // double (channels-last too, ATen's batch norm: the fused kernel is float
-// only), the images' gradient too, and contiguous outputs.
+// only), the images' gradient too; the outputs stay channels-last.
 TEST(FeatureNet, TrainingInChannelsLastEqualsDouble) {
   torch::manual_seed(2);
   FeatureNet fpn(FeatureNetOptions(8));
@@ -64,7 +64,7 @@ TEST(FeatureNet, TrainingInChannelsLastEqualsDouble) {
   ASSERT_TRUE(BatchNormReLUFused(torch::rand({1, 8, 4, 4}).contiguous(torch::MemoryFormat::ChannelsLast),
                                  *fpn->named_modules()["conv0.0"]->as<ConvBnReLU2d>()->bn));
   const std::vector<torch::Tensor> got = run(torch::kFloat32);
-  for (const torch::Tensor& f : outputs) EXPECT_TRUE(f.is_contiguous());
+  for (const torch::Tensor& f : outputs) EXPECT_TRUE(f.is_contiguous(torch::MemoryFormat::ChannelsLast));
   const std::vector<torch::Tensor> expected = run(torch::kFloat64);
   std::string why;
   EXPECT_TRUE(testing::GradientsAgree(got, expected, 1e-4, &why)) << why;
