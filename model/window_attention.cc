@@ -323,7 +323,7 @@ class GeluLinearFunction : public torch::autograd::Function<GeluLinearFunction> 
     ctx->save_for_backward({h, weight});
     std::vector<int64_t> sizes = h.sizes().vec();  // [..., 4C] -> [..., C]
     sizes.back() = weight.size(0);
-    return torch::addmm(bias, torch::gelu(h).view({-1, h.size(-1)}), weight.t()).view(sizes);
+    return torch::addmm(bias, Gelu(h).view({-1, h.size(-1)}), weight.t()).view(sizes);
   }
 
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,

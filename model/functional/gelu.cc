@@ -12,7 +12,8 @@ namespace wtmvs::model {
 namespace {
 
 #if defined(__x86_64__) || defined(__i386__)
-// a[i] = GELU(h[i]), g[i] *= GELU'(h[i]) for i in [begin, end).
+// a[i] = GELU(h[i]) and, where g is given, g[i] *= GELU'(h[i]) for i in
+// [begin, end).
 __attribute__((target("avx2,fma"))) void GeluRowsAvx2(const float* h, float* g, float* a, int64_t begin,
                                                        int64_t end) {
   const __m256 half = _mm256_set1_ps(0.5f), sqrt_half = _mm256_set1_ps(0.70710678118654752f),
@@ -24,35 +25,46 @@ __attribute__((target("avx2,fma"))) void GeluRowsAvx2(const float* h, float* g, 
     const __m256 erf = ErfWithExp(_mm256_mul_ps(x, sqrt_half), gauss);  // erf(x / sqrt 2): e^(-(x / sqrt 2)^2)
     const __m256 cdf = _mm256_mul_ps(half, _mm256_add_ps(_mm256_set1_ps(1.f), erf));
     _mm256_storeu_ps(a + i, _mm256_mul_ps(x, cdf));
-    const __m256 slope = _mm256_fmadd_ps(_mm256_mul_ps(x, inv_sqrt_2pi), gauss, cdf);
-    _mm256_storeu_ps(g + i, _mm256_mul_ps(_mm256_loadu_ps(g + i), slope));
+    if (g) {
+      const __m256 slope = _mm256_fmadd_ps(_mm256_mul_ps(x, inv_sqrt_2pi), gauss, cdf);
+      _mm256_storeu_ps(g + i, _mm256_mul_ps(_mm256_loadu_ps(g + i), slope));
+    }
   }
   for (; i < end; ++i) {
     const float x = h[i], cdf = 0.5f * (1.f + std::erf(x * 0.70710678118654752f));
     a[i] = x * cdf;
-    g[i] *= cdf + x * 0.39894228040143268f * std::exp(-0.5f * x * x);
+    if (g) g[i] *= cdf + x * 0.39894228040143268f * std::exp(-0.5f * x * x);
   }
 }
 #endif
 
+bool Covered(const torch::Tensor& h) {
+  return CpuHasAvx2Fma() && h.device().is_cpu() && h.scalar_type() == torch::kFloat32 && h.is_contiguous();
+}
+
+// GELU(h) into a fresh tensor, and grad *= GELU'(h) where grad is given.
+torch::Tensor GeluRows(const torch::Tensor& h, float* grad) {
+  torch::Tensor a = torch::empty_like(h);
+#if defined(__x86_64__) || defined(__i386__)
+  const float* hp = h.data_ptr<float>();
+  float* ap = a.data_ptr<float>();
+  at::parallel_for(0, h.numel(), 32768, [&](int64_t begin, int64_t end) { GeluRowsAvx2(hp, grad, ap, begin, end); });
+#endif
+  return a;
+}
+
 }  // namespace
 
+torch::Tensor Gelu(const torch::Tensor& h) { return Covered(h) ? GeluRows(h, nullptr) : torch::gelu(h); }
+
 torch::Tensor GeluWithBackward(const torch::Tensor& h, torch::Tensor& grad) {
-  const bool covered = CpuHasAvx2Fma() && h.device().is_cpu() && h.scalar_type() == torch::kFloat32 &&
-                       grad.scalar_type() == torch::kFloat32 && h.sizes() == grad.sizes() && h.is_contiguous() &&
+  const bool covered = Covered(h) && grad.scalar_type() == torch::kFloat32 && h.sizes() == grad.sizes() &&
                        grad.is_contiguous();
   if (!covered) {
     grad = torch::gelu_backward(grad, h);
     return torch::gelu(h);
   }
-  torch::Tensor a = torch::empty_like(h);
-#if defined(__x86_64__) || defined(__i386__)
-  const float* hp = h.data_ptr<float>();
-  float* gp = grad.data_ptr<float>();
-  float* ap = a.data_ptr<float>();
-  at::parallel_for(0, h.numel(), 32768, [&](int64_t begin, int64_t end) { GeluRowsAvx2(hp, gp, ap, begin, end); });
-#endif
-  return a;
+  return GeluRows(h, grad.data_ptr<float>());
 }
 
 }  // namespace wtmvs::model

@@ -14,4 +14,9 @@ namespace wtmvs::model {
 // erf by Abramowitz and Stegun 7.1.26 (|error| <= 1.5e-7, avx2_math.h).
 torch::Tensor GeluWithBackward(const torch::Tensor& h, torch::Tensor& grad);
 
+// GELU(h) by the same arithmetic (the residual MLP's forward in training, so
+// that its backward's recomputed GELU(h) is the forward's, bitwise); other
+// inputs: ATen's gelu.
+torch::Tensor Gelu(const torch::Tensor& h);
+
 }  // namespace wtmvs::model

@@ -33,6 +33,18 @@ TEST(GeluWithBackward, EqualsTheErfFormInDouble) {
   EXPECT_TRUE(torch::allclose(grad, torch::gelu_backward(g0, h), 1e-5, 1e-6));
 }
 
+// The forward alone is the pair's GELU, bitwise (the backward recomputes it).
+TEST(Gelu, EqualsTheBackwardsRecomputedValues) {
+  torch::manual_seed(3);
+  const torch::Tensor h = torch::randn({5003, 3}) * 4;
+  torch::Tensor grad = torch::randn(h.sizes());
+  const torch::Tensor a = Gelu(h);
+  EXPECT_TRUE(torch::equal(a, GeluWithBackward(h, grad)));
+  EXPECT_TRUE(torch::allclose(a, torch::gelu(h), 1e-5, 1e-6));
+  const torch::Tensor t = torch::randn({6, 9}).t();  // not contiguous: ATen's
+  EXPECT_TRUE(torch::equal(Gelu(t), torch::gelu(t)));
+}
+
 // A double or a non-contiguous input takes ATen's gelu and gelu_backward.
 TEST(GeluWithBackward, FallsBackToAten) {
   for (const bool transposed : {false, true}) {
