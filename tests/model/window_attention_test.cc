@@ -70,6 +70,25 @@ TEST(ShiftedWindowMask, SeparatesRegions) {
   EXPECT_TRUE(torch::equal(mask, mask.transpose(1, 2)));
 }
 
+// A 3-D grid shifted along every axis: -100 exactly where two tokens of a
+// window lie in different regions (each axis cut at S - window and S - shift).
+TEST(ShiftedWindowMask, EqualsTheRegionsComparedPairwise) {
+  const int64_t D = 4, H = 8, W = 12;
+  const Window3 win = {2, 4, 4}, shift = {1, 2, 2};
+  torch::Tensor labels = torch::empty({1, D, H, W, 1});
+  auto part = [](int64_t i, int64_t size, int64_t w, int64_t s) { return i < size - w ? 0 : (i < size - s ? 1 : 2); };
+  for (int64_t d = 0; d < D; ++d)
+    for (int64_t y = 0; y < H; ++y)
+      for (int64_t x = 0; x < W; ++x)
+        labels[0][d][y][x][0] = (part(d, D, 2, 1) * 3 + part(y, H, 4, 2)) * 3 + part(x, W, 4, 2);
+  const torch::Tensor regions = WindowPartition(labels, win).squeeze(-1);  // [nW, N]
+  const torch::Tensor expected = (regions.unsqueeze(1) != regions.unsqueeze(2)).to(torch::kFloat32) * -100.f;
+  const torch::Tensor mask = ShiftedWindowMask(D, H, W, win, shift, torch::kFloat32);
+  EXPECT_TRUE(torch::equal(mask, expected));
+  EXPECT_GT(mask.eq(-100.f).sum().item<int64_t>(), 0);
+  EXPECT_EQ(ShiftedWindowMask(D, H, W, win, shift, torch::kFloat64).scalar_type(), torch::kFloat64);
+}
+
 TEST(EffectiveWindow, ClipsAndDropsShifts) {
   Window3 win, shift;
   EffectiveWindow({1, 6, 40}, {2, 8, 10}, {1, 4, 5}, &win, &shift);
