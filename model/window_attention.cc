@@ -120,8 +120,7 @@ torch::Tensor ShiftedWindowMask(int64_t D, int64_t H, int64_t W, const Window3& 
   }
   const torch::Tensor windows = WindowPartition(labels, win).squeeze(-1).contiguous();  // [nW, N]
   // -100 between tokens of different regions: [nW, N, N], one pass writing
-  // it (zeros, a comparison and a masked fill were three, ~17 ms a training
-  // step).
+  // it (zeros, a comparison and a masked fill were three passes).
   const int64_t nW = windows.size(0), N = windows.size(1);
   torch::Tensor mask = torch::empty({nW, N, N}, torch::kFloat32);
   const float* region = windows.data_ptr<float>();

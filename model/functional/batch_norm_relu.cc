@@ -25,14 +25,12 @@ constexpr int64_t kBlockRows = 256;
 
 #if defined(__x86_64__) || defined(__i386__)
 
-// total[c] += the 8 lanes of a[v] (c = 8 v + lane), for v < nv; with
-// `one_channel`, total[0] += all 8 lanes of a[0].
-__attribute__((target("avx2"))) void AddToTotals(const __m256* a, int64_t nv, double* total,
-                                                 bool one_channel = false) {
+// total[c] += the 8 lanes of a[v] (c = 8 v + lane), for v < nv.
+__attribute__((target("avx2"))) void AddToTotals(const __m256* a, int64_t nv, double* total) {
   alignas(32) float lanes[8];
   for (int64_t v = 0; v < nv; ++v) {
     _mm256_store_ps(lanes, a[v]);
-    for (int l = 0; l < 8; ++l) total[one_channel ? 0 : 8 * v + l] += lanes[l];
+    for (int l = 0; l < 8; ++l) total[8 * v + l] += lanes[l];
   }
 }
 
@@ -126,71 +124,42 @@ __attribute__((target("avx2,fma"))) void GradRowsAvx2(const float* x, const floa
   }
 }
 
-// Channels-first: one channel's plane segment of n values, its constants
-// scalars. *s1 += sum(x - k), *s2 += sum((x - k)^2).
-__attribute__((target("avx2,fma"))) void ShiftedSumsPlaneAvx2(const float* x, int64_t n, float k, double* s1,
-                                                               double* s2) {
-  const __m256 shift = _mm256_set1_ps(k);
-  for (int64_t i0 = 0; i0 < n; i0 += 8 * kBlockRows) {
-    __m256 a = _mm256_setzero_ps(), b = _mm256_setzero_ps();
-    const int64_t i1 = std::min(n, i0 + 8 * kBlockRows);
-    int64_t i = i0;
-    for (; i + 8 <= i1; i += 8) {
-      const __m256 d = _mm256_sub_ps(_mm256_loadu_ps(x + i), shift);
-      a = _mm256_add_ps(a, d);
-      b = _mm256_fmadd_ps(d, d, b);
-    }
-    double t1 = 0, t2 = 0;
-    for (; i < i1; ++i) t1 += x[i] - k, t2 += (x[i] - k) * (x[i] - k);
-    AddToTotals(&a, 1, s1, true);
-    AddToTotals(&b, 1, s2, true);
-    *s1 += t1, *s2 += t2;
-  }
+// Channels-first: a segment of n values of one channel's plane goes through
+// the row kernels as n / 8 rows of 8 (the channel's constants in all 8
+// lanes), its last n % 8 values scalar.
+struct Lanes {
+  explicit Lanes(float value) { std::fill(v, v + 8, value); }
+  float v[8];
+};
+
+// *s1 += sum(x - k), *s2 += sum((x - k)^2).
+void ShiftedSumsPlane(const float* x, int64_t n, float k, double* s1, double* s2) {
+  double a[8] = {}, b[8] = {};
+  ShiftedSumsAvx2(x, 8, Lanes(k).v, 0, n / 8, a, b);
+  for (int64_t i = n / 8 * 8; i < n; ++i) a[0] += x[i] - k, b[0] += (x[i] - k) * (x[i] - k);
+  for (int l = 0; l < 8; ++l) *s1 += a[l], *s2 += b[l];
 }
 
-__attribute__((target("avx2,fma"))) void ApplyPlaneAvx2(const float* x, int64_t n, float scale, float shift,
-                                                         float* y) {
-  const __m256 a = _mm256_set1_ps(scale), b = _mm256_set1_ps(shift), zero = _mm256_setzero_ps();
-  int64_t i = 0;
-  for (; i + 8 <= n; i += 8) _mm256_storeu_ps(y + i, _mm256_max_ps(zero, _mm256_fmadd_ps(_mm256_loadu_ps(x + i), a, b)));
-  for (; i < n; ++i) y[i] = std::max(0.f, std::fma(x[i], scale, shift));
+void ApplyPlane(const float* x, int64_t n, float scale, float shift, float* y) {
+  ApplyRowsAvx2(x, 8, Lanes(scale).v, Lanes(shift).v, 0, n / 8, y);
+  for (int64_t i = n / 8 * 8; i < n; ++i) y[i] = std::max(0.f, std::fma(x[i], scale, shift));
 }
 
-__attribute__((target("avx2,fma"))) void GradSumsPlaneAvx2(const float* x, const float* g, int64_t n, float scale,
-                                                            float shift, float mean, double* s1, double* s2) {
-  const __m256 sc = _mm256_set1_ps(scale), sh = _mm256_set1_ps(shift), mu = _mm256_set1_ps(mean);
-  for (int64_t i0 = 0; i0 < n; i0 += 8 * kBlockRows) {
-    __m256 a = _mm256_setzero_ps(), b = _mm256_setzero_ps();
-    const int64_t i1 = std::min(n, i0 + 8 * kBlockRows);
-    int64_t i = i0;
-    for (; i + 8 <= i1; i += 8) {
-      const __m256 xv = _mm256_loadu_ps(x + i);
-      const __m256 gm = MaskedGrad(xv, _mm256_loadu_ps(g + i), sc, sh);
-      a = _mm256_add_ps(a, gm);
-      b = _mm256_fmadd_ps(gm, _mm256_sub_ps(xv, mu), b);
-    }
-    double t1 = 0, t2 = 0;
-    for (; i < i1; ++i) {
-      const float gm = std::fma(x[i], scale, shift) > 0 ? g[i] : 0.f;
-      t1 += gm, t2 += gm * (x[i] - mean);
-    }
-    AddToTotals(&a, 1, s1, true);
-    AddToTotals(&b, 1, s2, true);
-    *s1 += t1, *s2 += t2;
+// *s1 += sum(gm), *s2 += sum(gm (x - mean)).
+void GradSumsPlane(const float* x, const float* g, int64_t n, float scale, float shift, float mean, double* s1,
+                   double* s2) {
+  double a[8] = {}, b[8] = {};
+  GradSumsAvx2(x, g, 8, Lanes(scale).v, Lanes(shift).v, Lanes(mean).v, 0, n / 8, a, b);
+  for (int64_t i = n / 8 * 8; i < n; ++i) {
+    const float gm = std::fma(x[i], scale, shift) > 0 ? g[i] : 0.f;
+    a[0] += gm, b[0] += gm * (x[i] - mean);
   }
+  for (int l = 0; l < 8; ++l) *s1 += a[l], *s2 += b[l];
 }
 
-__attribute__((target("avx2,fma"))) void GradPlaneAvx2(const float* x, const float* g, int64_t n, float scale,
-                                                        float shift, float c1, float c2, float* dx) {
-  const __m256 sc = _mm256_set1_ps(scale), sh = _mm256_set1_ps(shift), a = _mm256_set1_ps(c1),
-               b = _mm256_set1_ps(c2);
-  int64_t i = 0;
-  for (; i + 8 <= n; i += 8) {
-    const __m256 xv = _mm256_loadu_ps(x + i);
-    const __m256 gm = MaskedGrad(xv, _mm256_loadu_ps(g + i), sc, sh);
-    _mm256_storeu_ps(dx + i, _mm256_fmadd_ps(sc, gm, _mm256_fmadd_ps(b, xv, a)));
-  }
-  for (; i < n; ++i) {
+void GradPlane(const float* x, const float* g, int64_t n, float scale, float shift, float c1, float c2, float* dx) {
+  GradRowsAvx2(x, g, 8, Lanes(scale).v, Lanes(shift).v, Lanes(c1).v, Lanes(c2).v, 0, n / 8, dx);
+  for (int64_t i = n / 8 * 8; i < n; ++i) {
     const float gm = std::fma(x[i], scale, shift) > 0 ? g[i] : 0.f;
     dx[i] = std::fma(scale, gm, std::fma(c2, x[i], c1));
   }
@@ -264,7 +233,7 @@ std::pair<std::vector<double>, std::vector<double>> ChannelMoments(const torch::
         ShiftedSumsAvx2(xp, C, first.data(), begin, end, totals.first(t), totals.second(t));
       },
       [&](int64_t t, int64_t c, int64_t offset, int64_t n) {
-        ShiftedSumsPlaneAvx2(xp + offset, n, first[c], totals.first(t) + c, totals.second(t) + c);
+        ShiftedSumsPlane(xp + offset, n, first[c], totals.first(t) + c, totals.second(t) + c);
       });
   const std::vector<double> sums = totals.Sum();
   std::vector<double> mean(C), var(C);
@@ -296,7 +265,7 @@ class BatchNormReLUFunction : public torch::autograd::Function<BatchNormReLUFunc
     float* yp = y.data_ptr<float>();
     layout.ForEach([&](int64_t, int64_t begin, int64_t end) { ApplyRowsAvx2(xp, layout.C, a, b, begin, end, yp); },
                    [&](int64_t, int64_t c, int64_t offset, int64_t n) {
-                     ApplyPlaneAvx2(xp + offset, n, a[c], b[c], yp + offset);
+                     ApplyPlane(xp + offset, n, a[c], b[c], yp + offset);
                    });
     return y;
   }
@@ -319,7 +288,7 @@ class BatchNormReLUFunction : public torch::autograd::Function<BatchNormReLUFunc
           GradSumsAvx2(xp, gp, C, sc, sh, mu, begin, end, totals.first(t), totals.second(t));
         },
         [&](int64_t t, int64_t c, int64_t offset, int64_t n) {
-          GradSumsPlaneAvx2(xp + offset, gp + offset, n, sc[c], sh[c], mu[c], totals.first(t) + c,
+          GradSumsPlane(xp + offset, gp + offset, n, sc[c], sh[c], mu[c], totals.first(t) + c,
                             totals.second(t) + c);
         });
     const std::vector<double> sums = totals.Sum();
@@ -338,7 +307,7 @@ class BatchNormReLUFunction : public torch::autograd::Function<BatchNormReLUFunc
     layout.ForEach(
         [&](int64_t, int64_t begin, int64_t end) { GradRowsAvx2(xp, gp, C, sc, sh, a, b, begin, end, dxp); },
         [&](int64_t, int64_t c, int64_t offset, int64_t n) {
-          GradPlaneAvx2(xp + offset, gp + offset, n, sc[c], sh[c], a[c], b[c], dxp + offset);
+          GradPlane(xp + offset, gp + offset, n, sc[c], sh[c], a[c], b[c], dxp + offset);
         });
     return {dx, FloatVector(dgamma), FloatVector(dbeta), torch::Tensor(), torch::Tensor()};
   }
