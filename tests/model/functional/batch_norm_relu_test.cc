@@ -1,5 +1,7 @@
 #include "model/functional/batch_norm_relu.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "tests/model/model_testing.h"
@@ -89,8 +91,9 @@ TEST(BatchNormReLU, UpdatesTheRunningStatisticsAsTheModule) {
   EXPECT_EQ(reference->num_batches_tracked.item<int64_t>(), 2);
 }
 
-// Eval mode, channels-last with channels not a multiple of 8 or 3-D, a
-// strided input, double, the switch off: relu(bn(x)) itself, bitwise.
+// Channels-last with channels not a multiple of 8 or 3-D, a strided input,
+// double, the switch off, eval mode: not the kernel; in eval mode relu(bn(x))
+// by the running statistics.
 TEST(BatchNormReLU, DeclinesWhatItDoesNotCover) {
   torch::manual_seed(6);
   torch::nn::BatchNorm2d bn = RandomBatchNorm(8), odd = RandomBatchNorm(12);
@@ -108,9 +111,17 @@ TEST(BatchNormReLU, DeclinesWhatItDoesNotCover) {
   SetBatchNormReLUFused(false);
   EXPECT_FALSE(BatchNormReLUFused(last, *bn));
   SetBatchNormReLUFused(true);
+  // Eval mode: the running statistics (far from the batch's), not the batch's.
   bn->eval();
+  {
+    torch::NoGradGuard no_grad;
+    bn->running_mean.fill_(2.f);
+    bn->running_var.fill_(9.f);
+  }
   EXPECT_FALSE(BatchNormReLUFused(last, *bn));
-  EXPECT_TRUE(torch::equal(BatchNormReLU(last, *bn), torch::relu(bn->forward(last))));
+  const torch::Tensor expected = torch::relu((x - 2.f) / std::sqrt(9.f + 1e-5f) * bn->weight.view({1, 8, 1, 1}) +
+                                             bn->bias.view({1, 8, 1, 1}));
+  EXPECT_TRUE(torch::allclose(BatchNormReLU(last, *bn), expected, 1e-5, 1e-6));
 }
 
 }  // namespace
