@@ -2,6 +2,7 @@
 
 #include <ATen/record_function.h>
 
+#include "model/functional/geo_consistency.h"
 #include "model/functional/warping.h"
 
 namespace wtmvs::model {
@@ -21,6 +22,9 @@ torch::Tensor CrossEntropyLoss(const torch::Tensor& prob, const torch::Tensor& h
 torch::Tensor GeoLoss(const torch::Tensor& depth, const torch::Tensor& ref_proj, const torch::Tensor& src_projs,
                       const torch::Tensor& src_gt, const torch::Tensor& src_mask, const torch::Tensor& ref_mask,
                       double tau_pixels, double tau_depth, double gamma, GeoPixelSet pixel_set) {
+  const torch::Tensor fused =
+      FusedGeoLoss(depth, ref_proj, src_projs, src_gt, src_mask, ref_mask, tau_pixels, tau_depth, gamma, pixel_set);
+  if (fused.defined()) return fused;
   const int64_t B = depth.size(0), H = depth.size(1), W = depth.size(2), S = src_projs.size(1);
   const torch::Tensor xy = PixelGrid(H, W, depth.options()).expand({B, H * W, 2});
   const torch::Tensor d0 = depth.reshape({B, H * W});
