@@ -237,8 +237,10 @@ torch::Tensor FusedGeoLoss(const torch::Tensor& depth, const torch::Tensor& ref_
   for (const torch::Tensor* t : {&ref_proj, &src_projs, &src_gt, &src_mask, &ref_mask}) {
     if (t->requires_grad()) return {};
   }
+  TORCH_CHECK(depth.dim() == 3 && src_projs.dim() == 4, "FusedGeoLoss: depth ", depth.sizes(), " is not [B, H, W] or ",
+              "the source projections ", src_projs.sizes(), " not [B, S, 4, 4]");
   const int64_t B = depth.size(0), H = depth.size(1), W = depth.size(2), S = src_projs.size(1);
-  TORCH_CHECK(depth.dim() == 3 && ref_proj.sizes() == torch::IntArrayRef({B, 4, 4}) &&
+  TORCH_CHECK(ref_proj.sizes() == torch::IntArrayRef({B, 4, 4}) &&
                   src_projs.sizes() == torch::IntArrayRef({B, S, 4, 4}) &&
                   src_gt.sizes() == torch::IntArrayRef({B, S, H, W}) && src_mask.sizes() == src_gt.sizes() &&
                   ref_mask.numel() == B * H * W,
