@@ -37,7 +37,7 @@ torch::Tensor PixelwiseNetImpl::forward(const torch::Tensor& correlation) {
   const int64_t D = correlation.size(2), step = is_training() || torch::GradMode::is_enabled() ? D : 8;
   torch::Tensor best;  // [B, H, W]
   for (int64_t d = 0; d < D; d += step) {
-    const torch::Tensor x = conv1(conv0(correlation.slice(2, d, std::min(D, d + step))));
+    const torch::Tensor x = conv1(conv0(step == D ? correlation : correlation.slice(2, d, std::min(D, d + step))));
     const torch::Tensor m = std::get<0>(torch::sigmoid(PointwiseConv3d(x, *conv2)).squeeze(1).max(1));
     best = best.defined() ? torch::maximum(best, m) : m;
   }

@@ -4,6 +4,7 @@
 
 #include <ATen/record_function.h>
 
+#include "model/functional/views.h"
 #include "model/functional/warping.h"
 #include "model/patch_ncc.h"
 
@@ -66,7 +67,7 @@ torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule) 
                                                              .size(std::vector<int64_t>{Hp, Wp})
                                                              .mode(torch::kNearest))
                               .squeeze(1);
-    return up.slice(1, 0, H).slice(2, 0, W);
+    return Leading(Leading(up, 1, H), 2, W);
   };
   if (rule == "final") return out.confidence;
   if (rule == "sum4") return at_output_size(out.stages.back().readout.confidence_sum4);
@@ -183,7 +184,7 @@ torch::Tensor DepthMap(const WtMvsNetOutput& out, const std::string& rule) {
     }
     depth = (sum / mass.clamp_min(1e-12)).squeeze(1);
   }
-  return depth.slice(1, 0, H).slice(2, 0, W);
+  return Leading(Leading(depth, 1, H), 2, W);
 }
 
 WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::Tensor& K, const torch::Tensor& E,
@@ -242,12 +243,7 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
     projs.push_back(ProjectionMatrix(ScaleIntrinsics(K.reshape({B * V, 3, 3}), scales[s]), E.reshape({B * V, 4, 4}))
                         .view({B, V, 4, 4}));
   }
-  auto per_view = [&](const torch::Tensor& f) {
-    std::vector<torch::Tensor> views;
-    const torch::Tensor v5 = f.view({B, V, f.size(1), f.size(2), f.size(3)});
-    for (int64_t v = 0; v < V; ++v) views.push_back(v5.select(1, v));
-    return views;
-  };
+  auto per_view = [&](const torch::Tensor& f) { return SplitViews(f, V); };
   // Grey images per stage for the NCC channel: 3 x V x [B, 1, h_s, w_s].
   std::vector<std::vector<torch::Tensor>> greys(3);
   if (options.ncc_window > 0) {
