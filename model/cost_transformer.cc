@@ -67,13 +67,13 @@ torch::Tensor CostTransformerImpl::forward(const torch::Tensor& volume) {
   for (int64_t l = options.num_blocks() - 1; l >= 0; --l) {
     const torch::Tensor& skip = skips[l];
     // [B, D', H/2, W/2, 2C] -> [B, D', H, W, C], channels-last either way (model/functional/block_conv_transpose.h).
-    const torch::Tensor up = Leading(
-        Leading(BlockConvTranspose3d(x, *ups[l]->as<torch::nn::ConvTranspose3d>()), 2, skip.size(2)), 3, skip.size(3));
+    const torch::Tensor up =
+        Crop(BlockConvTranspose3d(x, *ups[l]->as<torch::nn::ConvTranspose3d>()), 2, {skip.size(2), skip.size(3)});
     const torch::nn::LinearImpl* fuse = fuses[l]->as<torch::nn::Linear>();
     x = PrecisionLinear(torch::cat({up, skip}, -1), fuse->weight, fuse->bias);  // [B, D', H', W', C]
   }
-  const torch::Tensor logits = PatchExpansionLogits(x, expand->weight, expand->bias, prob->weight, prob->bias, G);
-  return Leading(Leading(Leading(logits, 1, D), 2, H), 3, W);  // [B, D, H, W]
+  return Crop(PatchExpansionLogits(x, expand->weight, expand->bias, prob->weight, prob->bias, G), 1,
+              {D, H, W});  // [B, D, H, W]
 }
 
 torch::Tensor PatchExpansionLogits(const torch::Tensor& x, const torch::Tensor& expand_weight,

@@ -1,6 +1,7 @@
 #include "model/cost_volume.h"
 
 #include "model/functional/pointwise_conv.h"
+#include "model/functional/views.h"
 #include "model/functional/warped_correlation.h"
 #include "model/functional/warping.h"
 #include "model/patch_ncc.h"
@@ -37,7 +38,7 @@ torch::Tensor PixelwiseNetImpl::forward(const torch::Tensor& correlation) {
   const int64_t D = correlation.size(2), step = is_training() || torch::GradMode::is_enabled() ? D : 8;
   torch::Tensor best;  // [B, H, W]
   for (int64_t d = 0; d < D; d += step) {
-    const torch::Tensor x = conv1(conv0(step == D ? correlation : correlation.slice(2, d, std::min(D, d + step))));
+    const torch::Tensor x = conv1(conv0(SliceOrSelf(correlation, 2, d, std::min(D, d + step))));
     const torch::Tensor m = std::get<0>(torch::sigmoid(PointwiseConv3d(x, *conv2)).squeeze(1).max(1));
     best = best.defined() ? torch::maximum(best, m) : m;
   }

@@ -411,7 +411,7 @@ torch::Tensor SwinBlockImpl::forward(const torch::Tensor& x) {
   torch::Tensor windows = attn->forward(WindowPartition(y, win), win, mask);  // [B*nW, N, C]
   y = WindowReverse(windows, win, B, Dp, Hp, Wp);
   if (shifted) y = torch::roll(y, {sh[0], sh[1], sh[2]}, {1, 2, 3});
-  if (pd || ph || pw) y = Leading(Leading(Leading(y, 1, D), 2, H), 3, W);
+  y = Crop(y, 1, {D, H, W});
   return AddMlp(x + y, norm2, fc1, fc2);
 }
 

@@ -67,7 +67,7 @@ torch::Tensor ConfidenceMap(const WtMvsNetOutput& out, const std::string& rule) 
                                                              .size(std::vector<int64_t>{Hp, Wp})
                                                              .mode(torch::kNearest))
                               .squeeze(1);
-    return Leading(Leading(up, 1, H), 2, W);
+    return Crop(up, 1, {H, W});
   };
   if (rule == "final") return out.confidence;
   if (rule == "sum4") return at_output_size(out.stages.back().readout.confidence_sum4);
@@ -184,7 +184,7 @@ torch::Tensor DepthMap(const WtMvsNetOutput& out, const std::string& rule) {
     }
     depth = (sum / mass.clamp_min(1e-12)).squeeze(1);
   }
-  return Leading(Leading(depth, 1, H), 2, W);
+  return Crop(depth, 1, {H, W});
 }
 
 WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::Tensor& K, const torch::Tensor& E,

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "model/functional/parallel_chunks.h"
+#include "model/functional/warping.h"
 
 namespace wtmvs::model {
 
@@ -19,10 +20,10 @@ struct Rows34 {
   double m[3][4];
 };
 
-// a inverse(b) for [B, 4, 4] a and b, in double: B rows of one batch.
+// RelativeProjection(a, b) (a inverse(b)) for [B, 4, 4] a and b, in double:
+// B rows of one batch.
 std::vector<Rows34> RelativeProjections(const torch::Tensor& a, const torch::Tensor& b) {
-  const torch::Tensor m =
-      torch::matmul(a.to(torch::kFloat64), torch::inverse(b.to(torch::kFloat64))).contiguous();
+  const torch::Tensor m = RelativeProjection(a.to(torch::kFloat64), b.to(torch::kFloat64)).contiguous();
   std::vector<Rows34> out(m.size(0));
   const double* p = m.data_ptr<double>();
   for (size_t i = 0; i < out.size(); ++i) {

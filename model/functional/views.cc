@@ -1,5 +1,7 @@
 #include "model/functional/views.h"
 
+#include <algorithm>
+
 namespace wtmvs::model {
 
 namespace {
@@ -20,8 +22,6 @@ class SplitViewsFunction : public torch::autograd::Function<SplitViewsFunction> 
     ctx->saved_data["views"] = views;
     ctx->saved_data["sizes"] = f.sizes().vec();
     ctx->saved_data["channels_last"] = f.suggest_memory_format() == torch::MemoryFormat::ChannelsLast;
-    ctx->saved_data["dtype"] = f.scalar_type();
-    ctx->saved_data["device"] = f.device();
     return SelectViews(f, views);
   }
 
@@ -30,11 +30,10 @@ class SplitViewsFunction : public torch::autograd::Function<SplitViewsFunction> 
     const int64_t views = ctx->saved_data["views"].toInt();
     const auto format = ctx->saved_data["channels_last"].toBool() ? torch::MemoryFormat::ChannelsLast
                                                                   : torch::MemoryFormat::Contiguous;
-    torch::Tensor grad = torch::empty(ctx->saved_data["sizes"].toIntVector(),
-                                      torch::TensorOptions()
-                                          .dtype(ctx->saved_data["dtype"].toScalarType())
-                                          .device(ctx->saved_data["device"].toDevice())
-                                          .memory_format(format));
+    // Autograd calls this with at least one view's gradient, of f's dtype and device.
+    const auto defined = std::find_if(grads.begin(), grads.end(), [](const torch::Tensor& g) { return g.defined(); });
+    torch::Tensor grad =
+        torch::empty(ctx->saved_data["sizes"].toIntVector(), defined->options().memory_format(format));
     const std::vector<torch::Tensor> parts = SelectViews(grad, views);
     for (int64_t v = 0; v < views; ++v) {
       if (grads[v].defined()) {
@@ -49,8 +48,14 @@ class SplitViewsFunction : public torch::autograd::Function<SplitViewsFunction> 
 
 }  // namespace
 
-torch::Tensor Leading(const torch::Tensor& t, int64_t dim, int64_t length) {
-  return t.size(dim) == length ? t : t.slice(dim, 0, length);
+torch::Tensor SliceOrSelf(const torch::Tensor& t, int64_t dim, int64_t start, int64_t end) {
+  return start == 0 && end >= t.size(dim) ? t : t.slice(dim, start, end);
+}
+
+torch::Tensor Crop(const torch::Tensor& t, int64_t first_dim, const std::vector<int64_t>& sizes) {
+  torch::Tensor out = t;
+  for (size_t i = 0; i < sizes.size(); ++i) out = SliceOrSelf(out, first_dim + static_cast<int64_t>(i), 0, sizes[i]);
+  return out;
 }
 
 std::vector<torch::Tensor> SplitViews(const torch::Tensor& f, int64_t views) {

@@ -11,9 +11,12 @@
 
 namespace wtmvs::model {
 
-// t's first `length` entries along `dim`: t itself when that is all of it
-// (crops of padding that was not needed), else t.slice(dim, 0, length).
-torch::Tensor Leading(const torch::Tensor& t, int64_t dim, int64_t length);
+// t.slice(dim, start, end), or t itself when that is all of it.
+torch::Tensor SliceOrSelf(const torch::Tensor& t, int64_t dim, int64_t start, int64_t end);
+
+// t's first sizes[i] entries along dimension first_dim + i (a crop of
+// padding; t itself where no padding was needed).
+torch::Tensor Crop(const torch::Tensor& t, int64_t first_dim, const std::vector<int64_t>& sizes);
 
 // The V views of f [B V, C, h, w] (view v: rows b V + v) as V x [B, C, h, w],
 // views of f. Under autograd the backward writes the views' gradients into

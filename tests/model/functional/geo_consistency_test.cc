@@ -44,6 +44,10 @@ GeoInputs MakeInputs(torch::ScalarType dtype) {
 std::pair<double, torch::Tensor> LossAndGradient(const GeoInputs& in, bool fused, GeoPixelSet set) {
   SetFusedGeoLoss(fused);
   const torch::Tensor depth = in.depth.detach().clone().requires_grad_(true);
+  // The fused side is the fused pass (had it declined, both sides were ATen's).
+  EXPECT_EQ(FusedGeoLoss(depth, in.ref_proj, in.src_projs, in.src_gt, in.src_mask, in.ref_mask, 3, 0.01, 100, set)
+                .defined(),
+            fused);
   const torch::Tensor loss =
       GeoLoss(depth, in.ref_proj, in.src_projs, in.src_gt, in.src_mask, in.ref_mask, 3, 0.01, 100, set);
   SetFusedGeoLoss(true);
@@ -88,7 +92,8 @@ TEST(FusedGeoLoss, DeclinesInputsOtherThanDepthWithAGradient) {
                    .defined());
 }
 
-// The tiny network's parameter gradients under the training loss.
+// The tiny network's parameter gradients under the training loss: the same
+// to rounding, and not bitwise (the fused pass, in double, ran).
 TEST(FusedGeoLoss, NetworkGradientsAgreeWithTheComposedLoss) {
   SetFusedGeoLoss(false);
   const std::vector<torch::Tensor> expected = testing::TinyNetworkGradients();
@@ -96,6 +101,11 @@ TEST(FusedGeoLoss, NetworkGradientsAgreeWithTheComposedLoss) {
   const std::vector<torch::Tensor> got = testing::TinyNetworkGradients();
   std::string why;
   EXPECT_TRUE(testing::GradientsAgree(got, expected, 1e-3, &why)) << why;
+  bool all_equal = true;
+  for (size_t k = 0; k < got.size(); ++k) {
+    if (got[k].defined() && !torch::equal(got[k], expected[k])) all_equal = false;
+  }
+  EXPECT_FALSE(all_equal);
 }
 
 }  // namespace

@@ -5,13 +5,16 @@
 namespace wtmvs::model {
 namespace {
 
-TEST(Leading, IsTheTensorItselfWhenItKeepsEverything) {
+TEST(SliceOrSelf, IsTheTensorItselfWhenItKeepsEverything) {
   const torch::Tensor t = torch::randn({2, 5, 3}, torch::requires_grad());
-  EXPECT_TRUE(Leading(t, 1, 5).is_same(t));
-  const torch::Tensor part = Leading(t, 1, 3);
+  EXPECT_TRUE(SliceOrSelf(t, 1, 0, 5).is_same(t));
+  EXPECT_TRUE(Crop(t, 1, {5, 3}).is_same(t));
+  const torch::Tensor part = SliceOrSelf(t, 1, 0, 3);
   EXPECT_TRUE(torch::equal(part, t.slice(1, 0, 3)));
+  EXPECT_TRUE(torch::equal(SliceOrSelf(t, 1, 2, 5), t.slice(1, 2, 5)));
+  EXPECT_TRUE(torch::equal(Crop(t, 1, {4, 2}), t.slice(1, 0, 4).slice(2, 0, 2)));
   // Both take the gradient as a slice does.
-  const torch::Tensor grad = torch::autograd::grad({(part * 2).sum() + Leading(t, 2, 3).sum()}, {t})[0];
+  const torch::Tensor grad = torch::autograd::grad({(part * 2).sum() + Crop(t, 2, {3}).sum()}, {t})[0];
   torch::Tensor expected = torch::ones({2, 5, 3});
   expected.slice(1, 0, 3).add_(2);
   EXPECT_TRUE(torch::equal(grad, expected));
