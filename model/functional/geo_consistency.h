@@ -4,7 +4,8 @@
 // depth (forward-mode differentiation through the projection, the bilinear
 // sample of the source's ground truth, the back-projection, the errors and
 // Phi): the backward is that derivative times the incoming gradient, where
-// ATen's composition takes ~600 small operators a stage, forward and back.
+// ATen's composition takes ~560 small operators a stage forward, and their
+// backward.
 #pragma once
 
 #include <torch/torch.h>
