@@ -50,7 +50,10 @@ wtmvs_add_test(FOLDER e2e NAME stereo_fusion_gt SRCS e2e/stereo_fusion_gt_test.c
 wtmvs_add_test(FOLDER e2e NAME colmap_mapper SRCS e2e/colmap_mapper_test.cc
                LINK wtmvs_synth LABELS colmap)
 wtmvs_add_test(FOLDER e2e NAME cli SRCS e2e/cli_test.cc LINK wtmvs_model_testing LABELS colmap)
-wtmvs_add_test(FOLDER e2e NAME dense_cli SRCS e2e/dense_cli_test.cc LINK wtmvs_model_testing LABELS colmap)
+# 76 s alone; under ctest -j2 beside the colmap tests 206-424 s, and once past
+# the default 600 s on a slow VM (2026-12-24): a timeout for a hang, not a speed test.
+wtmvs_add_test(FOLDER e2e NAME dense_cli TIMEOUT 1200 SRCS e2e/dense_cli_test.cc LINK wtmvs_model_testing
+               LABELS colmap)
 target_compile_definitions(wtmvs_e2e_dense_cli PRIVATE
                            WTMVS_CLI_PATH="$<TARGET_FILE:colmap-wtmvs>" WTMVS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(wtmvs_e2e_dense_cli colmap-wtmvs)
