@@ -1,6 +1,7 @@
 #include "model/fpn.h"
 
 #include "model/functional/batch_norm_relu.h"
+#include "model/functional/channels_last_conv.h"
 
 namespace wtmvs::model {
 
@@ -12,7 +13,7 @@ ConvBnReLU2dImpl::ConvBnReLU2dImpl(int64_t in, int64_t out, int64_t kernel, int6
   bn = register_module("bn", torch::nn::BatchNorm2d(out));
 }
 
-torch::Tensor ConvBnReLU2dImpl::forward(const torch::Tensor& x) { return BatchNormReLU(conv(x), *bn); }
+torch::Tensor ConvBnReLU2dImpl::forward(const torch::Tensor& x) { return BatchNormReLU(ChannelsLastConv2d(x, *conv), *bn); }
 
 FeatureNetImpl::FeatureNetImpl(const FeatureNetOptions& options_) : options(options_) { reset(); }
 
@@ -62,12 +63,13 @@ std::vector<torch::Tensor> FeatureNetImpl::ExtractFeatures(const torch::Tensor& 
   };
   // The lateral sums are added into the 1x1 convolutions' fresh outputs (which
   // their backward does not need), one full-size buffer fewer each.
+  auto conv = [](torch::nn::Conv2d& c, const torch::Tensor& x) { return ChannelsLastConv2d(x, *c); };
   torch::Tensor intra = c2;
-  const torch::Tensor f1 = out1(intra);             // [B, 4b, H/4, W/4]
-  intra = inner1(c1).add_(up(intra));
-  const torch::Tensor f2 = out2(intra);             // [B, 2b, H/2, W/2]
-  intra = inner2(c0).add_(up(intra));
-  const torch::Tensor f3 = out3(intra);             // [B, b, H, W]
+  const torch::Tensor f1 = conv(out1, intra);         // [B, 4b, H/4, W/4]
+  intra = conv(inner1, c1).add_(up(intra));
+  const torch::Tensor f2 = conv(out2, intra);         // [B, 2b, H/2, W/2]
+  intra = conv(inner2, c0).add_(up(intra));
+  const torch::Tensor f3 = conv(out3, intra);         // [B, b, H, W]
   return {f1, f2, f3};
 }
 

@@ -27,7 +27,8 @@ struct FeatureNetOptions {
 //   output: {[B, 4b, H/4, W/4], [B, 2b, H/2, W/2], [B, b, H, W]}
 // Under autograd (training) the layers run on channels-last tensors, where
 // oneDNN's narrow convolutions need no reorders (forward and backward ~1.5x
-// faster at 8 to 32 channels), batch norm and ReLU as one kernel
+// faster at 8 to 32 channels), their weight gradients from the project's
+// kernel (ChannelsLastConv2d), batch norm and ReLU as one kernel
 // (BatchNormReLU), and the outputs stay channels-last (the warp kernels and
 // the WET read them as [B, H, W, C] rows: no copies). Without autograd
 // the layout stays contiguous (the inference maps unchanged) and the images

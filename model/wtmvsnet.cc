@@ -4,6 +4,7 @@
 
 #include <ATen/record_function.h>
 
+#include "model/functional/channels_last_conv.h"
 #include "model/functional/views.h"
 #include "model/functional/warping.h"
 #include "model/patch_ncc.h"
@@ -274,8 +275,15 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
       auto up = [](const torch::Tensor& x) {
         return F::interpolate(x, F::InterpolateFuncOptions().scale_factor(std::vector<double>{2, 2}).mode(torch::kNearest));
       };
-      fpn[1] = smooth1(up(reduce1(fpn[0])) + fpn[1]);
-      fpn[2] = smooth2(up(reduce2(fpn[1])) + fpn[2]);
+      // In training channels-last, as the FPN's outputs (fpn.h): the
+      // convolutions' weight gradients by the project's kernel, no layout
+      // copies on the way to the warp kernels.
+      const torch::Tensor wet_out = torch::GradMode::is_enabled()
+                                        ? fpn[0].contiguous(torch::MemoryFormat::ChannelsLast)
+                                        : fpn[0];
+      auto conv = [](torch::nn::Conv2d& c, const torch::Tensor& x) { return ChannelsLastConv2d(x, *c); };
+      fpn[1] = conv(smooth1, up(conv(reduce1, wet_out)) + fpn[1]);
+      fpn[2] = conv(smooth2, up(conv(reduce2, fpn[1])) + fpn[2]);
     }
   }
 

@@ -1,28 +1,13 @@
 #include "model/functional/block_conv_transpose.h"
 
 #include <atomic>
-#include <variant>
 
-#include <torch/version.h>
+#include "model/functional/conv_options.h"
 
 namespace wtmvs::model {
 
 namespace {
 std::atomic<bool> g_enabled{true};
-
-// The explicit padding sizes of a convolution's options (null for "valid" or
-// "same"): the padding is a std::variant in LibTorch 2, a c10::variant in 1.x.
-template <typename... T>
-const torch::ExpandingArray<3>* PaddingSizes(const std::variant<T...>& padding) {
-  return std::get_if<torch::ExpandingArray<3>>(&padding);
-}
-#if TORCH_VERSION_MAJOR < 2
-template <typename... T>
-const torch::ExpandingArray<3>* PaddingSizes(const c10::variant<T...>& padding) {
-  return c10::get_if<torch::ExpandingArray<3>>(&padding);
-}
-#endif
-
 }  // namespace
 
 void SetBlockConvTranspose3dAsProduct(bool enabled) { g_enabled.store(enabled); }
@@ -31,7 +16,7 @@ bool BlockConvTranspose3dAsProduct(const torch::Tensor& x, const torch::nn::Conv
   const auto& o = conv.options;
   const auto zeros = torch::ExpandingArray<3>(0), ones = torch::ExpandingArray<3>(1);
   const bool training = torch::GradMode::is_enabled() || conv.is_training();
-  const torch::ExpandingArray<3>* padding = PaddingSizes(o.padding());
+  const torch::ExpandingArray<3>* padding = PaddingSizes<3>(o.padding());
   const bool blocks = *o.stride() == *o.kernel_size() && *o.output_padding() == *zeros && *o.dilation() == *ones &&
                       o.groups() == 1 && padding != nullptr && **padding == *zeros;
   return g_enabled.load() && training && blocks && x.device().is_cpu() && x.dim() == 5 &&
