@@ -1,8 +1,8 @@
 // A Conv2d for training on channels-last CPU tensors whose backward takes the
 // weight gradient from the project's kernel: oneDNN's weight gradient for the
 // FPN's 8- to 32-channel layers (fpn.cc, channels-last in training) ran at a
-// third to a half of its forward's speed, more than the forward and the input
-// gradient together (docs/benchmarks.md).
+// quarter to a half of its forward's speed, more than the forward and the
+// input gradient together (docs/benchmarks.md).
 #pragma once
 
 #include <torch/torch.h>
