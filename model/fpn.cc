@@ -63,13 +63,12 @@ std::vector<torch::Tensor> FeatureNetImpl::ExtractFeatures(const torch::Tensor& 
   };
   // The lateral sums are added into the 1x1 convolutions' fresh outputs (which
   // their backward does not need), one full-size buffer fewer each.
-  auto conv = [](torch::nn::Conv2d& c, const torch::Tensor& x) { return ChannelsLastConv2d(x, *c); };
   torch::Tensor intra = c2;
-  const torch::Tensor f1 = conv(out1, intra);         // [B, 4b, H/4, W/4]
-  intra = conv(inner1, c1).add_(up(intra));
-  const torch::Tensor f2 = conv(out2, intra);         // [B, 2b, H/2, W/2]
-  intra = conv(inner2, c0).add_(up(intra));
-  const torch::Tensor f3 = conv(out3, intra);         // [B, b, H, W]
+  const torch::Tensor f1 = ChannelsLastConv2d(intra, *out1);  // [B, 4b, H/4, W/4]
+  intra = ChannelsLastConv2d(c1, *inner1).add_(up(intra));
+  const torch::Tensor f2 = ChannelsLastConv2d(intra, *out2);  // [B, 2b, H/2, W/2]
+  intra = ChannelsLastConv2d(c0, *inner2).add_(up(intra));
+  const torch::Tensor f3 = ChannelsLastConv2d(intra, *out3);  // [B, b, H, W]
   return {f1, f2, f3};
 }
 

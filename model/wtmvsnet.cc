@@ -281,9 +281,8 @@ WtMvsNetOutput WtMvsNetImpl::forward(const torch::Tensor& images, const torch::T
       const torch::Tensor wet_out = torch::GradMode::is_enabled()
                                         ? fpn[0].contiguous(torch::MemoryFormat::ChannelsLast)
                                         : fpn[0];
-      auto conv = [](torch::nn::Conv2d& c, const torch::Tensor& x) { return ChannelsLastConv2d(x, *c); };
-      fpn[1] = conv(smooth1, up(conv(reduce1, wet_out)) + fpn[1]);
-      fpn[2] = conv(smooth2, up(conv(reduce2, fpn[1])) + fpn[2]);
+      fpn[1] = ChannelsLastConv2d(up(ChannelsLastConv2d(wet_out, *reduce1)) + fpn[1], *smooth1);
+      fpn[2] = ChannelsLastConv2d(up(ChannelsLastConv2d(fpn[1], *reduce2)) + fpn[2], *smooth2);
     }
   }
 

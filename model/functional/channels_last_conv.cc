@@ -5,6 +5,7 @@
 
 #include "model/functional/conv_options.h"
 #include "model/functional/cpu_features.h"
+#include "model/functional/optional_argument.h"
 #include "model/functional/parallel_chunks.h"
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -75,9 +76,6 @@ __attribute__((target("avx2,fma"))) void AccumulateRow(const float* x, const flo
 }
 #endif
 
-// An empty tensor (a custom function's stand-in for "none") as undefined.
-torch::Tensor OrUndefined(const torch::Tensor& t) { return t.numel() > 0 ? t : torch::Tensor(); }
-
 // The convolution under autograd: ATen's forward; the input's gradient by
 // ATen, the weight's by ConvWeightGradient, the bias's as channel sums.
 class ChannelsLastConv2dFunction : public torch::autograd::Function<ChannelsLastConv2dFunction> {
@@ -134,8 +132,7 @@ bool ChannelsLastConv2dCovers(const torch::Tensor& x, const torch::nn::Conv2dImp
 
 torch::Tensor ChannelsLastConv2d(const torch::Tensor& x, torch::nn::Conv2dImpl& conv) {
   if (!ChannelsLastConv2dCovers(x, conv)) return conv.forward(x);
-  const torch::Tensor none = torch::empty({0}, x.options());
-  return ChannelsLastConv2dFunction::apply(x, conv.weight, conv.bias.defined() ? conv.bias : none,
+  return ChannelsLastConv2dFunction::apply(x, conv.weight, NoneAsEmpty(conv.bias, x.options()),
                                            (*conv.options.stride())[0], (**PaddingSizes<2>(conv.options.padding()))[0]);
 }
 

@@ -12,6 +12,7 @@
 
 #include "model/functional/avx2_math.h"
 #include "model/functional/cpu_features.h"
+#include "model/functional/optional_argument.h"
 #include "model/functional/parallel_chunks.h"
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -404,9 +405,6 @@ void ByHeadWidth(int64_t d, F&& f) {
   }
 }
 
-// An empty tensor (a custom function's stand-in for "none") as undefined.
-torch::Tensor OrUndefined(const torch::Tensor& t) { return t.numel() > 0 ? t : torch::Tensor(); }
-
 const float* DataOrNull(const torch::Tensor& t) { return t.defined() ? t.data_ptr<float>() : nullptr; }
 
 // The attention's channels C: `first` holds q, k, v ([T, 3C]) or, with kv
@@ -536,9 +534,9 @@ torch::Tensor SmallHeadAttentionRows(const torch::Tensor& qkv_or_q, const torch:
   const torch::Tensor bc = bias.defined() ? bias.contiguous() : bias, mc = mask.defined() ? mask.contiguous() : mask;
   if (torch::GradMode::is_enabled()) {
     TORCH_CHECK(!mc.defined() || !mc.requires_grad(), "SmallHeadAttentionRows: the mask takes no gradient");
-    const torch::Tensor none = torch::empty({0}, qkv_or_q.options());  // a custom function's "none"
-    return SmallHeadAttentionFunction::apply(first, kv_rows.defined() ? kv_rows : none, tc.defined() ? tc : none,
-                                             bc.defined() ? bc : none, mc.defined() ? mc : none, heads, N);
+    const torch::TensorOptions none = qkv_or_q.options();
+    return SmallHeadAttentionFunction::apply(first, NoneAsEmpty(kv_rows, none), NoneAsEmpty(tc, none),
+                                             NoneAsEmpty(bc, none), NoneAsEmpty(mc, none), heads, N);
   }
   torch::Tensor out = torch::empty({T, C}, qkv_or_q.options());
   const AttentionInputs in = InputsOf(first, kv_rows, heads, N, tc, bc, mc);
