@@ -1,5 +1,5 @@
 // AVX2 building blocks of the project's kernels: horizontal reductions of
-// one vector, e^x for x <= 0, erf (call only from functions compiled for
+// one vector, 2^y for y <= 0, erf (call only from functions compiled for
 // AVX2 and FMA, on CPUs that have them: CpuHasAvx2Fma).
 #pragma once
 
@@ -22,27 +22,31 @@ __attribute__((target("avx2"), always_inline)) inline float HorizontalMax(__m256
   return _mm_cvtss_f32(_mm_max_ss(t, _mm_movehdup_ps(t)));
 }
 
-// e^x for x <= 0 (attention scores minus their maximum, -x^2 / 2):
-// x = n ln 2 + r, |r| <= ln 2 / 2, e^r by its degree-6 Taylor polynomial,
-// 2^n through the exponent bits; below -87 (e^x < 1.7e-38) 0.
-__attribute__((target("avx2,fma"), always_inline)) inline __m256 ExpNonPositive(__m256 x) {
-  const __m256 lower = _mm256_set1_ps(-87.f);
-  const __m256 tiny = _mm256_cmp_ps(x, lower, _CMP_LT_OQ);
-  x = _mm256_max_ps(x, lower);
-  const __m256 n = _mm256_round_ps(_mm256_mul_ps(x, _mm256_set1_ps(1.44269504088896341f)),
-                                   _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  // r = x - n ln 2, ln 2 in two parts (Cody-Waite) so that r stays exact.
-  __m256 r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693359375f), x);
-  r = _mm256_fnmadd_ps(n, _mm256_set1_ps(-2.12194440e-4f), r);
-  __m256 p = _mm256_set1_ps(1.f / 720);
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f / 120));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f / 24));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f / 6));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(0.5f));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f));
-  p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(1.f));
-  const __m256i bits = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
-  return _mm256_andnot_ps(tiny, _mm256_mul_ps(p, _mm256_castsi256_ps(bits)));
+// log2(e): e^x = 2^(x log2 e). Callers of Exp2NonPositive fold it into
+// their scale (the attention's scores, the Gaussian's -1/2).
+constexpr float kLog2e = 1.44269504088896341f;
+
+// 2^y for y <= 0 (e^x as 2^(x log2 e): attention scores minus their
+// maximum, -x^2 / 2): y = n + f, n = round(y), |f| <= 1/2 (f exact), 2^f
+// by its degree-5 minimax polynomial (relative error <= 2.2e-7, as the
+// degree-6 Taylor polynomial of e^r after a two-part ln 2 reduction had
+// been, with five multiply-adds and no multiply for eight and two), n added
+// to the exponent bits; below -126 (2^y < 1.2e-38) 0.
+__attribute__((target("avx2,fma"), always_inline)) inline __m256 Exp2NonPositive(__m256 y) {
+  const __m256 lower = _mm256_set1_ps(-126.f);
+  const __m256 tiny = _mm256_cmp_ps(y, lower, _CMP_LT_OQ);
+  y = _mm256_max_ps(y, lower);
+  const __m256 n = _mm256_round_ps(y, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  const __m256 f = _mm256_sub_ps(y, n);
+  __m256 p = _mm256_set1_ps(1.327647013e-03f);
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(9.675540961e-03f));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(5.550713092e-02f));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(2.402212024e-01f));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(6.931469440e-01f));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(1.000000119e+00f));
+  // p in [0.70, 1.42] and n >= -126: the exponent field stays >= 0.
+  const __m256i scaled = _mm256_add_epi32(_mm256_castps_si256(p), _mm256_slli_epi32(_mm256_cvtps_epi32(n), 23));
+  return _mm256_andnot_ps(tiny, _mm256_castsi256_ps(scaled));
 }
 
 // erf(x) by Abramowitz and Stegun 7.1.26 (|error| <= 1.5e-7): with

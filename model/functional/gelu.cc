@@ -17,11 +17,11 @@ namespace {
 __attribute__((target("avx2,fma"))) void GeluRowsAvx2(const float* h, float* g, float* a, int64_t begin,
                                                        int64_t end) {
   const __m256 half = _mm256_set1_ps(0.5f), sqrt_half = _mm256_set1_ps(0.70710678118654752f),
-               minus_half = _mm256_set1_ps(-0.5f), inv_sqrt_2pi = _mm256_set1_ps(0.39894228040143268f);
+               minus_half_log2e = _mm256_set1_ps(-0.5f * kLog2e), inv_sqrt_2pi = _mm256_set1_ps(0.39894228040143268f);
   int64_t i = begin;
   for (; i + 8 <= end; i += 8) {
     const __m256 x = _mm256_loadu_ps(h + i);
-    const __m256 gauss = ExpNonPositive(_mm256_mul_ps(minus_half, _mm256_mul_ps(x, x)));  // e^(-x^2 / 2)
+    const __m256 gauss = Exp2NonPositive(_mm256_mul_ps(minus_half_log2e, _mm256_mul_ps(x, x)));  // e^(-x^2 / 2)
     const __m256 erf = ErfWithExp(_mm256_mul_ps(x, sqrt_half), gauss);  // erf(x / sqrt 2): e^(-(x / sqrt 2)^2)
     const __m256 cdf = _mm256_mul_ps(half, _mm256_add_ps(_mm256_set1_ps(1.f), erf));
     _mm256_storeu_ps(a + i, _mm256_mul_ps(x, cdf));

@@ -85,12 +85,12 @@ __attribute__((target("avx2,fma"), always_inline)) inline void WeightedRowsTile(
     for (int w = 0; w < DV; ++w) _mm256_storeu_ps(out + r * D + 8 * w, _mm256_mul_ps(acc[r][w], vs));
 }
 
-// out[r, c] = sum_l m[r, l] bt[c, l] for 2 rows r of out [., D]
+// out[r, c] = factor sum_l m[r, l] bt[c, l] for 2 rows r of out [., D]
 // (narrow heads: 2 D accumulators), m rows [., N], bt [D, N]: dot products
 // over l, eight at a time.
 template <int D>
 __attribute__((target("avx2,fma"), always_inline)) inline void RowDotsTile(const float* m, const float* bt, int64_t N,
-                                                                          float* out) {
+                                                                          float factor, float* out) {
   __m256 acc[2][D];
   for (int r = 0; r < 2; ++r)
     for (int c = 0; c < D; ++c) acc[r][c] = _mm256_setzero_ps();
@@ -103,7 +103,7 @@ __attribute__((target("avx2,fma"), always_inline)) inline void RowDotsTile(const
     }
   }
   for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < D; ++c) out[r * D + c] = HorizontalSum(acc[r][c]);
+    for (int c = 0; c < D; ++c) out[r * D + c] = factor * HorizontalSum(acc[r][c]);
 }
 
 // outt[c, j0 + j] = scale * sum_i m[i, j0 + j] a[i, c] for all c < D and 8
@@ -152,13 +152,13 @@ inline void ChannelMajor(const float* k, const float* v, int64_t N, float scale,
 }
 
 // The backward of one (window, head) pair, from its forward's q, k, v [N, D],
-// terms, out [N, D] and log-sum-exp [N], and grad_out [N, D]: with p the
-// softmax (recomputed as exp(s - lse)), dp = grad_out v^T, ds = p (dp -
-// rowsum(grad_out * out)):
+// terms, out [N, D] and log-sum-exp [N] (base 2, as AttendPair keeps it),
+// and grad_out [N, D]: with p the softmax (recomputed as 2^(s log2 e -
+// lse)), dp = grad_out v^T, ds = p (dp - rowsum(grad_out * out)):
 //   grad_q = scale ds k, grad_k = scale ds^T q, grad_v = p^T grad_out,
 //   grad_term += ds (the bias's gradient, summed over the windows by the caller),
 // as register-tiled products over two [N, N] buffers (the pair's p and ds, in
-// L2): s and dp four rows at a time (RowsByColumns), p and ds from them, then
+// L2): s log2 e and dp four rows at a time (RowsByColumns), p and ds from them, then
 // the three gradients (WeightedRowsTile for heads of 8 or 16 channels;
 // RowDotsTile and ColumnsByRows for narrower ones). kt, vt: [D, N]; delta: [N].
 template <int D>
@@ -166,14 +166,15 @@ __attribute__((target("avx2,fma"))) void AttendPairBackward(
     const float* q, const float* k, const float* v, const float* term_a, const float* term_b, const float* out,
     const float* lse, const float* grad_out, int64_t N, float scale, float* kt, float* vt, float* delta,
     float* p_buf, float* ds_buf, float* grad_q, float* grad_k, float* grad_v, float* grad_term) {
-  ChannelMajor<D>(k, v, N, scale, kt, vt);
+  ChannelMajor<D>(k, v, N, scale * kLog2e, kt, vt);
+  const __m256 log2e = _mm256_set1_ps(kLog2e);
   for (int64_t i = 0; i < N; ++i) {
     float d = 0.f;
     for (int c = 0; c < D; ++c) d += grad_out[i * D + c] * out[i * D + c];
     delta[i] = d;
   }
   for (int64_t i0 = 0; i0 < N; i0 += 4) {  // N is a multiple of 8
-    RowsByColumns<D>(q + i0 * D, kt, N, p_buf + i0 * N);          // s, before its terms
+    RowsByColumns<D>(q + i0 * D, kt, N, p_buf + i0 * N);          // s log2 e, before its terms
     RowsByColumns<D>(grad_out + i0 * D, vt, N, ds_buf + i0 * N);  // dp
     for (int64_t i = i0; i < i0 + 4; ++i) {
       const __m256 vlse = _mm256_broadcast_ss(lse + i), vdelta = _mm256_broadcast_ss(delta + i);
@@ -181,9 +182,9 @@ __attribute__((target("avx2,fma"))) void AttendPairBackward(
       float* dr = ds_buf + i * N;
       for (int64_t j = 0; j < N; j += kLanes) {
         __m256 s = _mm256_loadu_ps(pr + j);
-        if (term_a) s = _mm256_add_ps(s, _mm256_loadu_ps(term_a + i * N + j));
-        if (term_b) s = _mm256_add_ps(s, _mm256_loadu_ps(term_b + i * N + j));
-        const __m256 p = ExpNonPositive(_mm256_min_ps(_mm256_sub_ps(s, vlse), _mm256_setzero_ps()));
+        if (term_a) s = _mm256_fmadd_ps(_mm256_loadu_ps(term_a + i * N + j), log2e, s);
+        if (term_b) s = _mm256_fmadd_ps(_mm256_loadu_ps(term_b + i * N + j), log2e, s);
+        const __m256 p = Exp2NonPositive(_mm256_min_ps(_mm256_sub_ps(s, vlse), _mm256_setzero_ps()));
         const __m256 ds = _mm256_mul_ps(p, _mm256_sub_ps(_mm256_loadu_ps(dr + j), vdelta));
         _mm256_storeu_ps(pr + j, p);
         _mm256_storeu_ps(dr + j, ds);
@@ -201,7 +202,8 @@ __attribute__((target("avx2,fma"))) void AttendPairBackward(
       WeightedRowsTile<D>(p_buf + r0, N, 1, grad_out, N, 1.f, grad_v + r0 * D);  // a(l, r) = p[l, r0 + r]
     }
   } else {  // narrow heads: grad_q as dot products; grad_k^T, grad_v^T [D, N] as row sums
-    for (int64_t r0 = 0; r0 < N; r0 += 2) RowDotsTile<D>(ds_buf + r0 * N, kt, N, grad_q + r0 * D);  // kt holds scale k
+    // kt holds scale log2(e) k.
+    for (int64_t r0 = 0; r0 < N; r0 += 2) RowDotsTile<D>(ds_buf + r0 * N, kt, N, 1.f / kLog2e, grad_q + r0 * D);
     float* gkt = kt;  // kt and vt are no longer needed: they take grad_k^T and grad_v^T
     float* gvt = vt;
     ColumnsByRows<D>(ds_buf, q, N, scale, gkt);
@@ -217,8 +219,9 @@ __attribute__((target("avx2,fma"))) void AttendPairBackward(
 
 // One (window, head) pair: q, k, v [N, D] rows, term rows [N, N] each added
 // to the scores (up to two terms; null: none), out [N, D], lse [N] (null:
-// not kept). Four queries at a time: their scores (RowsByColumns, into
-// `scores` [4, N]), each row's maximum, exp and sum, then out = p v divided
+// not kept; base 2: log2 of the sum of 2^(s log2 e)). Four queries at a
+// time: their scores times log2 e (RowsByColumns, into `scores` [4, N]),
+// each row's maximum, 2^ and sum, then out = p v divided
 // by the sums: WeightedRowsTile over the four rows' p for heads of 8 or 16
 // channels; for narrower ones in the exp's own pass over the row (D
 // accumulators: there the exp is most of the work, and a separate tiled p v
@@ -228,7 +231,8 @@ template <int D>
 __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float* k, const float* v,
                                                   const float* term_a, const float* term_b, int64_t N, float scale,
                                                   float* kt, float* vt, float* scores, float* out, float* lse) {
-  ChannelMajor<D>(k, v, N, scale, kt, D % 8 == 0 ? nullptr : vt);  // heads of 8 or 16 read v by rows
+  ChannelMajor<D>(k, v, N, scale * kLog2e, kt, D % 8 == 0 ? nullptr : vt);  // heads of 8 or 16 read v by rows
+  const __m256 log2e = _mm256_set1_ps(kLog2e);
   for (int64_t i0 = 0; i0 < N; i0 += 4) {
     RowsByColumns<D>(q + i0 * D, kt, N, scores);
     float inv[4];
@@ -239,8 +243,8 @@ __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float*
       __m256 vmax = _mm256_set1_ps(-std::numeric_limits<float>::infinity());
       for (int64_t j = 0; j < N; j += kLanes) {
         __m256 s = _mm256_loadu_ps(sr + j);
-        if (ta) s = _mm256_add_ps(s, _mm256_loadu_ps(ta + j));
-        if (tb) s = _mm256_add_ps(s, _mm256_loadu_ps(tb + j));
+        if (ta) s = _mm256_fmadd_ps(_mm256_loadu_ps(ta + j), log2e, s);
+        if (tb) s = _mm256_fmadd_ps(_mm256_loadu_ps(tb + j), log2e, s);
         _mm256_storeu_ps(sr + j, s);
         vmax = _mm256_max_ps(vmax, s);
       }
@@ -249,7 +253,7 @@ __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float*
       __m256 sum = _mm256_setzero_ps();
       if constexpr (D % 8 == 0) {  // p kept for the tiled p v below
         for (int64_t j = 0; j < N; j += kLanes) {
-          const __m256 p = ExpNonPositive(_mm256_sub_ps(_mm256_loadu_ps(sr + j), m));
+          const __m256 p = Exp2NonPositive(_mm256_sub_ps(_mm256_loadu_ps(sr + j), m));
           _mm256_storeu_ps(sr + j, p);
           sum = _mm256_add_ps(sum, p);
         }
@@ -257,7 +261,7 @@ __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float*
         __m256 acc[D];
         for (int c = 0; c < D; ++c) acc[c] = _mm256_setzero_ps();
         for (int64_t j = 0; j < N; j += kLanes) {
-          const __m256 p = ExpNonPositive(_mm256_sub_ps(_mm256_loadu_ps(sr + j), m));
+          const __m256 p = Exp2NonPositive(_mm256_sub_ps(_mm256_loadu_ps(sr + j), m));
           sum = _mm256_add_ps(sum, p);
           for (int c = 0; c < D; ++c) acc[c] = _mm256_fmadd_ps(p, _mm256_loadu_ps(vt + c * N + j), acc[c]);
         }
@@ -265,7 +269,7 @@ __attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float*
       }
       const float total = HorizontalSum(sum);
       inv[r] = 1.f / total;
-      if (lse) lse[i0 + r] = row_max + std::log(total);
+      if (lse) lse[i0 + r] = row_max + std::log2(total);
     }
     float* o = out + i0 * D;
     if constexpr (D % 8 == 0) WeightedRowsTile<D>(scores, 1, N, v, N, 1.f, o);  // a(l, r) = p[r, l]
@@ -534,9 +538,9 @@ torch::Tensor SmallHeadAttentionRows(const torch::Tensor& qkv_or_q, const torch:
   const torch::Tensor bc = bias.defined() ? bias.contiguous() : bias, mc = mask.defined() ? mask.contiguous() : mask;
   if (torch::GradMode::is_enabled()) {
     TORCH_CHECK(!mc.defined() || !mc.requires_grad(), "SmallHeadAttentionRows: the mask takes no gradient");
-    const torch::TensorOptions none = qkv_or_q.options();
-    return SmallHeadAttentionFunction::apply(first, NoneAsEmpty(kv_rows, none), NoneAsEmpty(tc, none),
-                                             NoneAsEmpty(bc, none), NoneAsEmpty(mc, none), heads, N);
+    const torch::TensorOptions options = qkv_or_q.options();
+    return SmallHeadAttentionFunction::apply(first, NoneAsEmpty(kv_rows, options), NoneAsEmpty(tc, options),
+                                             NoneAsEmpty(bc, options), NoneAsEmpty(mc, options), heads, N);
   }
   torch::Tensor out = torch::empty({T, C}, qkv_or_q.options());
   const AttentionInputs in = InputsOf(first, kv_rows, heads, N, tc, bc, mc);

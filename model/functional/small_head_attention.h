@@ -4,7 +4,7 @@
 // a score on blocking around products of 4 multiply-adds; here each
 // (window, head) pair computes the scores of four queries at a time as a
 // register-tiled product (each loaded key vector serves the four), then each
-// row's softmax (exp by a polynomial, ~2 ulp) and the weighted sum of the
+// row's softmax (e^x as 2^(x log2 e) by a polynomial, relative error <= 2.2e-7) and the weighted sum of the
 // values. Under autograd it also keeps each query's log-sum-exp, and the
 // backward recomputes the softmax from it (flash attention's recomputation:
 // no [B_, h, N, N] tensor is kept for the backward pass; each thread holds

@@ -28,9 +28,11 @@ TEST(GeluWithBackward, EqualsTheErfFormInDouble) {
                 .max()
                 .item<double>(),
             1e-6);
-  // And against ATen's own pair.
-  EXPECT_TRUE(torch::allclose(a, torch::gelu(h), 1e-5, 1e-6));
-  EXPECT_TRUE(torch::allclose(grad, torch::gelu_backward(g0, h), 1e-5, 1e-6));
+  // And against ATen's own pair, to its error: ATen's AVX-512 GELU is up to
+  // 1.1e-6 off the double form (x = 3.43; 9e-7 at x = -3.50, where ours is
+  // 1.3e-7 off), so the two differ by up to 1.04e-6 there (AMD EPYC, Zen 5).
+  EXPECT_TRUE(torch::allclose(a, torch::gelu(h), 1e-5, 2e-6));
+  EXPECT_TRUE(torch::allclose(grad, torch::gelu_backward(g0, h), 1e-5, 2e-6));
 }
 
 // The forward alone is the pair's GELU, bitwise (the backward recomputes it).
@@ -40,7 +42,7 @@ TEST(Gelu, EqualsTheBackwardsRecomputedValues) {
   torch::Tensor grad = torch::randn(h.sizes());
   const torch::Tensor a = Gelu(h);
   EXPECT_TRUE(torch::equal(a, GeluWithBackward(h, grad)));
-  EXPECT_TRUE(torch::allclose(a, torch::gelu(h), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(a, torch::gelu(h), 1e-5, 2e-6));  // ATen's error, as above
   const torch::Tensor t = torch::randn({6, 9}).t();  // not contiguous: ATen's
   EXPECT_TRUE(torch::equal(Gelu(t), torch::gelu(t)));
 }
