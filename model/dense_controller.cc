@@ -702,6 +702,7 @@ DenseSummary RunDense(const DenseOptions& options) {
   runtime.device = options.device;
   runtime.num_threads = options.num_threads;
   runtime.precision = options.precision;
+  runtime.gemm_backend = options.gemm_backend;
   const torch::Device device = ConfigureRuntime(runtime);
   DenseJob job(options.workspace_path);
   PlanDenseJob(options, &job);

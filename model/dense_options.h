@@ -90,6 +90,8 @@ struct DenseOptions {
   int num_threads = -1;
   // Transformer matmuls: auto, fp32 or bf16 (model::RuntimeOptions::precision).
   std::string precision = "fp32";
+  // Float32 products: auto, blas or onednn (model::RuntimeOptions::gemm_backend).
+  std::string gemm_backend = "auto";
 
   void Check() const;  // throws std::invalid_argument
 };

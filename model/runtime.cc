@@ -109,6 +109,8 @@ void RuntimeOptions::Check() const {
                       "device must be cpu, cuda or cuda:N, got '" + device + "'");
   bridge::CheckOption(precision == "auto" || precision == "fp32" || precision == "bf16",
                       "precision must be auto, fp32 or bf16, got '" + precision + "'");
+  bridge::CheckOption(gemm_backend == "auto" || gemm_backend == "blas" || gemm_backend == "onednn",
+                      "gemm_backend must be auto, blas or onednn, got '" + gemm_backend + "'");
 }
 
 MatmulPrecision ResolveMatmulPrecision(const std::string& precision, const torch::Device& device) {
@@ -132,6 +134,7 @@ torch::Device ConfigureRuntime(const RuntimeOptions& options) {
   }
   const torch::Device device = ResolveDevice(options.device);
   SetMatmulPrecision(ResolveMatmulPrecision(options.precision, device));
+  SetGemmBackend(ResolveGemmBackend(options.gemm_backend));  // CPU products only
   return device;
 }
 
@@ -140,7 +143,8 @@ std::string DescribeRuntime() {
   s << "LibTorch " << TORCH_VERSION_MAJOR << "." << TORCH_VERSION_MINOR << "."
     << TORCH_VERSION_PATCH << ", " << at::get_num_threads() << " threads, "
     << MatmulPrecisionName(GetMatmulPrecision()) << " transformer matmuls"
-    << (CpuHasNativeBFloat16() ? " (CPU has bf16)" : "") << ", CUDA ";
+    << (CpuHasNativeBFloat16() ? " (CPU has bf16)" : "") << ", " << GemmBackendName(GetGemmBackend())
+    << " float32 products, CUDA ";
   // Asking an on-demand build before the backend is loaded would make ATen
   // answer "no CUDA" for the rest of the process.
   if (LoadsCudaOnDemand() && !g_cuda_tried) {

@@ -6,6 +6,7 @@
 
 #include <torch/types.h>
 
+#include "model/functional/gemm.h"
 #include "model/functional/matmul_precision.h"
 
 namespace wtmvs::model {
@@ -30,11 +31,16 @@ struct RuntimeOptions {
   // "bf16", or "auto" (bf16 on a CPU device whose CPU multiplies bfloat16
   // natively, AMX or AVX512-BF16; fp32 otherwise).
   std::string precision = "fp32";
+  // Float32 matrix products (model/functional/gemm.h): "blas" (LibTorch's
+  // BLAS, MKL in the PyPI wheel), "onednn", or "auto" (oneDNN on a
+  // non-Intel CPU with AVX-512, where MKL runs its AVX2 code; blas
+  // otherwise). Results differ by summation order only.
+  std::string gemm_backend = "auto";
 
   void Check() const;  // throws std::invalid_argument
 };
 
-// Applies the options (threads, allocator, matmul precision); returns the
+// Applies the options (threads, allocator, matmul precision and backend); returns the
 // device to run on (ResolveDevice: a CUDA device loads the CUDA backend).
 // Throws std::invalid_argument if a CUDA device is asked for but unavailable.
 torch::Device ConfigureRuntime(const RuntimeOptions& options);
@@ -42,7 +48,7 @@ torch::Device ConfigureRuntime(const RuntimeOptions& options);
 // The precision `precision` ("auto", "fp32", "bf16") means on `device`.
 MatmulPrecision ResolveMatmulPrecision(const std::string& precision, const torch::Device& device);
 
-// One line: LibTorch version, threads, matmul precision, CUDA availability
+// One line: LibTorch version, threads, matmul precision and backend, CUDA availability
 // ("not loaded" in a CPU run of an on-demand build: asking would load it).
 std::string DescribeRuntime();
 

@@ -13,6 +13,7 @@
 #include <torch/version.h>
 
 #include "model/functional/gelu.h"
+#include "model/functional/gemm.h"
 #include "model/functional/matmul_precision.h"
 #include "model/functional/small_head_attention.h"
 #include "model/functional/views.h"
@@ -336,7 +337,7 @@ class GeluLinearFunction : public torch::autograd::Function<GeluLinearFunction> 
     ctx->save_for_backward({h, weight});
     std::vector<int64_t> sizes = h.sizes().vec();  // [..., 4C] -> [..., C]
     sizes.back() = weight.size(0);
-    return torch::addmm(bias, Gelu(h).view({-1, h.size(-1)}), weight.t()).view(sizes);
+    return Gemm(Gelu(h).view({-1, h.size(-1)}), weight.t(), bias).view(sizes);
   }
 
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
@@ -344,9 +345,9 @@ class GeluLinearFunction : public torch::autograd::Function<GeluLinearFunction> 
     const torch::autograd::variable_list s = ctx->get_saved_variables();
     const torch::Tensor h = s[0].view({-1, s[0].size(-1)}), &weight = s[1];
     const torch::Tensor grad = grads[0].reshape({-1, weight.size(0)});  // [T, C]
-    torch::Tensor grad_h = torch::mm(grad, weight);                     // of GELU(h), then of h
+    torch::Tensor grad_h = Gemm(grad, weight);                          // of GELU(h), then of h
     const torch::Tensor gelu = GeluWithBackward(h, grad_h);
-    return {grad_h.view(s[0].sizes()), torch::mm(grad.t(), gelu), grad.sum(0)};
+    return {grad_h.view(s[0].sizes()), Gemm(grad.t(), gelu), grad.sum(0)};
   }
 };
 

@@ -171,6 +171,9 @@ void AddDenseOptions(OptionManager* manager_ptr, DenseOptionArgs* args) {
   manager.AddDefaultOption("WTMVS.num_threads", &options.num_threads, "CPU threads (<= 0: all).");
   manager.AddDefaultOption("WTMVS.precision", &options.precision,
                            "Transformer matmuls: fp32, bf16, or auto (bf16 where the CPU has AMX or AVX512-BF16).");
+  manager.AddDefaultOption("WTMVS.gemm_backend", &options.gemm_backend,
+                           "Float32 matrix products: blas (LibTorch's BLAS, MKL), onednn, or auto (onednn on a non-Intel CPU "
+                           "with AVX-512, where MKL runs AVX2 code; blas otherwise).");
 }
 
 void FinishDenseOptions(DenseOptionArgs* args) {

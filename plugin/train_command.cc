@@ -67,6 +67,9 @@ int RunTrain(int argc, char** argv) {
   manager.AddDefaultOption("WTMVS.device", &runtime.device, "cpu, cuda or cuda:N.");
   manager.AddDefaultOption("WTMVS.precision", &runtime.precision,
                            "Transformer matmuls: fp32, bf16, or auto (bf16 where the CPU has AMX or AVX512-BF16).");
+  manager.AddDefaultOption("WTMVS.gemm_backend", &runtime.gemm_backend,
+                           "Float32 matrix products: blas (LibTorch's BLAS, MKL), onednn, or auto (onednn on a non-Intel CPU "
+                           "with AVX-512, where MKL runs AVX2 code; blas otherwise).");
   manager.AddDefaultOption("Train.num_epochs", &options.num_epochs, "Epochs.");
   manager.AddDefaultOption("Train.learning_rate", &options.learning_rate, "Adam learning rate.");
   manager.AddDefaultOption("Train.lr_milestones", &milestones, "Epochs after which lr *= lr_gamma.");

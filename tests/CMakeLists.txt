@@ -29,7 +29,7 @@ wtmvs_add_test(FOLDER model/refine NAME patch_match_refinement SRCS model/refine
                LINK wtmvs_refine wtmvs_synth)
 wtmvs_add_test(FOLDER model/refine NAME planar_fill SRCS model/refine/planar_fill_test.cc LINK wtmvs_refine)
 wtmvs_add_test(FOLDER model/refine NAME window_cost SRCS model/refine/window_cost_test.cc LINK wtmvs_refine)
-foreach(name avx2_math warping warped_correlation small_head_attention patch_embedding pointwise_conv block_conv_transpose channels_last_conv batch_norm_relu gelu geo_consistency views parallel_chunks
+foreach(name avx2_math gemm warping warped_correlation small_head_attention patch_embedding pointwise_conv block_conv_transpose channels_last_conv batch_norm_relu gelu geo_consistency views parallel_chunks
              matmul_precision flop_counter
              memory_tracker)
   wtmvs_add_test(FOLDER model/functional NAME ${name} SRCS model/functional/${name}_test.cc

@@ -3,6 +3,7 @@
 #include <atomic>
 
 #include "model/functional/conv_options.h"
+#include "model/functional/gemm.h"
 
 namespace wtmvs::model {
 
@@ -32,8 +33,7 @@ torch::Tensor BlockConvTranspose3d(const torch::Tensor& x, torch::nn::ConvTransp
   const int64_t out = w.size(1), kd = w.size(2), kh = w.size(3), kw = w.size(4), block = kd * kh * kw;
   const torch::Tensor weight = w.permute({0, 2, 3, 4, 1}).reshape({in, block * out});  // [Cin, (kd, kh, kw, Cout)]
   const torch::Tensor voxels = x.reshape({-1, in});                                    // [B D H W, Cin]
-  const torch::Tensor y =
-      conv.bias.defined() ? torch::addmm(conv.bias.repeat({block}), voxels, weight) : torch::mm(voxels, weight);
+  const torch::Tensor y = Gemm(voxels, weight, conv.bias.defined() ? conv.bias.repeat({block}) : torch::Tensor());
   // [B, D, H, W, kd, kh, kw, Cout] -> [B, D, kd, H, kh, W, kw, Cout]
   return y.view({B, D, H, W, kd, kh, kw, out})
       .permute({0, 1, 4, 2, 5, 3, 6, 7})

@@ -53,7 +53,8 @@ bool IsAttentionKernel(const std::string& name) {
 bool IsCounted(const std::string& name) {
   static const char* const kNames[] = {"aten::convolution", "aten::mm", "aten::bmm", "aten::addmm", "aten::baddbmm",
                                        "aten::addbmm", "aten::grid_sampler_2d", "aten::grid_sampler_3d",
-                                       "wtmvs::warped_group_correlation", "wtmvs::group_wise_correlation"};
+                                       "wtmvs::warped_group_correlation", "wtmvs::group_wise_correlation",
+                                       "wtmvs::onednn_matmul"};
   for (const char* known : kNames) {
     if (name == known) return true;
   }
@@ -92,7 +93,9 @@ double OperatorFlops(const OperatorCall& call) {
   const std::string& name = call.name;
   const auto input = [&](size_t i) { return i < call.inputs.size() ? call.inputs[i] : std::vector<int64_t>(); };
   if (name == "aten::convolution") return ConvolutionFlops(call);
-  if (name == "aten::mm" || name == "aten::bmm") return ProductFlops(input(0), input(1));
+  if (name == "aten::mm" || name == "aten::bmm" || name == "wtmvs::onednn_matmul") {
+    return ProductFlops(input(0), input(1));
+  }
   if (name == "aten::addmm" || name == "aten::baddbmm" || name == "aten::addbmm") {
     return ProductFlops(input(1), input(2));
   }

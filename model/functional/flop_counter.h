@@ -5,6 +5,7 @@
 // Counted, as 2 FLOPs per multiply-add:
 //   aten::convolution (all conv / conv_transpose variants),
 //   aten::mm, bmm, addmm, baddbmm, addbmm (Linear and matmul end in these),
+//   wtmvs::onednn_matmul (model/functional/gemm.h's oneDNN products),
 //   the fused scaled-dot-product-attention kernels (Q K^T and P V),
 //   aten::grid_sampler_2d / 3d (bilinear 4 taps, trilinear 8 taps per value),
 //   wtmvs::warped_group_correlation (bilinear sample + correlation per

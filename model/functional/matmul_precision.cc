@@ -4,6 +4,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "model/functional/gemm.h"
+
 namespace wtmvs::model {
 namespace {
 
@@ -51,7 +53,7 @@ torch::Tensor PrecisionMatmul(const torch::Tensor& a, const torch::Tensor& b) {
 
 torch::Tensor PrecisionLinear(const torch::Tensor& x, const torch::Tensor& weight, const torch::Tensor& bias) {
   namespace F = torch::nn::functional;
-  if (!MultipliesInBFloat16(x)) return F::linear(x, weight, bias);
+  if (!MultipliesInBFloat16(x)) return GemmLinear(x, weight, bias);  // F::linear, or oneDNN's
   const torch::Tensor y = F::linear(x.to(torch::kBFloat16), weight.to(torch::kBFloat16));
   return bias.defined() ? y.to(torch::kFloat32) + bias : y.to(torch::kFloat32);
 }

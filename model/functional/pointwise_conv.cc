@@ -2,6 +2,8 @@
 
 #include <atomic>
 
+#include "model/functional/gemm.h"
+
 namespace wtmvs::model {
 
 namespace {
@@ -26,7 +28,7 @@ torch::Tensor PointwiseConv3d(const torch::Tensor& x, torch::nn::Conv3dImpl& con
   torch::Tensor y;
   if (B == 1) {
     const torch::Tensor voxels = x.reshape({in, -1});  // [Cin, DHW]
-    y = conv.bias.defined() ? torch::addmm(conv.bias.view({out, 1}), weight, voxels) : torch::mm(weight, voxels);
+    y = Gemm(weight, voxels, conv.bias.defined() ? conv.bias.view({out, 1}) : torch::Tensor());
   } else {
     y = torch::matmul(weight, x.reshape({B, in, -1}));  // [B, Cout, DHW]
     if (conv.bias.defined()) y = y + conv.bias.view({1, out, 1});

@@ -23,14 +23,14 @@ import json
 import sys
 
 SKIP_SCOPES = ('wtmvs::small_head_attention', 'wtmvs::warped_group_correlation',
-               'wtmvs::group_wise_correlation')  # kernels' own names, not blocks
+               'wtmvs::group_wise_correlation', 'wtmvs::onednn_matmul')  # kernels' own names, not blocks
 EVALUATE = 'autograd::engine::evaluate_function'
 
 
 def kind(name):
     """The kind of operator an event's self time is counted under."""
-    if name in ('aten::mm', 'aten::bmm', 'aten::addmm'):
-        return 'matrix products (MKL)'
+    if name in ('aten::mm', 'aten::bmm', 'aten::addmm', 'wtmvs::onednn_matmul'):
+        return 'matrix products (MKL, oneDNN)'
     if 'convolution' in name or 'mkldnn' in name or 'conv_transpose' in name or 'slow_conv' in name:
         return 'convolutions (oneDNN, ATen)'
     if 'SmallHead' in name or name == 'wtmvs::small_head_attention':

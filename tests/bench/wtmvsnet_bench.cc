@@ -6,6 +6,7 @@
 //                  [--fused both] [--precision fp32] [--blocks 1]
 //                  [--attention fused|sdpa|explicit] [--keep_freed_memory 1]
 //                  [--device cpu|cuda] [--trace FILE] [--pointwise 1]
+//                  [--gemm auto]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
 //  --fused 0|1|2|3|both|aggregation|vectorised: warp + correlation unfused
 //  (0), fused (1, model/functional/warped_correlation.h), fused and
@@ -15,6 +16,9 @@
 //  (both: 0 and 2; aggregation: 1 and 2; vectorised: 3 and 2);
 //  --precision fp32|bf16|both: the transformer matmuls' precision (model/
 //  functional/matmul_precision.h), both back to back with the ratio;
+//  --gemm auto|blas|onednn|both: the float32 products' library (model/
+//  functional/gemm.h; the peak below is measured through it), both: blas
+//  and onednn, the full passes alternated pass by pass, with the ratio;
 //  --blocks 0: only the full passes; --attention explicit: window attention
 //  without at::scaled_dot_product_attention, model/window_attention.h;
 //  sdpa: with it for every head width (fused, the default, takes model/
@@ -55,6 +59,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 
 #include <torch/csrc/autograd/profiler_kineto.h>
 #include <torch/torch.h>
@@ -63,6 +68,7 @@
 #endif
 
 #include "model/functional/flop_counter.h"
+#include "model/functional/gemm.h"
 #include "model/functional/matmul_precision.h"
 #include "model/functional/memory_tracker.h"
 #include "model/functional/pointwise_conv.h"
@@ -118,13 +124,15 @@ double Seconds(Fn fn) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-// GFLOP/s of a 2048^3 matrix product in `dtype`, best of 3 after a warm-up.
+// GFLOP/s of a 2048^3 matrix product in `dtype` (float32 through the set
+// GemmBackend), best of 3 after a warm-up.
 double MatmulPeakGflops(torch::ScalarType dtype) {
   const int64_t n = 2048;
   const torch::Tensor a = torch::randn({n, n}).to(dtype), b = torch::randn({n, n}).to(dtype);
-  torch::mm(a, b);
+  const auto product = [&] { return dtype == torch::kFloat32 ? wtmvs::model::Gemm(a, b) : torch::mm(a, b); };
+  product();
   double best = 1e30;
-  for (int r = 0; r < 3; ++r) best = std::min(best, Seconds([&] { torch::mm(a, b); }));
+  for (int r = 0; r < 3; ++r) best = std::min(best, Seconds(product));
   return 2.0 * n * n * n / best / 1e9;
 }
 
@@ -137,7 +145,7 @@ int main(int argc, char** argv) {
                                              {"ncc", "0"},        {"fused", "both"}, {"precision", "fp32"},
                                              {"blocks", "1"},     {"attention", "fused"},
                                              {"keep_freed_memory", "1"}, {"device", "cpu"}, {"trace", ""},
-                                             {"pointwise", "1"}};
+                                             {"pointwise", "1"}, {"gemm", "auto"}};
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string key = std::string(argv[i]).substr(2);
     if (!args.count(key)) {
@@ -154,6 +162,7 @@ int main(int argc, char** argv) {
   runtime.num_threads = std::stoi(args["threads"]);
   runtime.keep_freed_memory = args["keep_freed_memory"] != "0";
   runtime.device = args["device"];  // before any seed: it loads the CUDA backend
+  runtime.gemm_backend = args["gemm"] == "both" ? "auto" : args["gemm"];
   torch::Device device = torch::kCPU;
   try {
     device = ConfigureRuntime(runtime);
@@ -247,10 +256,16 @@ int main(int argc, char** argv) {
   std::vector<MatmulPrecision> precisions;
   if (args["precision"] != "bf16") precisions.push_back(MatmulPrecision::kFloat32);
   if (args["precision"] != "fp32") precisions.push_back(MatmulPrecision::kBFloat16);
-  std::map<std::pair<int, MatmulPrecision>, double> medians;
-  std::vector<std::pair<int, MatmulPrecision>> variants;
+  // Float32 product libraries: the one set, or blas and onednn (both).
+  std::vector<GemmBackend> backends = {GetGemmBackend()};
+  if (args["gemm"] == "both") backends = {GemmBackend::kBlas, ResolveGemmBackend("onednn")};
+  using Variant = std::tuple<int, MatmulPrecision, GemmBackend>;
+  std::map<Variant, double> medians;
+  std::vector<Variant> variants;
   for (const MatmulPrecision precision : precisions) {
-    for (int mode : modes) variants.emplace_back(mode, precision);
+    for (int mode : modes) {
+      for (const GemmBackend backend : backends) variants.emplace_back(mode, precision, backend);
+    }
   }
   // One full pass: forward and the training loss's backward with --backward
   // 1, the forward without autograd otherwise.
@@ -266,44 +281,67 @@ int main(int argc, char** argv) {
       net->forward(images, K, E, dmin, dmax);
     }
   };
-  for (const auto& [mode, precision] : variants) {
-    set_mode(mode);
-    SetMatmulPrecision(precision);
+  // Each variant's passes; with two product libraries, each rep runs both
+  // (alternated, so that the machine's drift falls on both alike).
+  struct Runs {
     std::vector<double> totals, peaks, gpu_peaks;
     double pass_flops = 0;
     int64_t pass_live = 0;
-    for (int r = 0; r <= reps; ++r) {
-      ResetPeakRss();
-      if (on_cuda) ResetCudaPeak(device);
-      std::optional<FlopCounter> counter;
-      std::optional<LiveMemoryTracker> memory;
-      if (r == 0) counter.emplace(), memory.emplace();
-      const double t = timed(full_pass);
-      if (r == 0) pass_flops = counter->flops(), pass_live = memory->peak_bytes();
-      if (r > 0) {
-        totals.push_back(t);
-        peaks.push_back(PeakRssMb());
-        if (on_cuda) gpu_peaks.push_back(CudaPeakMb(device));
-      }
+  };
+  std::map<Variant, Runs> runs;
+  const auto run_variant = [&](const Variant& variant, int r) {
+    const auto& [mode, precision, backend] = variant;
+    set_mode(mode);
+    SetMatmulPrecision(precision);
+    SetGemmBackend(backend);
+    Runs& v = runs[variant];
+    ResetPeakRss();
+    if (on_cuda) ResetCudaPeak(device);
+    std::optional<FlopCounter> counter;
+    std::optional<LiveMemoryTracker> memory;
+    if (r == 0) counter.emplace(), memory.emplace();
+    const double t = timed(full_pass);
+    if (r == 0) v.pass_flops = counter->flops(), v.pass_live = memory->peak_bytes();
+    if (r > 0) {
+      v.totals.push_back(t);
+      v.peaks.push_back(PeakRssMb());
+      if (on_cuda) v.gpu_peaks.push_back(CudaPeakMb(device));
     }
-    std::sort(totals.begin(), totals.end());
-    medians[{mode, precision}] = totals[totals.size() / 2];
-    std::printf("full pass (%s, %s matmuls): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB, live %.0f MB\n",
-                mode_names[mode], MatmulPrecisionName(precision), totals[totals.size() / 2], totals[0], reps,
-                *std::max_element(peaks.begin(), peaks.end()), pass_live / 1048576.0);
-    if (on_cuda) std::printf("  peak GPU memory (caching allocator): %.0f MB\n", *std::max_element(gpu_peaks.begin(), gpu_peaks.end()));
-    std::printf("  per reference view: %s\n", flop_columns(pass_flops, totals[totals.size() / 2]).c_str());
+  };
+  for (size_t group = 0; group < variants.size(); group += backends.size()) {
+    for (int r = 0; r <= reps; ++r) {
+      for (size_t b = 0; b < backends.size(); ++b) run_variant(variants[group + b], r);
+    }
+  }
+  for (const Variant& variant : variants) {
+    const auto& [mode, precision, backend] = variant;
+    Runs& v = runs[variant];
+    std::sort(v.totals.begin(), v.totals.end());
+    medians[variant] = v.totals[v.totals.size() / 2];
+    std::printf("full pass (%s, %s matmuls, %s products): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB, "
+                "live %.0f MB\n",
+                mode_names[mode], MatmulPrecisionName(precision), GemmBackendName(backend),
+                v.totals[v.totals.size() / 2], v.totals[0], reps, *std::max_element(v.peaks.begin(), v.peaks.end()),
+                v.pass_live / 1048576.0);
+    if (on_cuda) std::printf("  peak GPU memory (caching allocator): %.0f MB\n", *std::max_element(v.gpu_peaks.begin(), v.gpu_peaks.end()));
+    std::printf("  per reference view: %s\n", flop_columns(v.pass_flops, v.totals[v.totals.size() / 2]).c_str());
   }
   const MatmulPrecision first = precisions.front();
+  const GemmBackend last_backend = backends.back();
   if (modes.size() == 2) {
     std::printf("(%s) / (%s) time: %.3f\n", mode_names[modes[1]], mode_names[modes[0]],
-                medians[{modes[1], first}] / medians[{modes[0], first}]);
+                medians[{modes[1], first, last_backend}] / medians[{modes[0], first, last_backend}]);
   }
   if (precisions.size() == 2) {
-    std::printf("bf16 / fp32 time: %.3f\n",
-                medians[{modes.back(), MatmulPrecision::kBFloat16}] / medians[{modes.back(), MatmulPrecision::kFloat32}]);
+    std::printf("bf16 / fp32 time: %.3f\n", medians[{modes.back(), MatmulPrecision::kBFloat16, last_backend}] /
+                                               medians[{modes.back(), MatmulPrecision::kFloat32, last_backend}]);
+  }
+  if (backends.size() == 2) {
+    std::printf("onednn / blas time: %.3f\n", medians[{modes.back(), first, GemmBackend::kOneDnn}] /
+                                                 medians[{modes.back(), first, GemmBackend::kBlas}]);
   }
   set_mode(modes.back());
+  SetGemmBackend(last_backend);
 
   // One more full pass of the last variant under LibTorch's profiler: every
   // operator and autograd node with its thread and time span, as a Chrome
