@@ -29,7 +29,7 @@ EVALUATE = 'autograd::engine::evaluate_function'
 
 def kind(name):
     """The kind of operator an event's self time is counted under."""
-    if name in ('aten::mm', 'aten::bmm', 'aten::addmm', 'wtmvs::onednn_matmul'):
+    if name in ('aten::mm', 'aten::bmm', 'aten::addmm', 'wtmvs::onednn_matmul', 'mkldnn::_linear_pointwise'):
         return 'matrix products (MKL, oneDNN)'
     if 'convolution' in name or 'mkldnn' in name or 'conv_transpose' in name or 'slow_conv' in name:
         return 'convolutions (oneDNN, ATen)'
