@@ -31,6 +31,20 @@ bool CpuHasOneDnnFloat32Isa() {
 #endif
 }
 
+// Whether this LibTorch's oneDNN matmul takes float32 operands: a 4 x 6 x 5
+// product against ATen's (LibTorch 1.13's refused anything but bfloat16).
+bool OneDnnMatmulTakesFloat32() {
+  try {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor a = torch::arange(24, torch::kFloat32).view({4, 6}), b = torch::ones({6, 5});
+    torch::Tensor out = torch::empty({4, 5});
+    at::native::mkldnn_matmul(a, b, out, 0.f, 1.f);
+    return torch::equal(out, torch::mm(a, b));
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 bool CpuIsIntel() {
 #if defined(__x86_64__) || defined(__i386__)
   return __builtin_cpu_is("intel");
@@ -48,14 +62,14 @@ bool UsesOneDnn(const torch::Tensor& a, const torch::Tensor& b) {
 // oneDNN's inner product with its bias fused (mkldnn::_linear_pointwise, x
 // [M, K] and weight [N, K] dense, bias [N]; attr "none": no activation).
 // Null where this LibTorch has no such operator.
-using LinearPointwise = at::Tensor(const at::Tensor&, const at::Tensor&, const std::optional<at::Tensor>&,
-                                   c10::string_view, c10::List<std::optional<at::Scalar>>,
-                                   std::optional<c10::string_view>);
+using LinearPointwise = at::Tensor(const at::Tensor&, const at::Tensor&, const c10::optional<at::Tensor>&,
+                                   c10::string_view, c10::List<c10::optional<at::Scalar>>,
+                                   c10::optional<c10::string_view>);
 const c10::TypedOperatorHandle<LinearPointwise>* FusedBiasLinear() {
-  static const std::optional<c10::TypedOperatorHandle<LinearPointwise>> op =
-      []() -> std::optional<c10::TypedOperatorHandle<LinearPointwise>> {
+  static const c10::optional<c10::TypedOperatorHandle<LinearPointwise>> op =
+      []() -> c10::optional<c10::TypedOperatorHandle<LinearPointwise>> {
     const auto handle = c10::Dispatcher::singleton().findSchema({"mkldnn::_linear_pointwise", ""});
-    if (!handle.has_value()) return std::nullopt;
+    if (!handle.has_value()) return c10::nullopt;
     return handle->typed<LinearPointwise>();
   }();
   return op.has_value() ? &*op : nullptr;
@@ -73,7 +87,7 @@ torch::Tensor Product(const torch::Tensor& a, const torch::Tensor& b, const torc
       FusedBiasLinear() != nullptr) {
     RECORD_FUNCTION("wtmvs::onednn_matmul", std::vector<c10::IValue>({a, b}));  // FlopCounter, traces
     return FusedBiasLinear()->call(a, b.t(), bias.reshape({-1}).contiguous(), "none",
-                                   c10::List<std::optional<at::Scalar>>(), std::nullopt);
+                                   c10::List<c10::optional<at::Scalar>>(), c10::nullopt);
   }
   torch::Tensor out = torch::empty({a.size(0), b.size(1)}, a.options());
   GemmInto(a, b, out);
@@ -121,8 +135,9 @@ GemmBackend GetGemmBackend() { return g_backend.load(); }
 const char* GemmBackendName(GemmBackend backend) { return backend == GemmBackend::kOneDnn ? "onednn" : "blas"; }
 
 bool OneDnnGemmAvailable() {
-  static const bool available =
-      &at::native::mkldnn_matmul != nullptr && at::hasMKLDNN() && CpuHasOneDnnFloat32Isa();
+  static const bool available = &at::native::mkldnn_matmul != nullptr && at::hasMKLDNN() &&
+                                CpuHasOneDnnFloat32Isa() && at::globalContext().userEnabledMkldnn() &&
+                                OneDnnMatmulTakesFloat32();
   return available && at::globalContext().userEnabledMkldnn();
 }
 

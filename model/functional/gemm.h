@@ -21,8 +21,9 @@ GemmBackend GetGemmBackend();
 const char* GemmBackendName(GemmBackend backend);  // "blas" / "onednn"
 
 // Whether oneDNN's float32 matmul can run here: LibTorch exports it, was
-// built with oneDNN enabled, and the CPU has AVX-512 F/BW/VL/DQ (LibTorch
-// refuses float32 through it on x86 without them).
+// built with oneDNN enabled and takes float32 through it (a small product,
+// once a process: 1.13 took bfloat16 only), and the CPU has AVX-512
+// F/BW/VL/DQ (LibTorch refuses float32 through it on x86 without them).
 bool OneDnnGemmAvailable();
 
 // What "auto" means on this CPU: oneDNN where it is available and the CPU is
