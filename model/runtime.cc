@@ -15,6 +15,7 @@
 #include <torch/version.h>
 
 #include "colmap_bridge/errors.h"
+#include "model/functional/gemm.h"
 
 namespace wtmvs::model {
 

@@ -6,7 +6,6 @@
 
 #include <torch/types.h>
 
-#include "model/functional/gemm.h"
 #include "model/functional/matmul_precision.h"
 
 namespace wtmvs::model {

@@ -53,6 +53,13 @@ bool CpuIsIntel() {
 #endif
 }
 
+// Throws std::invalid_argument unless OneDnnGemmAvailable().
+void RequireOneDnn() {
+  if (OneDnnGemmAvailable()) return;
+  throw std::invalid_argument("gemm_backend onednn: oneDNN's float32 matmul cannot run here (it needs a LibTorch "
+                              "built with oneDNN whose matmul takes float32, and a CPU with AVX-512 F/BW/VL/DQ)");
+}
+
 // Whether a product of these operands goes to oneDNN now.
 bool UsesOneDnn(const torch::Tensor& a, const torch::Tensor& b) {
   return g_backend.load(std::memory_order_relaxed) == GemmBackend::kOneDnn && a.device().is_cpu() &&
@@ -123,10 +130,7 @@ class GemmFunction : public torch::autograd::Function<GemmFunction> {
 }  // namespace
 
 void SetGemmBackend(GemmBackend backend) {
-  if (backend == GemmBackend::kOneDnn && !OneDnnGemmAvailable()) {
-    throw std::invalid_argument("the oneDNN matrix products cannot run here (LibTorch without them, or a CPU "
-                                "without AVX-512 F/BW/VL/DQ)");
-  }
+  if (backend == GemmBackend::kOneDnn) RequireOneDnn();
   g_backend.store(backend);
 }
 
@@ -136,8 +140,7 @@ const char* GemmBackendName(GemmBackend backend) { return backend == GemmBackend
 
 bool OneDnnGemmAvailable() {
   static const bool available = &at::native::mkldnn_matmul != nullptr && at::hasMKLDNN() &&
-                                CpuHasOneDnnFloat32Isa() && at::globalContext().userEnabledMkldnn() &&
-                                OneDnnMatmulTakesFloat32();
+                                CpuHasOneDnnFloat32Isa() && OneDnnMatmulTakesFloat32();
   return available && at::globalContext().userEnabledMkldnn();
 }
 
@@ -149,36 +152,29 @@ GemmBackend ResolveGemmBackend(const std::string& name) {
   if (name == "auto") return AutoGemmBackend();
   if (name == "blas") return GemmBackend::kBlas;
   if (name == "onednn") {
-    if (!OneDnnGemmAvailable()) {
-      throw std::invalid_argument("gemm_backend onednn: oneDNN's float32 matmul cannot run here (it needs a "
-                                  "LibTorch built with oneDNN and a CPU with AVX-512 F/BW/VL/DQ)");
-    }
+    RequireOneDnn();
     return GemmBackend::kOneDnn;
   }
   throw std::invalid_argument("gemm_backend must be auto, blas or onednn, got '" + name + "'");
 }
 
-void GemmInto(const torch::Tensor& a, const torch::Tensor& b, torch::Tensor& out, float beta) {
+void GemmInto(const torch::Tensor& a, const torch::Tensor& b, torch::Tensor& out) {
   TORCH_CHECK(a.dim() == 2 && b.dim() == 2 && out.dim() == 2 && a.size(1) == b.size(0) &&
                   out.size(0) == a.size(0) && out.size(1) == b.size(1),
               "GemmInto: shapes ", a.sizes(), " x ", b.sizes(), " -> ", out.sizes());
   if (!UsesOneDnn(a, b) || !out.is_contiguous()) {
-    if (beta == 0.f) {
-      torch::mm_out(out, a, b);
-    } else {
-      out.addmm_(a, b, beta, 1.f);
-    }
+    torch::mm_out(out, a, b);
     return;
   }
   RECORD_FUNCTION("wtmvs::onednn_matmul", std::vector<c10::IValue>({a, b}));  // FlopCounter, traces
-  at::native::mkldnn_matmul(a, b, out, beta, 1.f);
+  at::native::mkldnn_matmul(a, b, out, 0.f, 1.f);
 }
 
 torch::Tensor Gemm(const torch::Tensor& a, const torch::Tensor& b, const torch::Tensor& bias) {
-  if (!UsesOneDnn(a, b)) return bias.defined() ? torch::addmm(bias, a, b) : torch::mm(a, b);
   const bool grad = torch::GradMode::is_enabled() &&
                     (a.requires_grad() || b.requires_grad() || (bias.defined() && bias.requires_grad()));
-  if (!grad) return Product(a, b, bias);
+  // BLAS takes ATen's own autograd (Product's torch::addmm / torch::mm).
+  if (!grad || !UsesOneDnn(a, b)) return Product(a, b, bias);
   return GemmFunction::apply(a, b, NoneAsEmpty(bias, a.options()));
 }
 

@@ -34,14 +34,15 @@ GemmBackend AutoGemmBackend();
 // is unavailable throws std::invalid_argument.
 GemmBackend ResolveGemmBackend(const std::string& name);
 
-// out = a b + beta out, a [M, K], b [K, N] (contiguous or transposed views
-// are read as they are), out [M, N] contiguous, float32 CPU tensors, through
-// the set backend. No autograd: for custom functions' own bodies.
-void GemmInto(const torch::Tensor& a, const torch::Tensor& b, torch::Tensor& out, float beta = 0.f);
+// out = a b, a [M, K], b [K, N] (contiguous or transposed views are read as
+// they are), out [M, N] (not contiguous: torch::mm_out), float32 CPU tensors,
+// through the set backend. No autograd.
+void GemmInto(const torch::Tensor& a, const torch::Tensor& b, torch::Tensor& out);
 
 // a b + bias (bias undefined, [N], [1, N] or [M, 1]) under autograd through
-// the set backend, its gradients through GemmInto too; CUDA tensors, other
-// dtypes and the BLAS backend take torch::mm / torch::addmm.
+// the set backend, its gradients through the same backend; CUDA tensors,
+// other dtypes and the BLAS backend take torch::mm / torch::addmm. With no
+// gradient asked (custom functions' own bodies) no autograd node.
 torch::Tensor Gemm(const torch::Tensor& a, const torch::Tensor& b, const torch::Tensor& bias = {});
 
 // x weight^T + bias (F::linear: x [..., K], weight [N, K], bias [N] or

@@ -18,7 +18,9 @@
 //  functional/matmul_precision.h), both back to back with the ratio;
 //  --gemm auto|blas|onednn|both: the float32 products' library (model/
 //  functional/gemm.h; the peak below is measured through it), both: blas
-//  and onednn, the full passes alternated pass by pass, with the ratio;
+//  and onednn, the full passes alternated pass by pass, with the ratio (the
+//  peak RSS of either then holds what the other left: compare RSS across
+//  processes);
 //  --blocks 0: only the full passes; --attention explicit: window attention
 //  without at::scaled_dot_product_attention, model/window_attention.h;
 //  sdpa: with it for every head width (fused, the default, takes model/
@@ -258,9 +260,15 @@ int main(int argc, char** argv) {
   if (args["precision"] != "fp32") precisions.push_back(MatmulPrecision::kBFloat16);
   // Float32 product libraries: the one set, or blas and onednn (both).
   std::vector<GemmBackend> backends = {GetGemmBackend()};
-  if (args["gemm"] == "both") backends = {GemmBackend::kBlas, ResolveGemmBackend("onednn")};
+  if (args["gemm"] == "both") {
+    try {
+      backends = {GemmBackend::kBlas, ResolveGemmBackend("onednn")};
+    } catch (const std::invalid_argument& error) {
+      std::fprintf(stderr, "--gemm both: %s\n", error.what());
+      return 2;
+    }
+  }
   using Variant = std::tuple<int, MatmulPrecision, GemmBackend>;
-  std::map<Variant, double> medians;
   std::vector<Variant> variants;
   for (const MatmulPrecision precision : precisions) {
     for (int mode : modes) {
@@ -289,6 +297,10 @@ int main(int argc, char** argv) {
     int64_t pass_live = 0;
   };
   std::map<Variant, Runs> runs;
+  const auto median = [&](const Variant& variant) {  // after the sort below
+    const std::vector<double>& totals = runs.at(variant).totals;
+    return totals[totals.size() / 2];
+  };
   const auto run_variant = [&](const Variant& variant, int r) {
     const auto& [mode, precision, backend] = variant;
     set_mode(mode);
@@ -317,28 +329,27 @@ int main(int argc, char** argv) {
     const auto& [mode, precision, backend] = variant;
     Runs& v = runs[variant];
     std::sort(v.totals.begin(), v.totals.end());
-    medians[variant] = v.totals[v.totals.size() / 2];
     std::printf("full pass (%s, %s matmuls, %s products): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB, "
                 "live %.0f MB\n",
                 mode_names[mode], MatmulPrecisionName(precision), GemmBackendName(backend),
-                v.totals[v.totals.size() / 2], v.totals[0], reps, *std::max_element(v.peaks.begin(), v.peaks.end()),
+                median(variant), v.totals[0], reps, *std::max_element(v.peaks.begin(), v.peaks.end()),
                 v.pass_live / 1048576.0);
     if (on_cuda) std::printf("  peak GPU memory (caching allocator): %.0f MB\n", *std::max_element(v.gpu_peaks.begin(), v.gpu_peaks.end()));
-    std::printf("  per reference view: %s\n", flop_columns(v.pass_flops, v.totals[v.totals.size() / 2]).c_str());
+    std::printf("  per reference view: %s\n", flop_columns(v.pass_flops, median(variant)).c_str());
   }
   const MatmulPrecision first = precisions.front();
   const GemmBackend last_backend = backends.back();
   if (modes.size() == 2) {
     std::printf("(%s) / (%s) time: %.3f\n", mode_names[modes[1]], mode_names[modes[0]],
-                medians[{modes[1], first, last_backend}] / medians[{modes[0], first, last_backend}]);
+                median({modes[1], first, last_backend}) / median({modes[0], first, last_backend}));
   }
   if (precisions.size() == 2) {
-    std::printf("bf16 / fp32 time: %.3f\n", medians[{modes.back(), MatmulPrecision::kBFloat16, last_backend}] /
-                                               medians[{modes.back(), MatmulPrecision::kFloat32, last_backend}]);
+    std::printf("bf16 / fp32 time: %.3f\n", median({modes.back(), MatmulPrecision::kBFloat16, last_backend}) /
+                                               median({modes.back(), MatmulPrecision::kFloat32, last_backend}));
   }
   if (backends.size() == 2) {
-    std::printf("onednn / blas time: %.3f\n", medians[{modes.back(), first, GemmBackend::kOneDnn}] /
-                                                 medians[{modes.back(), first, GemmBackend::kBlas}]);
+    std::printf("onednn / blas time: %.3f\n", median({modes.back(), first, GemmBackend::kOneDnn}) /
+                                                 median({modes.back(), first, GemmBackend::kBlas}));
   }
   set_mode(modes.back());
   SetGemmBackend(last_backend);

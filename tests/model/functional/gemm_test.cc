@@ -1,7 +1,9 @@
 #include "model/functional/gemm.h"
 
+#include <atomic>
 #include <stdexcept>
 
+#include <ATen/record_function.h>
 #include <gtest/gtest.h>
 
 #include "model/functional/flop_counter.h"
@@ -13,6 +15,30 @@ namespace {
 struct BackendSwitch {
   explicit BackendSwitch(GemmBackend backend) { SetGemmBackend(backend); }
   ~BackendSwitch() { SetGemmBackend(GemmBackend::kBlas); }
+};
+
+// Counts, while alive, the products that ran through oneDNN
+// (wtmvs::onednn_matmul) and through ATen's BLAS (aten::mm / addmm), on any
+// thread: a backend that silently fell back would pass the value checks.
+class ProductCounter {
+ public:
+  ProductCounter() {
+    onednn_ = 0, blas_ = 0;
+    handle_ = at::addGlobalCallback(at::RecordFunctionCallback(&OnStart));
+  }
+  ~ProductCounter() { at::removeCallback(handle_); }
+  int onednn() const { return onednn_; }
+  int blas() const { return blas_; }
+
+ private:
+  static std::unique_ptr<at::ObserverContext> OnStart(const at::RecordFunction& fn) {
+    const std::string name = fn.name();
+    if (name == "wtmvs::onednn_matmul") ++onednn_;
+    if (name == "aten::mm" || name == "aten::addmm") ++blas_;
+    return nullptr;
+  }
+  static inline std::atomic<int> onednn_{0}, blas_{0};
+  at::CallbackHandle handle_;
 };
 
 double MaxRelative(const torch::Tensor& a, const torch::Tensor& b) {
@@ -51,7 +77,13 @@ TEST(Gemm, OneDnnLinearAndGradientsMatchAten) {
   const torch::Tensor x = torch::randn({2, 1000, 96}), w = torch::randn({40, 96}), b = torch::randn({40});
   const torch::Tensor grad_y = torch::randn({2, 1000, 40});
   const LinearResult blas = RunLinear(GemmBackend::kBlas, x, w, b, grad_y);
-  const LinearResult dnn = RunLinear(GemmBackend::kOneDnn, x, w, b, grad_y);
+  LinearResult dnn;
+  {
+    ProductCounter products;
+    dnn = RunLinear(GemmBackend::kOneDnn, x, w, b, grad_y);
+    EXPECT_EQ(products.onednn(), 3);  // the forward, the input's and the weight's gradients
+    EXPECT_EQ(products.blas(), 0);
+  }
   EXPECT_LT(MaxRelative(dnn.y, blas.y), 1e-6);
   EXPECT_LT(MaxRelative(dnn.grad_x, blas.grad_x), 1e-6);
   EXPECT_LT(MaxRelative(dnn.grad_w, blas.grad_w), 1e-6);
@@ -68,11 +100,14 @@ TEST(Gemm, OneDnnColumnBiasAndTransposedOperands) {
   torch::Tensor outs[2], grads[2][3];
   for (int use = 0; use < 2; ++use) {
     BackendSwitch backend(use ? GemmBackend::kOneDnn : GemmBackend::kBlas);
+    ProductCounter products;
     const torch::Tensor w = w0.clone().requires_grad_(), v = v0.clone().requires_grad_(),
                         bias = bias0.clone().requires_grad_();
     outs[use] = Gemm(w, v, bias);
     outs[use].backward(g);
     grads[use][0] = w.grad(), grads[use][1] = v.grad(), grads[use][2] = bias.grad();
+    EXPECT_EQ(products.onednn(), use ? 3 : 0);
+    EXPECT_EQ(products.blas(), use ? 0 : 3);
   }
   EXPECT_LT(MaxRelative(outs[1], outs[0]), 1e-6);
   // The weight's and the bias's gradients sum over 5000 columns: float32
@@ -94,10 +129,13 @@ TEST(Gemm, OneDnnProductsAreCounted) {
   if (!OneDnnGemmAvailable()) GTEST_SKIP() << "oneDNN's float32 matmul cannot run on this CPU / LibTorch";
   BackendSwitch dnn(GemmBackend::kOneDnn);
   const torch::Tensor x = torch::randn({100, 32}), w = torch::randn({64, 32}), b = torch::randn({64});
+  ProductCounter products;
   FlopCounter counter;
   GemmLinear(x, w, b);                 // the fused inner product
   Gemm(x, w.t());                      // the matmul
   EXPECT_EQ(counter.flops(), 2 * 2.0 * 100 * 32 * 64);
+  EXPECT_EQ(products.onednn(), 2);
+  EXPECT_EQ(products.blas(), 0);
 }
 
 // Names resolve as documented; a bad name, and onednn where it cannot run,
