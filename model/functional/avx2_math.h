@@ -26,6 +26,11 @@ __attribute__((target("avx2"), always_inline)) inline float HorizontalMax(__m256
 // their scale (the attention's scores, the Gaussian's -1/2).
 constexpr float kLog2e = 1.44269504088896341f;
 
+// 2^f for |f| <= 1/2: the degree-5 minimax polynomial's coefficients,
+// highest power first (Horner's rule; shared by every width's Exp2NonPositive).
+constexpr float kExp2Poly[6] = {1.327647013e-03f, 9.675540961e-03f, 5.550713092e-02f,
+                                2.402212024e-01f, 6.931469440e-01f, 1.000000119e+00f};
+
 // 2^y for y <= 0 (e^x as 2^(x log2 e): attention scores minus their
 // maximum, -x^2 / 2): y = n + f, n = round(y), |f| <= 1/2 (f exact), 2^f
 // by its degree-5 minimax polynomial (relative error <= 2.2e-7, as the
@@ -38,12 +43,8 @@ __attribute__((target("avx2,fma"), always_inline)) inline __m256 Exp2NonPositive
   y = _mm256_max_ps(y, lower);
   const __m256 n = _mm256_round_ps(y, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
   const __m256 f = _mm256_sub_ps(y, n);
-  __m256 p = _mm256_set1_ps(1.327647013e-03f);
-  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(9.675540961e-03f));
-  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(5.550713092e-02f));
-  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(2.402212024e-01f));
-  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(6.931469440e-01f));
-  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(1.000000119e+00f));
+  __m256 p = _mm256_set1_ps(kExp2Poly[0]);
+  for (int i = 1; i < 6; ++i) p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(kExp2Poly[i]));
   // p in [0.70, 1.42] and n >= -126: the exponent field stays >= 0.
   const __m256i scaled = _mm256_add_epi32(_mm256_castps_si256(p), _mm256_slli_epi32(_mm256_cvtps_epi32(n), 23));
   return _mm256_andnot_ps(tiny, _mm256_castsi256_ps(scaled));

@@ -24,4 +24,14 @@ inline bool CpuHasAvx2Fma() {
 #endif
 }
 
+// Whether the CPU has AVX-512 F besides AVX2 and FMA (false off x86).
+inline bool CpuHasAvx512F() {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool has = CpuHasAvx2Fma() && __builtin_cpu_supports("avx512f");
+  return has;
+#else
+  return false;
+#endif
+}
+
 }  // namespace wtmvs::model

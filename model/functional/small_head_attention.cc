@@ -10,10 +10,10 @@
 #include <ATen/Parallel.h>
 #include <ATen/record_function.h>
 
-#include "model/functional/avx2_math.h"
 #include "model/functional/cpu_features.h"
 #include "model/functional/optional_argument.h"
 #include "model/functional/parallel_chunks.h"
+#include "model/functional/simd_lanes.h"
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -24,258 +24,46 @@ namespace wtmvs::model {
 namespace {
 
 std::atomic<bool> g_enabled{true};
+std::atomic<bool> g_avx512{true};
 
 #if defined(__x86_64__) || defined(__i386__)
-constexpr int kLanes = 8;
+constexpr int kLanes = 8;  // the narrowest width's: N is a multiple of it
 
-// Register-tiled pieces of the attention's products for one (window, head)
-// pair, each loaded vector serving several rows (four; two in RowDotsTile):
-// rows [., D] of q (or grad_out), channel-major keys or values [D, N], [N, N]
-// buffers row-major.
-//
-// out[r, j0 + j] = sum_c a[r, c] bt[c, j0 + j] for rows r < 4 and 8 NV
-// columns j (out: row stride N).
-template <int D, int NV>
-__attribute__((target("avx2,fma"), always_inline)) inline void RowsByColumnsTile(const float* a, const float* bt,
-                                                                                int64_t N, int64_t j0, float* out) {
-  __m256 acc[4][NV];
-  for (int r = 0; r < 4; ++r)
-    for (int w = 0; w < NV; ++w) acc[r][w] = _mm256_setzero_ps();
-  for (int c = 0; c < D; ++c) {
-    __m256 bv[NV];
-    for (int w = 0; w < NV; ++w) bv[w] = _mm256_loadu_ps(bt + c * N + j0 + 8 * w);
-    for (int r = 0; r < 4; ++r) {
-      const __m256 x = _mm256_broadcast_ss(a + r * D + c);
-      for (int w = 0; w < NV; ++w) acc[r][w] = _mm256_fmadd_ps(x, bv[w], acc[r][w]);
-    }
-  }
-  for (int r = 0; r < 4; ++r)
-    for (int w = 0; w < NV; ++w) _mm256_storeu_ps(out + r * N + j0 + 8 * w, acc[r][w]);
-}
+// The pair kernels at each vector width (small_head_attention_pairs.inc).
+namespace avx2 {
+using S = Avx2Lanes;
+#define WTMVS_PAIR_KERNEL __attribute__((target("avx2,fma")))
+#define WTMVS_PAIR_TILE __attribute__((target("avx2,fma"), always_inline)) inline
+#include "model/functional/small_head_attention_pairs.inc"
+#undef WTMVS_PAIR_KERNEL
+#undef WTMVS_PAIR_TILE
+}  // namespace avx2
 
-// out[r, :] = sum_c a[r, c] bt[c, :] for 4 rows r over all N columns.
+// GCC 12's AVX-512 intrinsics start their results from _mm512_undefined_ps,
+// which -Wmaybe-uninitialized takes for a read of an uninitialised value.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+namespace avx512 {
+using S = Avx512Lanes;
+#define WTMVS_PAIR_KERNEL __attribute__((target("avx512f,fma")))
+#define WTMVS_PAIR_TILE __attribute__((target("avx512f,fma"), always_inline)) inline
+#include "model/functional/small_head_attention_pairs.inc"
+#undef WTMVS_PAIR_KERNEL
+#undef WTMVS_PAIR_TILE
+}  // namespace avx512
+#pragma GCC diagnostic pop
+
+// One width's pair kernels, picked once per call (SmallHeadAttentionUsesAvx512).
 template <int D>
-__attribute__((target("avx2,fma"), always_inline)) inline void RowsByColumns(const float* a, const float* bt,
-                                                                            int64_t N, float* out) {
-  int64_t j0 = 0;
-  for (; j0 + 16 <= N; j0 += 16) RowsByColumnsTile<D, 2>(a, bt, N, j0, out);
-  if (j0 < N) RowsByColumnsTile<D, 1>(a, bt, N, j0, out);  // N is a multiple of 8
-}
+struct PairKernels {
+  decltype(&avx2::AttendPair<D>) forward;
+  decltype(&avx2::AttendPairBackward<D>) backward;
+};
 
-// out[r, :] = scale * sum_l a(l, r) b[l, :] for 4 rows r of out [., D]
-// (D = 8 or 16), a(l, r) at a + l * a_step + r * a_stride, b rows [N, D].
 template <int D>
-__attribute__((target("avx2,fma"), always_inline)) inline void WeightedRowsTile(const float* a, int64_t a_step,
-                                                                               int64_t a_stride, const float* b,
-                                                                               int64_t N, float scale, float* out) {
-  constexpr int DV = D / 8;
-  __m256 acc[4][DV];
-  for (int r = 0; r < 4; ++r)
-    for (int w = 0; w < DV; ++w) acc[r][w] = _mm256_setzero_ps();
-  for (int64_t l = 0; l < N; ++l) {
-    __m256 bv[DV];
-    for (int w = 0; w < DV; ++w) bv[w] = _mm256_loadu_ps(b + l * D + 8 * w);
-    for (int r = 0; r < 4; ++r) {
-      const __m256 x = _mm256_broadcast_ss(a + l * a_step + r * a_stride);
-      for (int w = 0; w < DV; ++w) acc[r][w] = _mm256_fmadd_ps(x, bv[w], acc[r][w]);
-    }
-  }
-  const __m256 vs = _mm256_set1_ps(scale);
-  for (int r = 0; r < 4; ++r)
-    for (int w = 0; w < DV; ++w) _mm256_storeu_ps(out + r * D + 8 * w, _mm256_mul_ps(acc[r][w], vs));
-}
-
-// out[r, c] = factor sum_l m[r, l] bt[c, l] for 2 rows r of out [., D]
-// (narrow heads: 2 D accumulators), m rows [., N], bt [D, N]: dot products
-// over l, eight at a time.
-template <int D>
-__attribute__((target("avx2,fma"), always_inline)) inline void RowDotsTile(const float* m, const float* bt, int64_t N,
-                                                                          float factor, float* out) {
-  __m256 acc[2][D];
-  for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < D; ++c) acc[r][c] = _mm256_setzero_ps();
-  for (int64_t l = 0; l < N; l += kLanes) {
-    const __m256 m0 = _mm256_loadu_ps(m + l), m1 = _mm256_loadu_ps(m + N + l);
-    for (int c = 0; c < D; ++c) {
-      const __m256 bv = _mm256_loadu_ps(bt + c * N + l);
-      acc[0][c] = _mm256_fmadd_ps(m0, bv, acc[0][c]);
-      acc[1][c] = _mm256_fmadd_ps(m1, bv, acc[1][c]);
-    }
-  }
-  for (int r = 0; r < 2; ++r)
-    for (int c = 0; c < D; ++c) out[r * D + c] = factor * HorizontalSum(acc[r][c]);
-}
-
-// outt[c, j0 + j] = scale * sum_i m[i, j0 + j] a[i, c] for all c < D and 8
-// NV columns j (narrow heads: D x NV accumulators), m [N, N] row-major, a
-// rows [N, D]; outt [D, N].
-template <int D, int NV>
-__attribute__((target("avx2,fma"), always_inline)) inline void ColumnsByRowsTile(const float* m, const float* a,
-                                                                                int64_t N, int64_t j0, float scale,
-                                                                                float* outt) {
-  __m256 acc[D][NV];
-  for (int c = 0; c < D; ++c)
-    for (int w = 0; w < NV; ++w) acc[c][w] = _mm256_setzero_ps();
-  for (int64_t i = 0; i < N; ++i) {
-    __m256 mv[NV];
-    for (int w = 0; w < NV; ++w) mv[w] = _mm256_loadu_ps(m + i * N + j0 + 8 * w);
-    for (int c = 0; c < D; ++c) {
-      const __m256 x = _mm256_broadcast_ss(a + i * D + c);
-      for (int w = 0; w < NV; ++w) acc[c][w] = _mm256_fmadd_ps(x, mv[w], acc[c][w]);
-    }
-  }
-  const __m256 vs = _mm256_set1_ps(scale);
-  for (int c = 0; c < D; ++c)
-    for (int w = 0; w < NV; ++w) _mm256_storeu_ps(outt + c * N + j0 + 8 * w, _mm256_mul_ps(acc[c][w], vs));
-}
-
-// ColumnsByRowsTile over all N columns: outt [D, N] = scale (m^T a)^T.
-template <int D>
-__attribute__((target("avx2,fma"), always_inline)) inline void ColumnsByRows(const float* m, const float* a, int64_t N,
-                                                                            float scale, float* outt) {
-  constexpr int NV = D <= 4 ? 2 : 1;
-  int64_t j0 = 0;
-  for (; j0 + 8 * NV <= N; j0 += 8 * NV) ColumnsByRowsTile<D, NV>(m, a, N, j0, scale, outt);
-  for (; j0 < N; j0 += 8) ColumnsByRowsTile<D, 1>(m, a, N, j0, scale, outt);
-}
-
-// kt = scale k^T and, where vt is given, vt = v^T: the pair's keys and
-// values channel-major [D, N] from their rows [N, D].
-template <int D>
-inline void ChannelMajor(const float* k, const float* v, int64_t N, float scale, float* kt, float* vt) {
-  for (int64_t j = 0; j < N; ++j) {
-    for (int c = 0; c < D; ++c) {
-      kt[c * N + j] = k[j * D + c] * scale;
-      if (vt) vt[c * N + j] = v[j * D + c];
-    }
-  }
-}
-
-// The backward of one (window, head) pair, from its forward's q, k, v [N, D],
-// terms, out [N, D] and log-sum-exp [N] (base 2, as AttendPair keeps it),
-// and grad_out [N, D]: with p the softmax (recomputed as 2^(s log2 e -
-// lse)), dp = grad_out v^T, ds = p (dp - rowsum(grad_out * out)):
-//   grad_q = scale ds k, grad_k = scale ds^T q, grad_v = p^T grad_out,
-//   grad_term += ds (the bias's gradient, summed over the windows by the caller),
-// as register-tiled products over two [N, N] buffers (the pair's p and ds, in
-// L2): s log2 e and dp four rows at a time (RowsByColumns), p and ds from them, then
-// the three gradients (WeightedRowsTile for heads of 8 or 16 channels;
-// RowDotsTile and ColumnsByRows for narrower ones). kt, vt: [D, N]; delta: [N].
-template <int D>
-__attribute__((target("avx2,fma"))) void AttendPairBackward(
-    const float* q, const float* k, const float* v, const float* term_a, const float* term_b, const float* out,
-    const float* lse, const float* grad_out, int64_t N, float scale, float* kt, float* vt, float* delta,
-    float* p_buf, float* ds_buf, float* grad_q, float* grad_k, float* grad_v, float* grad_term) {
-  ChannelMajor<D>(k, v, N, scale * kLog2e, kt, vt);
-  const __m256 log2e = _mm256_set1_ps(kLog2e);
-  for (int64_t i = 0; i < N; ++i) {
-    float d = 0.f;
-    for (int c = 0; c < D; ++c) d += grad_out[i * D + c] * out[i * D + c];
-    delta[i] = d;
-  }
-  for (int64_t i0 = 0; i0 < N; i0 += 4) {  // N is a multiple of 8
-    RowsByColumns<D>(q + i0 * D, kt, N, p_buf + i0 * N);          // s log2 e, before its terms
-    RowsByColumns<D>(grad_out + i0 * D, vt, N, ds_buf + i0 * N);  // dp
-    for (int64_t i = i0; i < i0 + 4; ++i) {
-      const __m256 vlse = _mm256_broadcast_ss(lse + i), vdelta = _mm256_broadcast_ss(delta + i);
-      float* pr = p_buf + i * N;
-      float* dr = ds_buf + i * N;
-      for (int64_t j = 0; j < N; j += kLanes) {
-        __m256 s = _mm256_loadu_ps(pr + j);
-        if (term_a) s = _mm256_fmadd_ps(_mm256_loadu_ps(term_a + i * N + j), log2e, s);
-        if (term_b) s = _mm256_fmadd_ps(_mm256_loadu_ps(term_b + i * N + j), log2e, s);
-        const __m256 p = Exp2NonPositive(_mm256_min_ps(_mm256_sub_ps(s, vlse), _mm256_setzero_ps()));
-        const __m256 ds = _mm256_mul_ps(p, _mm256_sub_ps(_mm256_loadu_ps(dr + j), vdelta));
-        _mm256_storeu_ps(pr + j, p);
-        _mm256_storeu_ps(dr + j, ds);
-        if (grad_term) {
-          float* gt = grad_term + i * N + j;
-          _mm256_storeu_ps(gt, _mm256_add_ps(_mm256_loadu_ps(gt), ds));
-        }
-      }
-    }
-  }
-  if constexpr (D % 8 == 0) {
-    for (int64_t r0 = 0; r0 < N; r0 += 4) {
-      WeightedRowsTile<D>(ds_buf + r0 * N, 1, N, k, N, scale, grad_q + r0 * D);  // a(l, r) = ds[r0 + r, l]
-      WeightedRowsTile<D>(ds_buf + r0, N, 1, q, N, scale, grad_k + r0 * D);      // a(l, r) = ds[l, r0 + r]
-      WeightedRowsTile<D>(p_buf + r0, N, 1, grad_out, N, 1.f, grad_v + r0 * D);  // a(l, r) = p[l, r0 + r]
-    }
-  } else {  // narrow heads: grad_q as dot products; grad_k^T, grad_v^T [D, N] as row sums
-    // kt holds scale log2(e) k.
-    for (int64_t r0 = 0; r0 < N; r0 += 2) RowDotsTile<D>(ds_buf + r0 * N, kt, N, 1.f / kLog2e, grad_q + r0 * D);
-    float* gkt = kt;  // kt and vt are no longer needed: they take grad_k^T and grad_v^T
-    float* gvt = vt;
-    ColumnsByRows<D>(ds_buf, q, N, scale, gkt);
-    ColumnsByRows<D>(p_buf, grad_out, N, 1.f, gvt);
-    for (int64_t j = 0; j < N; ++j) {
-      for (int c = 0; c < D; ++c) {
-        grad_k[j * D + c] = gkt[c * N + j];
-        grad_v[j * D + c] = gvt[c * N + j];
-      }
-    }
-  }
-}
-
-// One (window, head) pair: q, k, v [N, D] rows, term rows [N, N] each added
-// to the scores (up to two terms; null: none), out [N, D], lse [N] (null:
-// not kept; base 2: log2 of the sum of 2^(s log2 e)). Four queries at a
-// time: their scores times log2 e (RowsByColumns, into `scores` [4, N]),
-// each row's maximum, 2^ and sum, then out = p v divided
-// by the sums: WeightedRowsTile over the four rows' p for heads of 8 or 16
-// channels; for narrower ones in the exp's own pass over the row (D
-// accumulators: there the exp is most of the work, and a separate tiled p v
-// was slower, docs/benchmarks.md). kt, vt: [D, N] buffers (vt filled and
-// read for narrow heads only).
-template <int D>
-__attribute__((target("avx2,fma"))) void AttendPair(const float* q, const float* k, const float* v,
-                                                  const float* term_a, const float* term_b, int64_t N, float scale,
-                                                  float* kt, float* vt, float* scores, float* out, float* lse) {
-  ChannelMajor<D>(k, v, N, scale * kLog2e, kt, D % 8 == 0 ? nullptr : vt);  // heads of 8 or 16 read v by rows
-  const __m256 log2e = _mm256_set1_ps(kLog2e);
-  for (int64_t i0 = 0; i0 < N; i0 += 4) {
-    RowsByColumns<D>(q + i0 * D, kt, N, scores);
-    float inv[4];
-    for (int r = 0; r < 4; ++r) {
-      float* sr = scores + r * N;
-      const float* ta = term_a ? term_a + (i0 + r) * N : nullptr;
-      const float* tb = term_b ? term_b + (i0 + r) * N : nullptr;
-      __m256 vmax = _mm256_set1_ps(-std::numeric_limits<float>::infinity());
-      for (int64_t j = 0; j < N; j += kLanes) {
-        __m256 s = _mm256_loadu_ps(sr + j);
-        if (ta) s = _mm256_fmadd_ps(_mm256_loadu_ps(ta + j), log2e, s);
-        if (tb) s = _mm256_fmadd_ps(_mm256_loadu_ps(tb + j), log2e, s);
-        _mm256_storeu_ps(sr + j, s);
-        vmax = _mm256_max_ps(vmax, s);
-      }
-      const float row_max = HorizontalMax(vmax);
-      const __m256 m = _mm256_set1_ps(row_max);
-      __m256 sum = _mm256_setzero_ps();
-      if constexpr (D % 8 == 0) {  // p kept for the tiled p v below
-        for (int64_t j = 0; j < N; j += kLanes) {
-          const __m256 p = Exp2NonPositive(_mm256_sub_ps(_mm256_loadu_ps(sr + j), m));
-          _mm256_storeu_ps(sr + j, p);
-          sum = _mm256_add_ps(sum, p);
-        }
-      } else {  // narrow heads: p v in the same pass, D accumulators
-        __m256 acc[D];
-        for (int c = 0; c < D; ++c) acc[c] = _mm256_setzero_ps();
-        for (int64_t j = 0; j < N; j += kLanes) {
-          const __m256 p = Exp2NonPositive(_mm256_sub_ps(_mm256_loadu_ps(sr + j), m));
-          sum = _mm256_add_ps(sum, p);
-          for (int c = 0; c < D; ++c) acc[c] = _mm256_fmadd_ps(p, _mm256_loadu_ps(vt + c * N + j), acc[c]);
-        }
-        for (int c = 0; c < D; ++c) out[(i0 + r) * D + c] = HorizontalSum(acc[c]);
-      }
-      const float total = HorizontalSum(sum);
-      inv[r] = 1.f / total;
-      if (lse) lse[i0 + r] = row_max + std::log2(total);
-    }
-    float* o = out + i0 * D;
-    if constexpr (D % 8 == 0) WeightedRowsTile<D>(scores, 1, N, v, N, 1.f, o);  // a(l, r) = p[r, l]
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < D; ++c) o[r * D + c] *= inv[r];
-  }
+PairKernels<D> PairKernelsFor(int64_t N) {
+  if (SmallHeadAttentionUsesAvx512(N)) return {&avx512::AttendPair<D>, &avx512::AttendPairBackward<D>};
+  return {&avx2::AttendPair<D>, &avx2::AttendPairBackward<D>};
 }
 
 // Where a window's rows live in the packed [T, S] tensors of
@@ -344,6 +132,7 @@ template <int D>
 void AttendAll(const AttentionInputs& in, const Block<float>& out, float* lse) {
   const int64_t N = in.rows.N, h = in.heads;
   const float scale = 1.f / std::sqrt(static_cast<float>(D));
+  const PairKernels<D> kernels = PairKernelsFor<D>(N);
   ParallelForChunks(in.windows, [&](int64_t, int64_t begin, int64_t end) {
     WindowBuffers w(h, N, D, 4);  // q, k, v, out
     std::vector<float> kt(D * N), vt(D * N), scores(4 * N);
@@ -353,7 +142,7 @@ void AttendAll(const AttentionInputs& in, const Block<float>& out, float* lse) {
       GatherWindow<D>(in.v, in.rows, b, h, w[2]);
       for (int64_t head = 0; head < h; ++head) {
         const int64_t at = head * N * D;
-        AttendPair<D>(w[0] + at, w[1] + at, w[2] + at, in.bias ? in.bias + head * N * N : nullptr,
+        kernels.forward(w[0] + at, w[1] + at, w[2] + at, in.bias ? in.bias + head * N * N : nullptr,
                       in.mask ? in.mask + (b % in.mask_windows) * N * N : nullptr, N, scale, kt.data(), vt.data(),
                       scores.data(), w[3] + at, lse ? lse + (b * h + head) * N : nullptr);
       }
@@ -373,6 +162,7 @@ void AttendAllBackward(const AttentionInputs& in, const Block<const float>& out,
   const float scale = 1.f / std::sqrt(static_cast<float>(D));
   torch::Tensor bias_parts;
   if (in.bias) bias_parts = torch::zeros({ParallelChunkThreads(), h, N, N}, torch::kFloat32);
+  const PairKernels<D> kernels = PairKernelsFor<D>(N);
   ParallelForChunks(in.windows, [&](int64_t t, int64_t begin, int64_t end) {
     WindowBuffers w(h, N, D, 8);  // q, k, v, out, grad_out, grad_q, grad_k, grad_v
     std::vector<float> kt(D * N), vt(D * N), delta(N), p_buf(N * N), ds_buf(N * N);
@@ -385,7 +175,7 @@ void AttendAllBackward(const AttentionInputs& in, const Block<const float>& out,
       GatherWindow<D>(grad_out, in.rows, b, h, w[4]);
       for (int64_t head = 0; head < h; ++head) {
         const int64_t at = head * N * D;
-        AttendPairBackward<D>(w[0] + at, w[1] + at, w[2] + at, in.bias ? in.bias + head * N * N : nullptr,
+        kernels.backward(w[0] + at, w[1] + at, w[2] + at, in.bias ? in.bias + head * N * N : nullptr,
                               in.mask ? in.mask + (b % in.mask_windows) * N * N : nullptr, w[3] + at,
                               lse + (b * h + head) * N, w[4] + at, N, scale, kt.data(), vt.data(), delta.data(),
                               p_buf.data(), ds_buf.data(), w[5] + at, w[6] + at, w[7] + at,
@@ -501,6 +291,17 @@ bool Fits(const torch::Tensor& t) {
 }  // namespace
 
 void SetSmallHeadAttention(bool enabled) { g_enabled.store(enabled); }
+
+void SetSmallHeadAttentionAvx512(bool allowed) { g_avx512.store(allowed); }
+
+bool SmallHeadAttentionUsesAvx512(int64_t N) {
+#if defined(__x86_64__) || defined(__i386__)
+  return g_avx512.load() && CpuHasAvx512F() && N % Avx512Lanes::kLanes == 0;
+#else
+  (void)N;
+  return false;
+#endif
+}
 
 bool SmallHeadAttentionCovers(int64_t heads, int64_t dim, int64_t N, const torch::TensorOptions& options) {
 #if defined(__x86_64__) || defined(__i386__)

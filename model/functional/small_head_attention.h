@@ -1,5 +1,6 @@
-// Window attention for heads of few channels, on CPUs with AVX2 and FMA, at
-// inference and in training (its own backward kernel). WET's heads have 4 channels (32 over 8 heads) and the Cost
+// Window attention for heads of few channels, on CPUs with AVX2 and FMA (16
+// floats a vector with AVX-512 F, 8 with AVX2), at inference and in training
+// (its own backward kernel). WET's heads have 4 channels (32 over 8 heads) and the Cost
 // Transformer's 16, where LibTorch's flash-attention kernel spends ~3.6 ns
 // a score on blocking around products of 4 multiply-adds; here each
 // (window, head) pair computes the scores of four queries at a time as a
@@ -48,5 +49,15 @@ torch::Tensor SmallHeadAttention(const torch::Tensor& q, const torch::Tensor& k,
 
 // Process-wide switch (default on), for benchmarks and tests.
 void SetSmallHeadAttention(bool enabled);
+
+// Whether SmallHeadAttentionRows runs its AVX-512 kernels for windows of N
+// tokens: the CPU has AVX-512 F, N is a multiple of 16 and the switch below
+// is on (otherwise its AVX2 kernels; the two agree to float32 rounding, the
+// horizontal sums added in another order).
+bool SmallHeadAttentionUsesAvx512(int64_t N);
+
+// Process-wide switch (default on: AVX-512 where the CPU has it), for
+// benchmarks and tests.
+void SetSmallHeadAttentionAvx512(bool allowed);
 
 }  // namespace wtmvs::model

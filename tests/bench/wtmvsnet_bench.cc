@@ -4,7 +4,8 @@
 //                  [--views 5] [--reps 3] [--threads 0] [--regularizer ct|cnn3d]
 //                  [--wet 1] [--ncc 0] [--backward 0]
 //                  [--fused both] [--precision fp32] [--blocks 1]
-//                  [--attention fused|sdpa|explicit] [--keep_freed_memory 1]
+//                  [--attention fused|avx2|widths|sdpa|explicit]
+//                  [--keep_freed_memory 1]
 //                  [--device cpu|cuda] [--trace FILE] [--pointwise 1]
 //                  [--gemm auto]
 // (--ncc N: the NCC cost channel over N x N patches, WtMvsNetOptions::ncc_window;
@@ -24,7 +25,9 @@
 //  --blocks 0: only the full passes; --attention explicit: window attention
 //  without at::scaled_dot_product_attention, model/window_attention.h;
 //  sdpa: with it for every head width (fused, the default, takes model/
-//  functional/small_head_attention.h for heads of 4, 8 or 16 channels);
+//  functional/small_head_attention.h for heads of 4, 8 or 16 channels, with
+//  AVX-512 where the CPU has it; avx2: that kernel at AVX2's width only;
+//  widths: avx2 and AVX-512 alternated pass by pass, with the ratio);
 //  --device cuda: the full passes on the GPU, timed after a synchronisation,
 //  with the caching allocator's peak of GPU memory; blocks, FLOP rates and
 //  the matmul peak are CPU-only and skipped; --trace FILE: one more full pass
@@ -69,6 +72,7 @@
 #include <c10/cuda/CUDACachingAllocator.h>
 #endif
 
+#include "model/functional/cpu_features.h"
 #include "model/functional/flop_counter.h"
 #include "model/functional/gemm.h"
 #include "model/functional/matmul_precision.h"
@@ -158,7 +162,8 @@ int main(int argc, char** argv) {
   }
   using namespace wtmvs::model;
   SetFusedAttention(args["attention"] != "explicit");
-  SetSmallHeadAttention(args["attention"] == "fused");
+  SetSmallHeadAttention(args["attention"] == "fused" || args["attention"] == "avx2" || args["attention"] == "widths");
+  SetSmallHeadAttentionAvx512(args["attention"] != "avx2");
   SetPointwiseConv3dAsProduct(args["pointwise"] != "0");
   RuntimeOptions runtime;
   runtime.num_threads = std::stoi(args["threads"]);
@@ -268,13 +273,26 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  using Variant = std::tuple<int, MatmulPrecision, GemmBackend>;
+  // Small-head attention widths: AVX-512 where it runs (true), or AVX2 and
+  // AVX-512 alternated (widths).
+  std::vector<bool> widths = {args["attention"] != "avx2"};
+  if (args["attention"] == "widths") {
+    if (!CpuHasAvx512F()) {
+      std::fprintf(stderr, "--attention widths: this CPU has no AVX-512 F\n");
+      return 2;
+    }
+    widths = {false, true};
+  }
+  using Variant = std::tuple<int, MatmulPrecision, GemmBackend, bool>;
   std::vector<Variant> variants;
   for (const MatmulPrecision precision : precisions) {
     for (int mode : modes) {
-      for (const GemmBackend backend : backends) variants.emplace_back(mode, precision, backend);
+      for (const GemmBackend backend : backends) {
+        for (const bool avx512 : widths) variants.emplace_back(mode, precision, backend, avx512);
+      }
     }
   }
+  const size_t alternated = backends.size() * widths.size();  // variants run rep by rep in turn
   // One full pass: forward and the training loss's backward with --backward
   // 1, the forward without autograd otherwise.
   const auto full_pass = [&] {
@@ -289,8 +307,8 @@ int main(int argc, char** argv) {
       net->forward(images, K, E, dmin, dmax);
     }
   };
-  // Each variant's passes; with two product libraries, each rep runs both
-  // (alternated, so that the machine's drift falls on both alike).
+  // Each variant's passes; with two product libraries or attention widths,
+  // each rep runs each (alternated, so that the machine's drift falls on all alike).
   struct Runs {
     std::vector<double> totals, peaks, gpu_peaks;
     double pass_flops = 0;
@@ -302,10 +320,11 @@ int main(int argc, char** argv) {
     return totals[totals.size() / 2];
   };
   const auto run_variant = [&](const Variant& variant, int r) {
-    const auto& [mode, precision, backend] = variant;
+    const auto& [mode, precision, backend, avx512] = variant;
     set_mode(mode);
     SetMatmulPrecision(precision);
     SetGemmBackend(backend);
+    SetSmallHeadAttentionAvx512(avx512);
     Runs& v = runs[variant];
     ResetPeakRss();
     if (on_cuda) ResetCudaPeak(device);
@@ -320,18 +339,19 @@ int main(int argc, char** argv) {
       if (on_cuda) v.gpu_peaks.push_back(CudaPeakMb(device));
     }
   };
-  for (size_t group = 0; group < variants.size(); group += backends.size()) {
+  for (size_t group = 0; group < variants.size(); group += alternated) {
     for (int r = 0; r <= reps; ++r) {
-      for (size_t b = 0; b < backends.size(); ++b) run_variant(variants[group + b], r);
+      for (size_t b = 0; b < alternated; ++b) run_variant(variants[group + b], r);
     }
   }
   for (const Variant& variant : variants) {
-    const auto& [mode, precision, backend] = variant;
+    const auto& [mode, precision, backend, avx512] = variant;
     Runs& v = runs[variant];
     std::sort(v.totals.begin(), v.totals.end());
-    std::printf("full pass (%s, %s matmuls, %s products): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB, "
+    std::printf("full pass (%s, %s matmuls, %s products%s): median %.2f s (min %.2f) over %d runs, peak RSS %.0f MB, "
                 "live %.0f MB\n",
                 mode_names[mode], MatmulPrecisionName(precision), GemmBackendName(backend),
+                widths.size() == 2 ? (avx512 ? ", AVX-512 attention" : ", AVX2 attention") : "",
                 median(variant), v.totals[0], reps, *std::max_element(v.peaks.begin(), v.peaks.end()),
                 v.pass_live / 1048576.0);
     if (on_cuda) std::printf("  peak GPU memory (caching allocator): %.0f MB\n", *std::max_element(v.gpu_peaks.begin(), v.gpu_peaks.end()));
@@ -339,20 +359,28 @@ int main(int argc, char** argv) {
   }
   const MatmulPrecision first = precisions.front();
   const GemmBackend last_backend = backends.back();
+  const bool last_width = widths.back();
   if (modes.size() == 2) {
     std::printf("(%s) / (%s) time: %.3f\n", mode_names[modes[1]], mode_names[modes[0]],
-                median({modes[1], first, last_backend}) / median({modes[0], first, last_backend}));
+                median({modes[1], first, last_backend, last_width}) /
+                    median({modes[0], first, last_backend, last_width}));
   }
   if (precisions.size() == 2) {
-    std::printf("bf16 / fp32 time: %.3f\n", median({modes.back(), MatmulPrecision::kBFloat16, last_backend}) /
-                                               median({modes.back(), MatmulPrecision::kFloat32, last_backend}));
+    std::printf("bf16 / fp32 time: %.3f\n",
+                median({modes.back(), MatmulPrecision::kBFloat16, last_backend, last_width}) /
+                    median({modes.back(), MatmulPrecision::kFloat32, last_backend, last_width}));
   }
   if (backends.size() == 2) {
-    std::printf("onednn / blas time: %.3f\n", median({modes.back(), first, GemmBackend::kOneDnn}) /
-                                                 median({modes.back(), first, GemmBackend::kBlas}));
+    std::printf("onednn / blas time: %.3f\n", median({modes.back(), first, GemmBackend::kOneDnn, last_width}) /
+                                                 median({modes.back(), first, GemmBackend::kBlas, last_width}));
+  }
+  if (widths.size() == 2) {
+    std::printf("AVX-512 / AVX2 attention time: %.3f\n", median({modes.back(), first, last_backend, true}) /
+                                                            median({modes.back(), first, last_backend, false}));
   }
   set_mode(modes.back());
   SetGemmBackend(last_backend);
+  SetSmallHeadAttentionAvx512(last_width);
 
   // One more full pass of the last variant under LibTorch's profiler: every
   // operator and autograd node with its thread and time span, as a Chrome
