@@ -41,8 +41,10 @@ using S = Avx2Lanes;
 
 // GCC 12's AVX-512 intrinsics start their results from _mm512_undefined_ps,
 // which -Wmaybe-uninitialized takes for a read of an uninitialised value.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 namespace avx512 {
 using S = Avx512Lanes;
 #define WTMVS_PAIR_KERNEL __attribute__((target("avx512f,fma")))
@@ -51,7 +53,9 @@ using S = Avx512Lanes;
 #undef WTMVS_PAIR_KERNEL
 #undef WTMVS_PAIR_TILE
 }  // namespace avx512
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 
 // One width's pair kernels, picked once per call (SmallHeadAttentionUsesAvx512).
 template <int D>
