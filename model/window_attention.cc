@@ -248,6 +248,54 @@ void TruncNormal(torch::Tensor& t, double std) {
   t.normal_(0, std).clamp_(-2 * std, 2 * std);
 }
 
+namespace {
+
+// fc(LayerNorm(x)) under autograd keeping x and the norm's statistics only:
+// the backward recomputes the normalised x for fc's weight gradient, so that
+// [tokens, C] activation is not held from the forward pass to the backward
+// (float32 CPU, an affine norm and a biased fc; AddMlp checks).
+class NormLinearFunction : public torch::autograd::Function<NormLinearFunction> {
+ public:
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,
+                               const torch::Tensor& norm_weight, const torch::Tensor& norm_bias,
+                               const torch::Tensor& weight, const torch::Tensor& bias, double eps) {
+    const auto [y, mean, rstd] = at::native_layer_norm(x, {x.size(-1)}, norm_weight, norm_bias, eps);
+    ctx->save_for_backward({x, norm_weight, norm_bias, weight, mean, rstd});
+    ctx->saved_data["eps"] = eps;
+    return GemmLinear(y, weight, bias);
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::autograd::variable_list s = ctx->get_saved_variables();
+    const torch::Tensor &x = s[0], &norm_weight = s[1], &norm_bias = s[2], &weight = s[3], &mean = s[4],
+                        &rstd = s[5];
+    const int64_t C = x.size(-1);
+    // The normalised x again, as the forward pass computed it.
+    const torch::Tensor y =
+        std::get<0>(at::native_layer_norm(x, {C}, norm_weight, norm_bias, ctx->saved_data["eps"].toDouble()));
+    const torch::Tensor grad = grads[0].reshape({-1, weight.size(0)});  // [T, N]
+    const torch::Tensor grad_y = Gemm(grad, weight).view(x.sizes());    // [..., C]
+    const auto [grad_x, grad_norm_weight, grad_norm_bias] =
+        at::native_layer_norm_backward(grad_y, x, {C}, mean, rstd, norm_weight, norm_bias, {true, true, true});
+    return {grad_x, grad_norm_weight, grad_norm_bias, Gemm(grad.t(), y.reshape({-1, C})), grad.sum(0),
+            torch::Tensor()};
+  }
+};
+
+// fc(norm(x)) (linear weight, bias): through NormLinearFunction under
+// autograd where it applies, else the modules' path (PrecisionLinear).
+torch::Tensor NormLinear(const torch::Tensor& x, torch::nn::LayerNormImpl& norm, const torch::Tensor& weight,
+                         const torch::Tensor& bias) {
+  const bool recompute = torch::GradMode::is_enabled() && x.device().is_cpu() && !MultipliesInBFloat16(x) &&
+                         x.scalar_type() == torch::kFloat32 && norm.weight.defined() && norm.bias.defined() &&
+                         bias.defined();
+  if (!recompute) return PrecisionLinear(norm.forward(x), weight, bias);
+  return NormLinearFunction::apply(x, norm.weight, norm.bias, weight, bias, norm.options.eps());
+}
+
+}  // namespace
+
 // ---- WindowAttention ---------------------------------------------------------
 
 WindowAttentionImpl::WindowAttentionImpl(const WindowAttentionOptions& options_) : options(options_) {
@@ -275,34 +323,37 @@ bool WindowAttentionImpl::Covers(const Window3& window, const torch::TensorOptio
                                   options);
 }
 
-torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& x, const Window3& window, const torch::Tensor& mask,
-                                           const torch::Tensor& context, const torch::Tensor& tokens) {
+torch::Tensor WindowAttentionImpl::forward(const torch::Tensor& input, const Window3& window, const torch::Tensor& mask,
+                                           const torch::Tensor& context, const torch::Tensor& tokens,
+                                           torch::nn::LayerNormImpl* norm) {
   const int64_t N = window[0] * window[1] * window[2], C = options.dim(), h = options.num_heads();
-  TORCH_CHECK(tokens.defined() || (x.dim() == 3 && x.size(1) == N), "WindowAttention: ", x.sizes(),
+  TORCH_CHECK(tokens.defined() || (input.dim() == 3 && input.size(1) == N), "WindowAttention: ", input.sizes(),
               " is not windows of ", N, " tokens");
   // [h, N, N] bias gathered for the (possibly clipped) window, contiguous
   // (the table transposed first: its gather's backward then sums whole
   // rows, ~2x faster than through the [N, N, h] permutation).
-  const torch::Tensor index = RelativePositionIndex(window, options.window()).to(x.device());
+  const torch::Tensor index = RelativePositionIndex(window, options.window()).to(input.device());
   const torch::Tensor bias =
       relative_position_bias_table.t().contiguous().index_select(1, index.view(-1)).view({h, N, N});
   const torch::Tensor& Wt = qkv->weight;
   const torch::Tensor& b = qkv->bias;
-  if (Covers(window, x.options())) {
+  if (Covers(window, input.options())) {
     // The small-head kernel on the projections' packed rows: no per-head,
     // per-window or per-slice copies either way.
-    const torch::Tensor rows = x.reshape({-1, C});
+    const torch::Tensor rows = input.reshape({-1, C});
     torch::Tensor out;
     if (context.defined()) {
-      const torch::Tensor q = PrecisionLinear(rows, Wt.slice(0, 0, C), b.slice(0, 0, C));
+      const torch::Tensor q = PrecisionLinear(norm ? norm->forward(rows) : rows, Wt.slice(0, 0, C), b.slice(0, 0, C));
       const torch::Tensor kv = PrecisionLinear(context.reshape({-1, C}), Wt.slice(0, C, 3 * C), b.slice(0, C, 3 * C));
       out = SmallHeadAttentionRows(q, kv, h, N, tokens, bias, mask);
     } else {
-      out = SmallHeadAttentionRows(PrecisionLinear(rows, qkv), {}, h, N, tokens, bias, mask);  // [T, C]
+      const torch::Tensor projected = norm ? NormLinear(rows, *norm, Wt, b) : PrecisionLinear(rows, qkv);  // [T, 3C]
+      out = SmallHeadAttentionRows(projected, {}, h, N, tokens, bias, mask);  // [T, C]
     }
-    if (out.defined()) return PrecisionLinear(out, proj).view(x.sizes());
+    if (out.defined()) return PrecisionLinear(out, proj).view(input.sizes());
   }
   TORCH_CHECK(!tokens.defined(), "WindowAttention: a token table needs the small-head kernel (Covers)");
+  const torch::Tensor x = norm ? norm->forward(input) : input;
   const int64_t B_ = x.size(0);
   torch::Tensor q, k, v;
   if (context.defined()) {
@@ -357,7 +408,8 @@ torch::Tensor AddMlp(torch::Tensor x, torch::nn::LayerNorm& norm, torch::nn::Lin
   auto mlp = [&](const torch::Tensor& t) { return PrecisionLinear(F::gelu(PrecisionLinear(norm(t), fc1)), fc2); };
   if (torch::GradMode::is_enabled()) {
     if (MultipliesInBFloat16(x) || !x.device().is_cpu() || !fc2->bias.defined()) return x + mlp(x);
-    return x + GeluLinearFunction::apply(PrecisionLinear(norm(x), fc1).contiguous(), fc2->weight, fc2->bias);
+    const torch::Tensor h = NormLinear(x, *norm, fc1->weight, fc1->bias);  // [..., 4C]
+    return x + GeluLinearFunction::apply(h.contiguous(), fc2->weight, fc2->bias);
   }
   const int64_t C = x.size(-1);
   if (!x.is_contiguous()) x = x.contiguous();
@@ -391,17 +443,19 @@ torch::Tensor SwinBlockImpl::forward(const torch::Tensor& x) {
   const Window3 shift = options.shifted() ? Window3{w[0] / 2, w[1] / 2, w[2] / 2} : Window3{0, 0, 0};
   Window3 win, sh;
   EffectiveWindow({D, H, W}, w, shift, &win, &sh);
-  torch::Tensor y = norm1(x);
   const int64_t pd = (win[0] - D % win[0]) % win[0], ph = (win[1] - H % win[1]) % win[1],
                 pw = (win[2] - W % win[2]) % win[2];
   const bool shifted = sh[0] || sh[1] || sh[2];
-  if (pd + ph + pw == 0 && attn->Covers(win, y.options())) {
+  if (pd + ph + pw == 0 && attn->Covers(win, x.options())) {
     // The kernel gathers the (shifted) windows from the grid's rows and
-    // writes its output back to them: no roll, partition or reverse copies.
-    const torch::Tensor mask = shifted ? ShiftedWindowMask(D, H, W, win, sh, y.options()) : torch::Tensor();
-    y = attn->forward(y.reshape({-1, y.size(4)}), win, mask, {}, WindowTokens(B, D, H, W, win, sh));
+    // writes its output back to them: no roll, partition or reverse copies;
+    // norm1 goes with the qkv projection (not kept for the backward pass).
+    const torch::Tensor mask = shifted ? ShiftedWindowMask(D, H, W, win, sh, x.options()) : torch::Tensor();
+    const torch::Tensor y =
+        attn->forward(x.reshape({-1, x.size(4)}), win, mask, {}, WindowTokens(B, D, H, W, win, sh), norm1.get());
     return AddMlp(x + y.view(x.sizes()), norm2, fc1, fc2);
   }
+  torch::Tensor y = norm1(x);
   if (pd || ph || pw) y = F::pad(y, F::PadFuncOptions({0, 0, 0, pw, 0, ph, 0, pd}));
   const int64_t Dp = D + pd, Hp = H + ph, Wp = W + pw;
   torch::Tensor mask;

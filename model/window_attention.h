@@ -80,8 +80,11 @@ class WindowAttentionImpl : public torch::nn::Module {
   explicit WindowAttentionImpl(const WindowAttentionOptions& options);
   void reset();
   void reset_parameters();
+  // With `norm`, x is normalised by it first (in training on the
+  // small-head path its output is recomputed in the backward pass, not kept).
   torch::Tensor forward(const torch::Tensor& x, const Window3& window, const torch::Tensor& mask = {},
-                        const torch::Tensor& context = {}, const torch::Tensor& tokens = {});
+                        const torch::Tensor& context = {}, const torch::Tensor& tokens = {},
+                        torch::nn::LayerNormImpl* norm = nullptr);
   // Whether the small-head kernel takes windows of `window` for tensors of
   // these options (then `tokens` may be given).
   bool Covers(const Window3& window, const torch::TensorOptions& options) const;
