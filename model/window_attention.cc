@@ -253,7 +253,7 @@ namespace {
 // fc(LayerNorm(x)) under autograd keeping x and the norm's statistics only:
 // the backward recomputes the normalised x for fc's weight gradient, so that
 // [tokens, C] activation is not held from the forward pass to the backward
-// (float32 CPU, an affine norm and a biased fc; AddMlp checks).
+// (float32 CPU, an affine norm and a biased fc: NormLinear checks).
 class NormLinearFunction : public torch::autograd::Function<NormLinearFunction> {
  public:
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x,

@@ -14,8 +14,13 @@
 
 #include "model/functional/avx2_math.h"
 
-#define WTMVS_AVX2_LANES __attribute__((target("avx2,fma"), always_inline)) static inline
-#define WTMVS_AVX512_LANES __attribute__((target("avx512f,fma"), always_inline)) static inline
+// The target each struct's functions are compiled for; kernels written over
+// a struct take the same (small_head_attention.cc).
+#define WTMVS_TARGET_AVX2 __attribute__((target("avx2,fma")))
+#define WTMVS_TARGET_AVX512 __attribute__((target("avx512f,fma")))
+
+#define WTMVS_AVX2_LANES WTMVS_TARGET_AVX2 __attribute__((always_inline)) static inline
+#define WTMVS_AVX512_LANES WTMVS_TARGET_AVX512 __attribute__((always_inline)) static inline
 
 namespace wtmvs::model {
 
@@ -52,15 +57,11 @@ struct Avx512Lanes {
   WTMVS_AVX512_LANES V Mul(V a, V b) { return _mm512_mul_ps(a, b); }
   WTMVS_AVX512_LANES V Min(V a, V b) { return _mm512_min_ps(a, b); }
   WTMVS_AVX512_LANES V Max(V a, V b) { return _mm512_max_ps(a, b); }
-  // Halves, then quarters, then the 128-bit quarter's lanes as Avx2Lanes does.
-  WTMVS_AVX512_LANES float Sum(V v) {
-    const __m256 upper = _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(v), 1));
-    const __m256 h = _mm256_add_ps(_mm512_castps512_ps256(v), upper);
-    const __m128 s = _mm_add_ps(_mm256_castps256_ps128(h), _mm256_extractf128_ps(h, 1));
-    const __m128 t = _mm_add_ps(s, _mm_movehl_ps(s, s));
-    return _mm_cvtss_f32(_mm_add_ss(t, _mm_movehdup_ps(t)));
-  }
-  WTMVS_AVX512_LANES float MaxOf(V v) { return _mm512_reduce_max_ps(v); }
+  // The two 256-bit halves combined, then reduced as Avx2Lanes does.
+  WTMVS_AVX512_LANES float Sum(V v) { return HorizontalSum(_mm256_add_ps(Lower(v), Upper(v))); }
+  WTMVS_AVX512_LANES float MaxOf(V v) { return HorizontalMax(_mm256_max_ps(Lower(v), Upper(v))); }
+  WTMVS_AVX512_LANES __m256 Lower(V v) { return _mm512_castps512_ps256(v); }
+  WTMVS_AVX512_LANES __m256 Upper(V v) { return _mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(v), 1)); }
   // Exp2NonPositive (avx2_math.h) on 16 lanes, the same steps lane for lane.
   WTMVS_AVX512_LANES V Exp2(V y) {
     const __m512 lower = _mm512_set1_ps(-126.f);

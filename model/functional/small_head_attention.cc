@@ -27,16 +27,12 @@ std::atomic<bool> g_enabled{true};
 std::atomic<bool> g_avx512{true};
 
 #if defined(__x86_64__) || defined(__i386__)
-constexpr int kLanes = 8;  // the narrowest width's: N is a multiple of it
-
 // The pair kernels at each vector width (small_head_attention_pairs.inc).
 namespace avx2 {
 using S = Avx2Lanes;
-#define WTMVS_PAIR_KERNEL __attribute__((target("avx2,fma")))
-#define WTMVS_PAIR_TILE __attribute__((target("avx2,fma"), always_inline)) inline
+#define WTMVS_PAIR_TARGET WTMVS_TARGET_AVX2
 #include "model/functional/small_head_attention_pairs.inc"
-#undef WTMVS_PAIR_KERNEL
-#undef WTMVS_PAIR_TILE
+#undef WTMVS_PAIR_TARGET
 }  // namespace avx2
 
 // GCC 12's AVX-512 intrinsics start their results from _mm512_undefined_ps,
@@ -47,11 +43,9 @@ using S = Avx2Lanes;
 #endif
 namespace avx512 {
 using S = Avx512Lanes;
-#define WTMVS_PAIR_KERNEL __attribute__((target("avx512f,fma")))
-#define WTMVS_PAIR_TILE __attribute__((target("avx512f,fma"), always_inline)) inline
+#define WTMVS_PAIR_TARGET WTMVS_TARGET_AVX512
 #include "model/functional/small_head_attention_pairs.inc"
-#undef WTMVS_PAIR_KERNEL
-#undef WTMVS_PAIR_TILE
+#undef WTMVS_PAIR_TARGET
 }  // namespace avx512
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
@@ -311,7 +305,8 @@ bool SmallHeadAttentionCovers(int64_t heads, int64_t dim, int64_t N, const torch
 #if defined(__x86_64__) || defined(__i386__)
   const int64_t d = heads > 0 && dim % heads == 0 ? dim / heads : 0;
   return g_enabled.load() && CpuHasAvx2Fma() && options.device().is_cpu() &&
-         options.dtype() == caffe2::TypeMeta::Make<float>() && N % kLanes == 0 && (d == 4 || d == 8 || d == 16);
+         options.dtype() == caffe2::TypeMeta::Make<float>() && N % Avx2Lanes::kLanes == 0 &&
+         (d == 4 || d == 8 || d == 16);
 #else
   (void)heads, (void)dim, (void)N, (void)options;
   return false;

@@ -1,8 +1,11 @@
 // The pair kernels of small_head_attention.cc, written once for any vector
 // width: included there once per instruction set, inside a namespace that
 // defines S (Avx2Lanes or Avx512Lanes, simd_lanes.h: kLanes = L floats a
-// vector) and the macros WTMVS_PAIR_KERNEL (the set's target) and
-// WTMVS_PAIR_TILE (the same, always inlined). N is a multiple of L.
+// vector) and the macro WTMVS_PAIR_TARGET (the set's target, simd_lanes.h's
+// WTMVS_TARGET_AVX2 or WTMVS_TARGET_AVX512). N is a multiple of L.
+
+// The register tiles below, compiled for the same target and always inlined.
+#define WTMVS_PAIR_TILE WTMVS_PAIR_TARGET __attribute__((always_inline)) inline
 //
 // Register-tiled pieces of the attention's products for one (window, head)
 // pair, each loaded vector serving several rows (four; two in RowDotsTile):
@@ -138,7 +141,7 @@ constexpr bool kWholeVectorHeads = D % S::kLanes == 0;
 // the three gradients (WeightedRowsTile for heads of whole vectors;
 // RowDotsTile and ColumnsByRows for narrower ones). kt, vt: [D, N]; delta: [N].
 template <int D>
-WTMVS_PAIR_KERNEL void AttendPairBackward(const float* q, const float* k, const float* v, const float* term_a,
+WTMVS_PAIR_TARGET void AttendPairBackward(const float* q, const float* k, const float* v, const float* term_a,
                                           const float* term_b, const float* out, const float* lse,
                                           const float* grad_out, int64_t N, float scale, float* kt, float* vt,
                                           float* delta, float* p_buf, float* ds_buf, float* grad_q, float* grad_k,
@@ -205,7 +208,7 @@ WTMVS_PAIR_KERNEL void AttendPairBackward(const float* q, const float* k, const 
 // was slower, docs/benchmarks.md). kt, vt: [D, N] buffers (vt filled and
 // read for narrow heads only).
 template <int D>
-WTMVS_PAIR_KERNEL void AttendPair(const float* q, const float* k, const float* v, const float* term_a,
+WTMVS_PAIR_TARGET void AttendPair(const float* q, const float* k, const float* v, const float* term_a,
                                   const float* term_b, int64_t N, float scale, float* kt, float* vt, float* scores,
                                   float* out, float* lse) {
   ChannelMajor<D>(k, v, N, scale * kLog2e, kt, kWholeVectorHeads<D> ? nullptr : vt);  // wide heads read v by rows
@@ -254,3 +257,5 @@ WTMVS_PAIR_KERNEL void AttendPair(const float* q, const float* k, const float* v
       for (int c = 0; c < D; ++c) o[r * D + c] *= inv[r];
   }
 }
+
+#undef WTMVS_PAIR_TILE

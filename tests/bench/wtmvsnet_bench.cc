@@ -161,9 +161,15 @@ int main(int argc, char** argv) {
     args[key] = argv[i + 1];
   }
   using namespace wtmvs::model;
-  SetFusedAttention(args["attention"] != "explicit");
-  SetSmallHeadAttention(args["attention"] == "fused" || args["attention"] == "avx2" || args["attention"] == "widths");
-  SetSmallHeadAttentionAvx512(args["attention"] != "avx2");
+  const std::string attention = args["attention"];
+  if (attention != "fused" && attention != "avx2" && attention != "widths" && attention != "sdpa" &&
+      attention != "explicit") {
+    std::fprintf(stderr, "--attention must be fused, avx2, widths, sdpa or explicit, got %s\n", attention.c_str());
+    return 2;
+  }
+  SetFusedAttention(attention != "explicit");
+  // The small-head kernel's width is set per variant below.
+  SetSmallHeadAttention(attention == "fused" || attention == "avx2" || attention == "widths");
   SetPointwiseConv3dAsProduct(args["pointwise"] != "0");
   RuntimeOptions runtime;
   runtime.num_threads = std::stoi(args["threads"]);
@@ -275,8 +281,8 @@ int main(int argc, char** argv) {
   }
   // Small-head attention widths: AVX-512 where it runs (true), or AVX2 and
   // AVX-512 alternated (widths).
-  std::vector<bool> widths = {args["attention"] != "avx2"};
-  if (args["attention"] == "widths") {
+  std::vector<bool> widths = {attention != "avx2"};
+  if (attention == "widths") {
     if (!CpuHasAvx512F()) {
       std::fprintf(stderr, "--attention widths: this CPU has no AVX-512 F\n");
       return 2;
